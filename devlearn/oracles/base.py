@@ -44,6 +44,14 @@ class Oracle(ABC):
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         """Evaluate ``params`` (n, dim), one seed per row; return n records in order."""
 
+    @property
+    def fitness_scale(self) -> float | None:
+        """One characteristic unit of this oracle's fitness (None: not declared).
+
+        Rules that must not depend on the fitness unit -- the gradient clock -- measure progress
+        in it; a walking oracle declares a body length, so distances are read in body sizes."""
+        return None
+
     def describe(self) -> dict[str, Any]:
         """Options and provenance for the run manifest."""
         return {"name": self.name, "options": options_as_dict(self.options)}

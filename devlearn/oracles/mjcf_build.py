@@ -28,7 +28,7 @@ _O = mujoco.mjtObj
 class CompiledRobot:
     plan: Plan
     times: np.ndarray  # (n_updates,) times of the servo target updates
-    hold: int  # physics steps each servo target is held
+    update_of_step: np.ndarray  # (n_steps,) index into ``times`` of the target each physics step holds
     q_init: np.ndarray  # (J,) initial angle of every table joint (qpos0 or the keyframe)
     ramp: np.ndarray  # (n_updates,) blend factor 0 -> 1 of the start ramp
     keyframe: int  # -1 for qpos0
@@ -149,8 +149,21 @@ def compile_robot(table: JointTable, options) -> CompiledRobot:
     dt = float(model.opt.timestep)
     end_step = max(1, int(round(options.t_end / dt)))
     n_steps = end_step + int(round(options.settle_time / dt))
-    hold = 1 if options.servo_rate is None else max(1, int(round(1.0 / (options.servo_rate * dt))))
-    times = np.arange(0, n_steps, hold) * dt
+    step_times = np.arange(n_steps) * dt
+    if options.servo_rate is None:
+        times, update_of_step = step_times, np.arange(n_steps)
+    else:
+        # targets sent at k / servo_rate; a physics step holds the latest one sent by its start
+        # (a small epsilon keeps a step that starts exactly at an update from rounding below it)
+        period = 1.0 / options.servo_rate
+        hold = period / dt
+        if abs(hold - round(hold)) < 1e-9:  # whole steps per update: every round(hold) steps
+            hold = max(1, int(round(hold)))
+            update_of_step = np.arange(n_steps) // hold
+            times = np.arange(0, n_steps, hold) * dt
+        else:
+            update_of_step = np.floor(step_times / period + 1e-9).astype(int)
+            times = np.arange(update_of_step[-1] + 1) * period
     if options.ramp_time > 0:
         u = np.clip(times / options.ramp_time, 0.0, 1.0)
         ramp = u * u * (3.0 - 2.0 * u)  # smoothstep
@@ -178,5 +191,5 @@ def compile_robot(table: JointTable, options) -> CompiledRobot:
         end_step=end_step, grip_equalities=tuple(grip_eqs), grip_strength=options.grip_strength,
         support_limit=options.support_limit,
     )
-    return CompiledRobot(plan, times, hold, q_init, ramp, keyframe)
+    return CompiledRobot(plan, times, update_of_step, q_init, ramp, keyframe)
 

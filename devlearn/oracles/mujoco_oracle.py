@@ -193,6 +193,13 @@ class MujocoOracle(Oracle):
         """The ``mujoco.MjModel`` this oracle simulates (sensors added, auto-reset disabled)."""
         return self.compiled.plan.model
 
+    @property
+    def fitness_scale(self) -> float:
+        """The robot's standing CoM height (m): walking distances are read in body sizes."""
+        from .rollout import initial_com
+
+        return float(initial_com(self.compiled.plan)[2])
+
     def targets(self, params: np.ndarray) -> np.ndarray:
         """Servo targets (n, n_steps, J) of every physics step: the CPG sampled at ``servo_rate``,
         blended in by the start ramp and held between updates; computed candidate by candidate, so
@@ -205,9 +212,7 @@ class MujocoOracle(Oracle):
         coarse -= c.q_init
         coarse *= c.ramp[None, :, None]
         coarse += c.q_init
-        if c.hold == 1:
-            return coarse
-        return np.repeat(coarse, c.hold, axis=1)[:, :c.plan.n_steps]
+        return coarse[:, c.update_of_step]
 
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         from .rollout import simulate

@@ -86,6 +86,16 @@ class Outcome:
     qpos: np.ndarray | None = None  # (n_steps, nq) when recorded
 
 
+def initial_com(plan: Plan) -> np.ndarray:
+    """The whole-body CoM (3,) of the initial state (qpos0 or the plan's keyframe)."""
+    m = plan.model
+    d = mujoco.MjData(m)
+    if plan.keyframe >= 0:
+        mujoco.mj_resetDataKeyframe(m, d, plan.keyframe)
+    mujoco.mj_forward(m, d)
+    return d.sensordata[plan.probes.com:plan.probes.com + 3].copy()
+
+
 def simulate(plan: Plan, targets: np.ndarray, record_qpos: bool = False) -> list[Outcome]:
     """Roll out ``targets`` (n, n_steps, J) servo angles; one :class:`Outcome` per row.
 

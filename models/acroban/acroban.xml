@@ -39,12 +39,22 @@
     robot. The hands hold the handle through `connect` constraints (ball joints); force sensors on
     the grips (added by the oracle) measure the hand forces.
   * Collisions: capsules and boxes, feet as boxes; robot-floor contacts for every segment (a fall
-    touches the floor with the trunk), foot-foot contacts; no other self-collision.
+    touches the floor with the trunk), foot-foot contacts; no other self-collision. They are listed
+    as explicit <pair>s (geoms themselves collide with nothing): the same contacts as the
+    contype/conaffinity filter gave, without the broad phase (7 % of a step).
+  * Numerics (benchmarks/fidelity.py compares them with the 2 ms model of benchmarks/reference/):
+    a 4 ms step with implicitfast integration and the Newton solver; contacts keep their 5 ms time
+    constant (solref), so MuJoCo's refsafe floor of two timesteps is disabled. At 4 ms the 200
+    random gaits of every maturation case fall and travel as at 2 ms (no significant difference),
+    for half the steps. 5 ms with 5 ms contacts is unstable (a standing robot slides 12 cm);
+    5 ms with refsafe's 10 ms contacts shifts every distance by about 1 mm.
 -->
 <mujoco model="acroban">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" solver="Newton" iterations="50" ls_iterations="20"
-          cone="pyramidal"/>
+  <option timestep="0.004" integrator="implicitfast" solver="Newton" iterations="50" ls_iterations="20"
+          cone="pyramidal">
+    <flag refsafe="disable"/>
+  </option>
   <size memory="4M"/>
   <visual>
     <quality shadowsize="0"/>
@@ -67,9 +77,11 @@
 
   <default>
     <joint armature="0.01" damping="0.6" limited="true"/>
-    <!-- robot segments collide with the floor only (contype 2 vs floor conaffinity 1) -->
-    <geom contype="2" conaffinity="1" condim="3" friction="0.9 0.02 0.001" material="shell"
+    <!-- geoms collide only through the explicit <contact> pairs below -->
+    <geom contype="0" conaffinity="0" condim="3" friction="0.9 0.02 0.001" material="shell"
           solref="0.005 1"/>
+    <!-- a robot segment on the floor: MuJoCo's mix of the two geoms' parameters (max friction) -->
+    <pair condim="3" friction="0.9 0.9 0.02 0.001 0.001" solref="0.005 1"/>
     <position ctrllimited="true" forcelimited="true"/>
     <default class="big">
       <joint damping="1.0"/>
@@ -83,8 +95,8 @@
       <joint armature="0.002" damping="0.3" stiffness="1.0"/>
     </default>
     <default class="foot">
-      <!-- feet collide with the floor and with each other (contype 8, conaffinity 1|8) -->
-      <geom contype="8" conaffinity="9" friction="1.0 0.02 0.001" material="servo"/>
+      <geom friction="1.0 0.02 0.001" material="servo"/>
+      <pair condim="3" friction="1.0 1.0 0.02 0.001 0.001" solref="0.005 1"/>
     </default>
     <default class="trolley">
       <geom contype="0" conaffinity="0" material="trolley" mass="0"/>
@@ -93,7 +105,7 @@
 
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" castshadow="false"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>
 
     <!-- ========================== robot: pelvis is the root ========================== -->
     <body name="pelvis" pos="0 0 0.395">
@@ -227,6 +239,33 @@
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <!-- every robot segment on the floor (a fall touches it with the trunk), the soles, sole on sole -->
+    <pair geom1="floor" geom2="pelvis"/>
+    <pair geom1="floor" geom2="lumbar"/>
+    <pair geom1="floor" geom2="spine"/>
+    <pair geom1="floor" geom2="chest"/>
+    <pair geom1="floor" geom2="neck"/>
+    <pair geom1="floor" geom2="head"/>
+    <pair geom1="floor" geom2="l_upper_arm"/>
+    <pair geom1="floor" geom2="l_forearm"/>
+    <pair geom1="floor" geom2="r_upper_arm"/>
+    <pair geom1="floor" geom2="r_forearm"/>
+    <pair geom1="floor" geom2="l_hip"/>
+    <pair geom1="floor" geom2="l_hip_link"/>
+    <pair geom1="floor" geom2="l_thigh"/>
+    <pair geom1="floor" geom2="l_shin"/>
+    <pair geom1="floor" geom2="l_ankle"/>
+    <pair geom1="floor" geom2="r_hip"/>
+    <pair geom1="floor" geom2="r_hip_link"/>
+    <pair geom1="floor" geom2="r_thigh"/>
+    <pair geom1="floor" geom2="r_shin"/>
+    <pair geom1="floor" geom2="r_ankle"/>
+    <pair class="foot" geom1="floor" geom2="l_foot"/>
+    <pair class="foot" geom1="floor" geom2="r_foot"/>
+    <pair class="foot" geom1="l_foot" geom2="r_foot"/>
+  </contact>
 
   <equality>
     <!-- the hands hold the handle: ball joints closing the loops robot - trolley -->
