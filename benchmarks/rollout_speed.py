@@ -1,114 +1,217 @@
-"""How close the acroban oracle runs to bare MuJoCo stepping of the same model (issue 3, item 6).
+"""What an Acroban rollout costs, and how well two cores are used (issue 8).
 
-In one process, on the same 30 candidates (random gaits of case1 at psi=0: none falls, so every
-rollout is a full ``t_end``) and with the same thread count:
+Every figure is a ratio of two timings taken in this one run, interleaved (best of ``--repeat``),
+so the machine's load cancels out as far as it can:
 
-(a) bare MuJoCo: ``mujoco.rollout.Rollout(nthread=T)`` stepping the oracle's own compiled model
-    (its sensors included) through the 30 precomputed servo target sequences, the trolley's wheel
-    command held at Vtarget, sensors recorded -- no fall checks, no trolley feedback, no metrics --
-    for as many steps as the oracle simulates (t_end plus its 0.5 s settle time);
-(b) the ``acroban`` oracle: ``evaluate`` on the same candidates (CPG targets, trolley feedback,
-    fall and divergence checks, metrics).
+1. where a physics step goes: MuJoCo's own stage timers (``mjtTimer``) on the shipped model;
+2. the shipped model against the reference model of ``benchmarks/reference/`` (the model before
+   the speed work, 2 ms steps): the same ``--n`` gaits (case 1 at psi = 2: they move and none
+   falls, so every rollout is a full ``t_end`` plus the settle time) through the oracle on one
+   thread; CPU time;
+3. the oracle against bare MuJoCo on the same model and gaits: ``mujoco.rollout`` stepping the
+   oracle's own compiled model through its precomputed targets, the trolley's command held at
+   Vtarget -- no fall checks, trolley feedback or metrics; one thread; CPU time;
+4. two cores against one: a hill-climber batch (30 gaits) through ``evaluate_batch`` with the
+   default layout (a loky pool of one process per CPU, one MuJoCo thread each) against one process
+   on one thread, wall time; for comparison one process with two MuJoCo batch threads, and bare
+   MuJoCo's own two-thread speedup (the ceiling);
+5. the projected wall time of the paper's run (9,200 rollouts, all full length: an upper bound,
+   falls are cheaper) at the two-core throughput;
+6. with ``--quickstart``: the README's first command (``devlearn run``, 30 iterations) with its
+   defaults against the same command pinned to one CPU (``taskset -c 0``), side by side.
 
-Then the oracle with 1 thread against T threads, and the cost of falling rollouts (gaits of case2,
-which fall early) against the full ones. Absolute times are noisy on a shared machine; the ratios
-are measured in the same run. The last line is ``ratio=<b/a>`` (target <= 1.10).
+The last line is ``ratio=<oracle / bare MuJoCo>`` (target <= 1.10).
 
-    python benchmarks/rollout_speed.py [--threads 2] [--n 30] [--repeat 3]
+    python benchmarks/rollout_speed.py [--n 30] [--repeat 3] [--quickstart] [--out FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mjrollout
 
 from devlearn import registry
+from devlearn.executors import SerialExecutor, make_executor
+from devlearn.loop import evaluate_batch
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds
 
+from fidelity import REFERENCE, build_oracle  # noqa: E402 (benchmarks/ is the script's directory)
 
-def best_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+PAPER_ROLLOUTS = 9200
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--n", type=int, default=30)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--t-end", type=float, default=9.0)
-    args = ap.parse_args()
-
-    oracle = registry.oracles.get("acroban")({"threads": args.threads, "t_end": args.t_end})
-    plan = oracle.compiled.plan
+def stage_profile(oracle, x: np.ndarray) -> list[str]:
+    """Share of a physics step in each MuJoCo stage, from the engine's own timers."""
     m = oracle.model
-    x = MotorSpace(oracle.layout, get_case("case1")).box(0.0).uniform(np.random.default_rng(0), args.n)
-    seeds = evaluation_seeds(0, 0, args.n)
+    plan = oracle.compiled.plan
+    targets = oracle.targets(x[:2])
+    d = mujoco.MjData(m)
+    for i in range(len(targets)):
+        mujoco.mj_resetData(m, d)
+        for s in range(plan.n_steps):
+            d.ctrl[plan.servo_actuators] = targets[i, s]
+            d.ctrl[plan.trolley_actuator] = oracle.options.trolley_speed
+            mujoco.mj_step(m, d)
+    T = mujoco.mjtTimer
+    step = d.timer[int(T.mjTIMER_STEP)].duration
+    rows = [("position: kinematics", T.mjTIMER_POS_KINEMATICS), ("position: inertia", T.mjTIMER_POS_INERTIA),
+            ("position: collision", T.mjTIMER_POS_COLLISION), ("position: make constraints", T.mjTIMER_POS_MAKE),
+            ("velocity", T.mjTIMER_VELOCITY), ("actuation", T.mjTIMER_ACTUATION),
+            ("constraint solver", T.mjTIMER_CONSTRAINT), ("integration (advance)", T.mjTIMER_ADVANCE)]
+    out = [f"  {name:28s} {d.timer[int(t)].duration / step:6.1%}" for name, t in rows]
+    named = sum(d.timer[int(t)].duration for _, t in rows)
+    out.append(f"  {'rest (sensors, acceleration)':28s} {1 - named / step:6.1%}")
+    return out
 
-    # (a) bare stepping of the same model and controls
-    ctrl = np.zeros((args.n, plan.n_steps, m.nu))
+
+def cpu_best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        c0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - c0)
+    return best
+
+
+def bare_rollout(oracle, x: np.ndarray, nthread: int):
+    """A callable stepping the oracle's model through its targets with ``mujoco.rollout``."""
+    m, plan = oracle.model, oracle.compiled.plan
+    ctrl = np.zeros((len(x), plan.n_steps, m.nu))
     ctrl[:, :, plan.servo_actuators] = oracle.targets(x)
     ctrl[:, :, plan.trolley_actuator] = oracle.options.trolley_speed
-    data = [mujoco.MjData(m) for _ in range(args.threads)]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     d0 = mujoco.MjData(m)
     mujoco.mj_forward(m, d0)
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d0, state0, spec)
-    warm = np.zeros((args.n, m.nv))
-    one = registry.oracles.get("acroban")({"threads": 1, "t_end": args.t_end})
-    recs = oracle.evaluate(x, seeds)
-    n_fell = sum(r.status.value != "ok" for r in recs)
-    one.evaluate(x[:1], seeds[:1])  # compile before timing
-    # interleaved, best of --repeat: the machine's load changes between runs, not within one pair
-    xf = MotorSpace(oracle.layout, get_case("case2")).box(0.0).uniform(np.random.default_rng(1), args.n)
-    rf = oracle.evaluate(xf, seeds)
-    t_a = t_b = t_1 = t_f = t_a1 = float("inf")
-    c_a = c_b = float("inf")  # CPU time of all threads: insensitive to other processes' load
-    with mjrollout.Rollout(nthread=args.threads) as pool, mjrollout.Rollout(nthread=1) as pool1:
-        for _ in range(args.repeat):
+    data = [mujoco.MjData(m) for _ in range(nthread)]
+    warm = np.zeros((len(x), m.nv))
+    pool = mjrollout.Rollout(nthread=nthread)
+    return lambda: pool.rollout(m, data, state0[None, :], ctrl, initial_warmstart=warm)
+
+
+def quickstart(iterations: int) -> tuple[float, float]:
+    """Wall time of the README's first command with its defaults, and pinned to one CPU."""
+    exe = shutil.which("devlearn")
+    if exe is None:
+        sys.exit("rollout_speed.py --quickstart: the devlearn command is not installed (pip install .)")
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for tag, prefix in (("default", []), ("one CPU", ["taskset", "-c", "0"])):
+            cmd = prefix + [exe, "run", "--oracle", "acroban", "--case", "case1", "--iterations", str(iterations),
+                            "--out", str(Path(tmp) / tag.replace(" ", "-")), "--no-progress"]
             t0 = time.perf_counter()
-            pool1.rollout(m, data[:1], state0[None, :], ctrl, initial_warmstart=warm)
-            t_a1 = min(t_a1, time.perf_counter() - t0)
-            t0, c0 = time.perf_counter(), time.process_time()
-            pool.rollout(m, data, state0[None, :], ctrl, initial_warmstart=warm)
-            t_a, c_a = min(t_a, time.perf_counter() - t0), min(c_a, time.process_time() - c0)
-            t0, c0 = time.perf_counter(), time.process_time()
-            oracle.evaluate(x, seeds)
-            t_b, c_b = min(t_b, time.perf_counter() - t0), min(c_b, time.process_time() - c0)
-            t_1 = min(t_1, best_time(lambda: one.evaluate(x, seeds), 1))
-            t_f = min(t_f, best_time(lambda: oracle.evaluate(xf, seeds), 1))
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            times.append(time.perf_counter() - t0)
+    return times[0], times[1]
 
-    steps = args.n * plan.n_steps
-    print(f"model nv={m.nv} dt={m.opt.timestep} {args.n} candidates x {args.t_end} s (+{oracle.options.settle_time} s settle) "
-          f"({n_fell} fell), {args.threads} threads, best of {args.repeat}")
-    print(f"(a) bare mujoco.rollout : {t_a:.3f} s  {steps / t_a / 1e3:.1f} k steps/s  "
-          f"{args.n / t_a:.1f} rollouts/s")
-    print(f"(b) acroban oracle      : {t_b:.3f} s  {steps / t_b / 1e3:.1f} k steps/s  "
-          f"{args.n / t_b:.1f} rollouts/s")
 
-    print(f"CPU time (all threads)  : (a) {c_a:.3f} s  (b) {c_b:.3f} s  -> cpu ratio {c_b / c_a:.3f}")
-    print(f"oracle 1 thread        : {t_1:.3f} s  -> speedup with {args.threads} threads: {t_1 / t_b:.2f}x")
-    # the physical limit of that speedup: MuJoCo's own, on the same rollouts
-    print(f"bare 1 thread          : {t_a1:.3f} s  -> mujoco's own speedup with {args.threads} threads: "
-          f"{t_a1 / t_a:.2f}x (oracle/mujoco speedup {t_1 / t_b / (t_a1 / t_a):.3f})")
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=30, help="gaits per timing")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quickstart", action="store_true", help="also time the README's first command (a few minutes)")
+    ap.add_argument("--quickstart-iterations", type=int, default=30)
+    ap.add_argument("--out", help="also write the report here")
+    args = ap.parse_args()
+    lines: list[str] = []
 
-    # falls: a rollout that falls at t costs about t / t_end of a full one
-    simulated = sum(r.sim_time for r in rf)
-    expected = t_b * simulated / (args.n * args.t_end)
-    print(f"falling gaits (case2)  : {sum(r.status.value == 'fell' for r in rf)}/{args.n} fell, mean time "
-          f"{simulated / args.n:.2f} s of {args.t_end}; {t_f:.3f} s vs {expected:.3f} s pro rata "
-          f"-> fall cost ratio {t_f / expected:.2f}")
-    print(f"ratio={t_b / t_a:.3f}")
+    def say(s: str = "") -> None:
+        print(s, flush=True)
+        lines.append(s)
+
+    cpus = os.cpu_count() or 1
+    new = registry.oracles.get("acroban")({"threads": 1})
+    layout = MotorSpace(new.layout, get_case("case1"))
+    x = layout.box(2.0).uniform(np.random.default_rng(0), args.n)
+    seeds = evaluation_seeds(0, 0, args.n)
+    plan = new.compiled.plan
+    say(f"shipped model: timestep {new.model.opt.timestep * 1e3:g} ms, {plan.n_steps} steps per rollout "
+        f"({new.options.t_end:g} s + {new.options.settle_time:g} s settle); {args.n} case-1 gaits at psi = 2; "
+        f"{cpus} CPUs; best of {args.repeat}")
+    say("1. where a physics step goes (MuJoCo's timers, shipped model)")
+    for row in stage_profile(new, x):
+        say(row)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = build_oracle(REFERENCE, {}, Path(tmp), "reference", threads=1)
+        recs = new.evaluate(x, seeds)
+        ref.evaluate(x[:1], seeds[:1])
+        n_fell = sum(r.status.value != "ok" for r in recs)
+        bare = bare_rollout(new, x, 1)
+        bare()
+        t_ref = t_new = t_bare = float("inf")
+        for _ in range(args.repeat):  # interleaved: the load changes between runs, not within one
+            t_ref = min(t_ref, cpu_best(lambda: ref.evaluate(x, seeds), 1))
+            t_new = min(t_new, cpu_best(lambda: new.evaluate(x, seeds), 1))
+            t_bare = min(t_bare, cpu_best(bare, 1))
+    sim_s = args.n * plan.n_steps * new.model.opt.timestep
+    say(f"2. one core, CPU time per rollout ({n_fell} of {args.n} fell)")
+    say(f"  reference model (2 ms)      {t_ref / args.n * 1e3:7.1f} ms   {args.n / t_ref:5.1f} rollouts/s")
+    say(f"  shipped model               {t_new / args.n * 1e3:7.1f} ms   {args.n / t_new:5.1f} rollouts/s"
+        f"   -> {t_ref / t_new:.2f}x cheaper (target >= 2.5)")
+    say(f"3. oracle against bare mujoco.rollout, one thread: {t_bare / args.n * 1e3:.1f} ms vs "
+        f"{t_new / args.n * 1e3:.1f} ms per rollout ({sim_s / t_new:.0f} simulated s per CPU s)")
+
+    # 4. two cores: a hill-climber batch through the loop's evaluate_batch
+    batch = layout.box(2.0).uniform(np.random.default_rng(1), 30)
+    bseeds = evaluation_seeds(0, 1, 30)
+    pool = make_executor(cpus)
+    serial = SerialExecutor()
+    threaded = registry.oracles.get("acroban")({"threads": cpus})
+    pooled = registry.oracles.get("acroban")()  # threads = 0: one thread in each pool process
+    evaluate_batch(pooled, batch, bseeds, pool, cpus)  # start the processes, compile the model there
+    threaded.evaluate(batch[:2], bseeds[:2])
+    w1 = wp = wt = float("inf")
+    for _ in range(args.repeat):
+        for which in ("one", "pool", "threads"):
+            t0 = time.perf_counter()
+            if which == "one":
+                evaluate_batch(new, batch, bseeds, serial, 1)
+                w1 = min(w1, time.perf_counter() - t0)
+            elif which == "pool":
+                evaluate_batch(pooled, batch, bseeds, pool, cpus)
+                wp = min(wp, time.perf_counter() - t0)
+            else:
+                evaluate_batch(threaded, batch, bseeds, serial, 1)
+                wt = min(wt, time.perf_counter() - t0)
+    pool.shutdown()
+    b1, b2 = bare_rollout(new, batch, 1), bare_rollout(new, batch, cpus)
+    m1 = m2 = float("inf")
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        b1()
+        m1 = min(m1, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        b2()
+        m2 = min(m2, time.perf_counter() - t0)
+    say(f"4. {cpus} cores against one, a batch of 30 (wall time)")
+    say(f"  one process, one thread              {w1:6.2f} s")
+    say(f"  default: {cpus} processes x 1 thread      {wp:6.2f} s   -> {w1 / wp:.2f}x (target >= 1.85)")
+    say(f"  one process, {cpus} MuJoCo threads       {wt:6.2f} s   -> {w1 / wt:.2f}x")
+    say(f"  bare MuJoCo, {cpus} threads vs 1         {m2:6.2f} s   -> {m1 / m2:.2f}x (the ceiling)")
+    per_rollout = wp / 30
+    say(f"5. the paper's run ({PAPER_ROLLOUTS} rollouts, full length) projected at {30 / wp:.1f} rollouts/s: "
+        f"{PAPER_ROLLOUTS * per_rollout / 60:.1f} min (goal <= 6 min)")
+    if args.quickstart:
+        td, t1 = quickstart(args.quickstart_iterations)
+        say(f"6. README quick start ({args.quickstart_iterations} iterations): default {td:.1f} s, "
+            f"one CPU {t1:.1f} s -> {t1 / td:.2f}x (target >= 1.85)")
+    say(f"ratio={t_new / t_bare:.3f}")
+    if args.out:
+        Path(args.out).write_text("\n".join([f"$ python benchmarks/rollout_speed.py {' '.join(sys.argv[1:])}", ""]
+                                            + lines) + "\n")
 
 
 if __name__ == "__main__":

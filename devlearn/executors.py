@@ -10,6 +10,8 @@ submission order, so records do not depend on the worker count or the engine.
 
 from __future__ import annotations
 
+import os
+
 from concurrent.futures import Executor, Future
 from typing import Any, Callable
 
@@ -71,6 +73,15 @@ class ReusablePoolExecutor(Executor):
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         """Leave the shared pool to loky (it idles out after ``timeout`` s); nothing to release here."""
+
+
+def default_workers() -> int:
+    """One process per CPU: the default layout of runs and campaigns.
+
+    Each process steps its share of a batch on one MuJoCo thread, so no thread waits at the
+    trolley's 50 Hz synchronisation for another; ``benchmarks/rollout_speed.py`` measures it
+    against one process with a MuJoCo thread per CPU."""
+    return os.cpu_count() or 1
 
 
 def make_executor(workers: int) -> Executor:

@@ -25,7 +25,7 @@ A campaign file has four tables; every key is checked (an unknown key is a one-l
 
     [execution]                       # how it runs (never changes the records)
     executor = "local"                # "local" (loky pool, or in-process with workers = 1) or "dask"
-    workers = 2                       # processes evaluating batches (LocalCluster size for dask)
+    workers = 2                       # processes evaluating batches (LocalCluster size for dask); default: one per CPU
     parallel_runs = 1                 # runs driven at once, sharing the workers
     chunks = 0                        # chunks per batch; 0 = one per worker
     scheduler = ""                    # dask only: address of a running scheduler ("" = LocalCluster)
@@ -59,6 +59,7 @@ from typing import Any
 
 from .. import registry
 from ..errors import ConfigError
+from ..executors import default_workers
 from ..maturation import CASES
 from ..run import RunConfig, build
 
@@ -97,7 +98,7 @@ class Execution:
     """How a campaign runs. None of it changes a record (see :mod:`devlearn.seeding`)."""
 
     executor: str = "local"
-    workers: int = 1
+    workers: int = dataclasses.field(default_factory=default_workers)
     parallel_runs: int = 1
     chunks: int = 0
     scheduler: str = ""

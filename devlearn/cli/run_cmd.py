@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..executors import default_workers
 from ..run import RunConfig, run
 from .common import add_component_args, opts
 
@@ -22,7 +23,9 @@ def add_parser(sub) -> None:
     p.add_argument("--iterations", type=int, default=None, help="learning iterations after iteration 0 (default 300)")
     p.add_argument("--evaluations", type=int, default=None, help="rollout budget (alternative or extra stop)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="processes evaluating each batch")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes evaluating each batch (default: one per CPU, the fastest layout measured by "
+                        "benchmarks/rollout_speed.py); 1 evaluates in this process on every CPU's MuJoCo thread")
     p.add_argument("--fall-penalty", type=float, default=2.0, help="loss of a fall = penalty - distance (m)")
     p.add_argument("--out", required=True, help="run directory (new or empty, or existing with --resume)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -34,8 +37,9 @@ def main(args) -> int:
     iterations = args.iterations
     if iterations is None and args.evaluations is None:
         iterations = 300
-    if args.workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {workers}")
     config = RunConfig(
         oracle=args.oracle, optimizer=args.optimizer, schedule=args.schedule, case=args.case,
         iterations=iterations, evaluations=args.evaluations, seed=args.seed,
@@ -45,7 +49,7 @@ def main(args) -> int:
         fall_penalty=args.fall_penalty,
     )
     progress = not args.no_progress and sys.stderr.isatty()
-    rd = run(config, args.out, workers=args.workers, resume=args.resume, progress=progress)
+    rd = run(config, args.out, workers=workers, resume=args.resume, progress=progress)
     summary = json.loads((Path(rd.path) / "summary.json").read_text())
     print(json.dumps({"out": str(rd.path), **summary}, indent=2))
     return 0
