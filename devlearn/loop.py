@@ -75,9 +75,11 @@ class IterationRecord:
     best_fitness: float
     global_best_fitness: float
     fall_rate: float
+    clock_note: str = ""  # the schedule's word when it could not follow the learner
 
     def to_json(self) -> dict[str, Any]:
         first = self.evaluations - len(self.results)
+        note = {"clock_note": self.clock_note} if self.clock_note else {}
         return {
             "iteration": self.iteration,
             "psi": self.psi,
@@ -87,6 +89,7 @@ class IterationRecord:
             "best_fitness": self.best_fitness,
             "global_best_fitness": self.global_best_fitness,
             "fall_rate": self.fall_rate,
+            **note,
             "candidates": [
                 {"index": i, "evaluation": first + i, "loss": float(self.loss[i]), **ev.to_json(),
                  "params": self.candidates[i].tolist()}
@@ -169,6 +172,8 @@ class DevelopmentalLoop:
         self.workers = max(1, int(workers))
         self.run_key = tuple(run_key)
         self.state = state or LoopState()
+        scale = oracle.fitness_scale
+        self.fitness_scale = math.nan if scale is None else float(scale)
 
     @property
     def done(self) -> bool:
@@ -199,12 +204,13 @@ class DevelopmentalLoop:
             st.best_record = {"iteration": it, "index": k, **results[k].to_json()}
         st.evaluations += len(x)
         fall_rate = float(np.mean([s is not Status.OK for s in status]))
-        summary = IterationSummary(it, st.evaluations, len(x), best, st.global_best_fitness, fall_rate)
+        summary = IterationSummary(it, st.evaluations, len(x), best, st.global_best_fitness, fall_rate,
+                                   self.fitness_scale)
         psi_next = self.schedule.update(summary)
         st.next_iteration = it + 1
         rec = IterationRecord(
             it, psi, psi_next, int(self.motor_space.released(psi).sum()), st.evaluations, x, results, loss,
-            best, st.global_best_fitness, fall_rate,
+            best, st.global_best_fitness, fall_rate, self.schedule.note,
         )
         st.history.append({k: v for k, v in rec.to_json().items() if k != "candidates"})
         return rec

@@ -15,6 +15,7 @@ directory behind; an interrupted run resumes from its checkpoint to the same rec
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -232,6 +233,9 @@ def run(
                 bar.update(1)
                 bar.set_postfix(best=f"{rec.global_best_fitness:.3f}m", psi=f"{rec.psi_next:.2f}",
                                 falls=f"{rec.fall_rate:.0%}", refresh=False)
+            held = loop.schedule.held  # say it when the clock stalls, then every 50 stalled iterations
+            if rec.clock_note and (held in (1, 10) or held % 50 == 0):
+                _warn(bar, f"devlearn: iteration {rec.iteration}: {rec.clock_note}")
             if on_iteration is not None:
                 on_iteration(rec)
     finally:
@@ -243,6 +247,14 @@ def run(
 
     finalize(rd, config, loop.state, wall_time=loop.state.wall_time)
     return rd
+
+
+def _warn(bar, message: str) -> None:
+    """One line on stderr, above the progress bar when there is one."""
+    if bar is not None:
+        bar.write(message, file=sys.stderr)
+    else:
+        print(message, file=sys.stderr)
 
 
 def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str, position: int | None = None,

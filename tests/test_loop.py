@@ -43,7 +43,7 @@ def test_records_carry_psi_and_released_joints():
     loop = _loop(iterations=30, case="case4")
     recs = list(loop.iterate())
     assert recs[0].psi == 0.0
-    assert recs[0].n_released == 5  # case4 at psi 0: groups 1..5 are the 5 trunk joints
+    assert recs[0].n_released == 11  # case4 at psi 0: groups 1..5, the 5 trunk joints and the 3 hip pairs
     assert all(b.psi >= a.psi for a, b in zip(recs, recs[1:]))
     assert all(r.psi_next == n.psi for r, n in zip(recs, recs[1:]))
 
@@ -125,7 +125,7 @@ def test_run_directory_contents(tmp_path):
     manifest = json.loads((rd.path / "manifest.json").read_text())
     assert manifest["config"]["optimizer"] == "hill-climber" and manifest["seed"] == 0
     assert manifest["provenance"]["libraries"]["numpy"] == np.__version__
-    assert manifest["resolved_options"]["schedule"]["gain"] == 1000.0  # defaults are recorded too
+    assert manifest["resolved_options"]["schedule"]["gain"] == 5.3  # defaults are recorded too
     assert manifest["resolved_options"]["optimizer"]["batch_size"] == 10
     ev = pd.read_parquet(rd.path / "evaluations.parquet")
     assert len(ev) == 20 + 4 * 10 and len(ev["params"].iloc[0]) == 153
@@ -136,3 +136,22 @@ def test_run_directory_contents(tmp_path):
     assert best["status"] == "ok" and best["fitness"] == ev.loc[ev.status == "ok", "fitness"].max()
     summary = json.loads((rd.path / "summary.json").read_text())
     assert summary["fall_rate"] == pytest.approx((ev.status != "ok").mean())
+
+
+def test_a_run_where_every_rollout_falls_says_the_clock_is_held(tmp_path, capsys):
+    cfg = RunConfig(iterations=3, seed=0, optimizer_options=SMALL, case="none",
+                    oracle_options={"fall_threshold": 1e-6})
+    rd = run(cfg, tmp_path / "fell")
+    rows = [json.loads(line) for line in (rd.path / "log.jsonl").read_text().splitlines()]
+    assert all(r["fall_rate"] == 1.0 for r in rows)
+    assert all("every rollout fell" in r["clock_note"] for r in rows)
+    assert rows[-1]["psi_next"] == 0.0
+    assert "every rollout fell" in capsys.readouterr().err
+
+
+def test_the_loop_hands_the_oracles_fitness_scale_to_the_schedule():
+    loop = _loop(iterations=1)
+    seen = []
+    loop.schedule._dpsi = lambda summary: seen.append(summary.fitness_scale) or 0.0
+    loop.run()
+    assert seen and all(v == SyntheticOracle().fitness_scale for v in seen)

@@ -12,7 +12,7 @@ from devlearn.schedules.gradient import window_slope
 
 def summ(it, best, global_best=None, evals=None):
     return IterationSummary(it, evals if evals is not None else 200 + 30 * it, 30, best,
-                            best if global_best is None else global_best, 0.0)
+                            best if global_best is None else global_best, 0.0, 1.0)
 
 
 @pytest.mark.parametrize("name", ["gradient", "linear", "competence-progress"])
@@ -31,31 +31,77 @@ def test_window_slope():
     assert math.isnan(window_slope(np.array([1.0])))
 
 
-def test_gradient_follows_the_learning_curve():
-    s = schedules.get("gradient")({"gain": 10, "window": 5})
-    for it in range(20):  # rising 1 cm per iteration
-        s.update(summ(it, 0.01 * it))
-    # 19 updates with slope 0.01 (the first has a single point) -> 19 * 10 * 0.01
-    assert s.psi == pytest.approx(1.9)
+ACROBAN_SCALE = 0.381  # m: Acroban's standing CoM height, the acroban oracle's fitness_scale
+
+
+def feed(schedule, curve, scale=ACROBAN_SCALE):
+    """Feed a per-iteration best curve through the public contract; return the psi trajectory."""
+    out = []
+    for it, v in enumerate(curve):
+        out.append(schedule.update(IterationSummary(it, 200 + 30 * it, 30, float(v), float(np.nanmax(curve[:it + 1]))
+                                                    if np.isfinite(curve[:it + 1]).any() else math.nan, 0.0, scale)))
+    return np.array(out)
+
+
+def noisy(curve, rng, sd=0.06e-3):
+    return np.asarray(curve, dtype=float) + rng.normal(0.0, sd, len(curve))
+
+
+def test_gradient_pure_noise_does_not_move_the_clock():
+    # Acroban's case 1 at psi = 0: a flat 1.44 cm with the iteration best's noise (0.06 mm)
+    for seed in range(5):
+        psi = feed(schedules.get("gradient")(), noisy(np.full(301, 0.0144), np.random.default_rng(seed)))
+        assert psi[-1] < 0.1
+
+
+def test_gradient_steady_rise_to_30_cm_ends_near_psi_4():
+    # the paper's calibration (V-B): case 1 reached psi = 4 when its best had risen to 30 cm
+    curve = noisy(np.linspace(0.0144, 0.30, 301), np.random.default_rng(1))
+    psi = feed(schedules.get("gradient")(), curve)
+    assert 3.7 < psi[-1] < 4.3
+
+
+def test_gradient_is_unit_free():
+    curve = noisy(np.linspace(0.0144, 0.30, 301), np.random.default_rng(2))
+    metres = feed(schedules.get("gradient")(), curve, scale=ACROBAN_SCALE)
+    centimetres = feed(schedules.get("gradient")(), 100 * curve, scale=100 * ACROBAN_SCALE)
+    assert centimetres == pytest.approx(metres, rel=1e-9, abs=1e-12)
+    by_option = feed(schedules.get("gradient")({"scale": 38.1}), 100 * curve, scale=math.nan)
+    assert by_option == pytest.approx(metres, rel=1e-9, abs=1e-12)
+
+
+def test_gradient_without_a_scale_is_one_clear_error():
+    s = schedules.get("gradient")()
+    with pytest.raises(ConfigError, match="fitness_scale.*scale=VALUE"):
+        s.update(IterationSummary(0, 200, 200, 0.1, 0.1, 0.0))
+
+
+def test_gradient_follows_a_rise_and_holds_on_a_fall():
+    s = schedules.get("gradient")({"gain": 10, "window": 5, "scale": 1.0})
+    feed(s, 0.01 * np.arange(20), scale=math.nan)
+    # a noiseless line: every window from the third point on has slope 0.01 and no residual
+    assert s.psi == pytest.approx(18 * 10 * 0.01)
     before = s.psi
-    for it in range(20, 40):  # a falling curve: every windowed slope is negative, psi holds
-        s.update(summ(it, 0.0 - 0.01 * (it - 20)))
+    feed(s, -0.01 * np.arange(20), scale=math.nan)
     assert s.psi == before
 
 
 def test_gradient_flat_curve_does_not_move():
-    s = schedules.get("gradient")()
-    for it in range(50):
-        s.update(summ(it, 0.1))
-    assert s.psi == 0.0
+    assert feed(schedules.get("gradient")(), np.full(50, 0.1))[-1] == 0.0
 
 
-def test_gradient_skips_iterations_without_a_standing_candidate():
-    s = schedules.get("gradient")({"window": 3, "gain": 10})
+def test_gradient_a_run_where_every_rollout_fell_says_so():
+    s = schedules.get("gradient")({"window": 3, "gain": 10, "scale": 1.0})
     s.update(summ(0, 0.0))
-    s.update(summ(1, math.nan))
-    s.update(summ(2, 0.1))
-    assert s.psi == pytest.approx(10 * 0.1)
+    assert s.note == "" and s.held == 0
+    for it in (1, 2, 3):
+        s.update(summ(it, math.nan))
+    assert s.psi == 0.0 and s.held == 3
+    assert "every rollout fell" in s.note and "3 iterations in a row" in s.note
+    s.update(summ(4, 0.1))
+    s.update(summ(5, 0.2))  # the skipped iterations do not count: 3 points 0, 0.1, 0.2
+    assert s.note == "" and s.held == 0
+    assert s.psi == pytest.approx(10 * 0.1)  # slope 0.1 with no residual: significant
 
 
 def test_linear_rate_per_iteration_and_evaluation():
@@ -83,16 +129,21 @@ def test_learning_progress_is_explauto_style():
 
 
 def test_competence_progress_advances_on_a_plateau_only():
-    s = schedules.get("competence-progress")({"window": 4, "threshold": 0.01, "max_step": 0.1})
-    rising = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25]
-    for it, v in enumerate(rising):
-        s.update(summ(it, v))
-    assert s.psi == 0.0  # progress 0.1 >= threshold: still learning, no release
-    plateau = [0.25, 0.251, 0.25, 0.251, 0.25, 0.251, 0.25]
-    for it, v in enumerate(plateau, start=len(rising)):
-        s.update(summ(it, v))
-    assert s.psi > 0.0
-    assert s.psi <= 0.1 * len(plateau)  # capped step
+    s = schedules.get("competence-progress")()
+    rng = np.random.default_rng(3)
+    psi = feed(s, noisy(np.linspace(0.0144, 0.30, 150), rng, sd=1e-3))
+    assert psi[-1] == 0.0  # steady significant progress: the learner has room, no release
+    plateau = feed(schedules.get("competence-progress")(), noisy(np.full(301, 0.30), rng, sd=1e-3))
+    # a whole-run plateau releases at the paper's case 1 pace: about 4 after 300 iterations
+    assert 3.3 < plateau[-1] <= 4.0
+
+
+def test_competence_progress_is_unit_free():
+    curve = noisy(np.r_[np.linspace(0.0144, 0.2, 100), np.full(100, 0.2)], np.random.default_rng(4), sd=1e-3)
+    a = feed(schedules.get("competence-progress")(), curve)
+    b = feed(schedules.get("competence-progress")(), 100 * curve, scale=100 * ACROBAN_SCALE)
+    assert a == pytest.approx(b)
+    assert a[99] < 0.1 < a[-1]
 
 
 def test_competence_progress_zero_progress_does_not_advance():
@@ -102,25 +153,36 @@ def test_competence_progress_zero_progress_does_not_advance():
     assert s.psi == 0.0
 
 
+def test_competence_progress_says_when_every_rollout_fell():
+    s = schedules.get("competence-progress")()
+    s.update(summ(0, math.nan))
+    assert "every rollout fell" in s.note and s.held == 1
+
+
+def test_linear_clock_has_no_note_when_all_fall():
+    s = schedules.get("linear")()
+    s.update(summ(1, math.nan))
+    assert s.note == "" and s.psi > 0
+
+
 def test_schedule_options_are_strict():
-    with pytest.raises(ConfigError, match="accepted: gain, max_step, signal, window"):
+    with pytest.raises(ConfigError, match="accepted: gain, max_step, scale, signal, window, z"):
         schedules.get("gradient")({"gian": 3})
     with pytest.raises(ConfigError, match="window"):
-        schedules.get("competence-progress")({"window": 3})
+        schedules.get("competence-progress")({"window": 5})
     with pytest.raises(ConfigError, match="per"):
         schedules.get("linear")({"per": "second"})
 
 
 def test_gradient_step_is_capped_by_max_step():
-    s = schedules.get("gradient")({"window": 2})  # default gain 1000 psi/m, max_step 1
-    s.update(summ(0, 0.0))
-    s.update(summ(1, 0.3))  # a lucky iteration: slope 0.3 m -> 300 psi uncapped
+    s = schedules.get("gradient")({"window": 3, "scale": 1.0})  # default gain 5 psi per scale unit, max_step 1
+    feed(s, [0.0, 0.3, 0.6], scale=math.nan)  # a lucky run of iterations: slope 0.3 -> 1.59 psi uncapped
     assert s.psi == 1.0
-    paper = schedules.get("gradient")({"window": 2, "max_step": float("inf")})
-    paper.update(summ(0, 0.0))
-    paper.update(summ(1, 0.3))
-    assert paper.psi == pytest.approx(300.0)
+    paper = schedules.get("gradient")({"window": 3, "scale": 1.0, "max_step": float("inf")})
+    feed(paper, [0.0, 0.3, 0.6], scale=math.nan)
+    assert paper.psi == pytest.approx(5.3 * 0.3)
 
 
-def test_gradient_default_gain_is_the_acroban_calibration():
-    assert schedules.get("gradient")().options.gain == 1000.0
+def test_gradient_default_gain_is_the_paper_calibration():
+    # psi 4 when case 1's best had risen from 1.4 cm to 30 cm on a robot of 0.381 m CoM height
+    assert schedules.get("gradient")().options.gain * (0.30 - 0.014) / ACROBAN_SCALE == pytest.approx(4.0, abs=0.05)

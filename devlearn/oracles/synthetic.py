@@ -47,9 +47,10 @@ class SyntheticOptions:
     fall_threshold: float = 0.6
     topple: float = 0.2
     noise: float = 0.0
+    fitness_scale: float = 0.38  # m; the body size of the robot it stands in for (Acroban's CoM height)
 
     def __post_init__(self) -> None:
-        for name in ("t_end", "max_distance", "sigma", "ideal_period", "fall_threshold"):
+        for name in ("t_end", "max_distance", "sigma", "ideal_period", "fall_threshold", "fitness_scale"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v}")
@@ -85,6 +86,10 @@ class SyntheticOracle(Oracle):
     @property
     def layout(self) -> ParameterLayout:
         return self._layout
+
+    @property
+    def fitness_scale(self) -> float:
+        return self.options.fitness_scale
 
     def normalised_keypoints(self, params: np.ndarray) -> np.ndarray:
         j = self._layout.joints

@@ -4,6 +4,10 @@ After every iteration the loop hands the schedule an :class:`IterationSummary`; 
 returns the new psi. :meth:`Schedule.update` enforces the paper's rule
 ``psi(step) = max(psi(step-1) + dpsi, psi(step-1))`` (IV-B) for every schedule: subclasses only
 compute ``dpsi`` in :meth:`_dpsi`. Schedules are plain picklable objects (checkpoints).
+
+A schedule that cannot follow the learner in an iteration (every rollout fell, so there is no
+competence to measure) says so in :attr:`Schedule.note`, which the loop records with the
+iteration, instead of silently holding psi.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ class IterationSummary:
     best_fitness: float  # best distance among the iteration's candidates that did not fall (NaN if none)
     global_best_fitness: float  # best such distance so far (NaN if none yet)
     fall_rate: float  # share of the iteration's candidates that fell or diverged
+    fitness_scale: float = math.nan  # the oracle's unit of competence (Oracle.fitness_scale); NaN: none declared
 
 
 class Schedule(ABC):
@@ -33,13 +38,22 @@ class Schedule(ABC):
 
     Options: ClassVar[type]
     name: ClassVar[str] = "schedule"
+    follows_competence: ClassVar[bool] = True  # False for clocks of time alone (linear): no note when all fall
 
     def __init__(self, options: Any = None):
         self.options = build_options(self.Options, options, owner=f"schedule {self.name!r}")
         self.psi = 0.0
+        self.note = ""  # why the last update could not follow the learner ("" when it could)
+        self.held = 0  # updates in a row that had no competence signal
 
     def update(self, summary: IterationSummary) -> float:
         """Advance the clock after an iteration; psi never decreases."""
+        if math.isfinite(summary.best_fitness) or not self.follows_competence:
+            self.held, self.note = 0, ""
+        else:
+            self.held += 1
+            self.note = (f"every rollout fell: no competence to follow, {self.name} clock held "
+                         f"({self.held} iteration{'s' if self.held > 1 else ''} in a row)")
         dpsi = float(self._dpsi(summary))
         if math.isfinite(dpsi):
             self.psi = max(self.psi + dpsi, self.psi)

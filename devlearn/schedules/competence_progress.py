@@ -1,26 +1,24 @@
 """A clock driven by competence progress (after Baranes & Oudeyer 2011, explauto's interest models).
 
 The paper proposes to set psi "depending on the learning activity, and more precisely on
-competence progress" (IV-A2). Competence is the per-iteration best fitness (m). Over a sliding
-window of the last ``window`` competences, learning progress is, as in explauto's
-``DiscreteProgress``::
+competence progress" (IV-A2), and names the "inverse of the learning" as a rule to explore (VI).
+This clock is that inverse: it releases motor space when the learner has stopped progressing in
+the space it has. Competence is the per-iteration best fitness. Over a sliding window of the last
+``window`` competences, learning progress is, as in explauto's ``DiscreteProgress``, the
+difference of the means of the newer and the older half; here it is also judged against its own
+noise, so the rule has no unit::
 
-    progress = | mean(newer half) - mean(older half) |
+    t = (mean(newer half) - mean(older half)) / se      (Welch's standard error of the difference)
+    dpsi = max_step   if t < z   (no significant progress: a plateau, or a decline)
+    dpsi = 0          otherwise  (the learner is improving: psi waits)
 
-The clock advances only on a *plateau*: while ``0 < progress < threshold`` the learner still
-measures itself but no longer improves, so more motor space is released, by
-
-    dpsi = max_step * (1 - progress / threshold)        (capped at max_step)
-
-While progress is at or above the threshold the learner is improving in the space it has and psi
-waits. An exactly zero progress means no competence signal changed at all (the window holds one
-repeated value) and, as the issue specifies, does not advance psi.
+A window holding one repeated value has no competence signal at all and does not move psi.
+Iterations where every candidate fell add no competence (the schedule's note says so).
 
 Defaults and why: ``window = 20`` (two halves of 10 iterations, enough to average the noise of a
-30-sample iteration best); ``threshold = 0.01`` m (a 1 cm change of mean competence between halves
-is the resolution at which the paper's learning curves (Fig. 7) still move); ``max_step = 0.02``
-(if the learner plateaus most of a 300-iteration run, psi reaches about 4, the paper's case 1
-endpoint).
+30-sample iteration best); ``z = 2`` (progress must stand two standard errors clear of noise);
+``max_step = 4/300`` psi per iteration, the paper's case 1 pace (psi = 4 after 300 iterations,
+V-B): a learner that plateaus for a whole run reaches about that, one that keeps improving waits.
 """
 
 from __future__ import annotations
@@ -38,27 +36,41 @@ from .base import IterationSummary, Schedule
 @dataclass(frozen=True)
 class CompetenceProgressOptions:
     window: int = 20
-    threshold: float = 0.01
-    max_step: float = 0.02
+    z: float = 2.0
+    max_step: float = 4.0 / 300.0
 
     def __post_init__(self) -> None:
-        if self.window < 2 or self.window % 2:
-            raise ValueError(f"window must be an even number >= 2, got {self.window}")
-        if not (self.threshold > 0 and math.isfinite(self.threshold)):
-            raise ValueError(f"threshold must be > 0, got {self.threshold}")
+        if self.window < 4 or self.window % 2:
+            raise ValueError(f"window must be an even number >= 4, got {self.window}")
+        if not (math.isfinite(self.z) and self.z >= 0):
+            raise ValueError(f"z must be finite and >= 0, got {self.z}")
         if not (self.max_step >= 0 and math.isfinite(self.max_step)):
             raise ValueError(f"max_step must be >= 0, got {self.max_step}")
 
 
 def learning_progress(competences: np.ndarray) -> float:
     """|mean of the newer half - mean of the older half| of a window (explauto's progress)."""
-    half = len(competences) // 2
-    return float(abs(np.mean(competences[half:]) - np.mean(competences[:half])))
+    return abs(progress_t(competences)[0])
+
+
+def progress_t(competences: np.ndarray) -> tuple[float, float]:
+    """(mean(newer half) - mean(older half), that difference over its Welch standard error).
+
+    The t value is +-inf when both halves are constant but differ, NaN when they are equal."""
+    c = np.asarray(competences, dtype=float)
+    half = len(c) // 2
+    old, new = c[:half], c[half:]
+    diff = float(np.mean(new) - np.mean(old))
+    se = math.sqrt(float(np.var(old, ddof=1)) / len(old) + float(np.var(new, ddof=1)) / len(new)) \
+        if half >= 2 else 0.0
+    if se > 0:
+        return diff, diff / se
+    return diff, math.copysign(math.inf, diff) if diff else math.nan
 
 
 @schedules.register("competence-progress")
 class CompetenceProgressSchedule(Schedule):
-    """psi advances on a competence plateau: 0 < |progress| < threshold, by a capped step."""
+    """psi advances while competence progress is not significant (a plateau), by max_step."""
 
     Options = CompetenceProgressOptions
     name = "competence-progress"
@@ -73,8 +85,7 @@ class CompetenceProgressSchedule(Schedule):
             self.window.append(float(summary.best_fitness))
         if len(self.window) < self.options.window:
             return 0.0
-        self.progress = learning_progress(np.array(self.window))
-        o = self.options
-        if 0.0 < self.progress < o.threshold:
-            return o.max_step * (1.0 - self.progress / o.threshold)
-        return 0.0
+        self.progress, t = progress_t(np.array(self.window))
+        if math.isnan(t):  # one repeated value: no signal
+            return 0.0
+        return self.options.max_step if t < self.options.z else 0.0

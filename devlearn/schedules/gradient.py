@@ -2,33 +2,31 @@
 
     dpsi <- grad(fitBest(step));   psi(step) = max(psi(step-1) + dpsi, psi(step-1))
 
-The paper does not say how the gradient is estimated. Choice: ``dpsi = gain * slope``, with
-``slope`` the least-squares slope (m per iteration) of the last ``window`` values of the
-per-iteration best fitness (iterations where every candidate fell are skipped), so a single lucky
-iteration does not move the clock on its own.
+The paper does not say how the gradient is estimated, nor in which unit. Choices (all options):
 
-Defaults and why:
-
-* ``window = 10`` iterations: long enough to average the noise of a 30-sample iteration best,
-  short enough to follow a learning curve that changes over tens of iterations.
-* ``gain = 1000`` (psi per metre per iteration of slope), **calibrated on the Acroban oracle** so
-  that the paper's case 1 reaches psi of about 4 within 300 iterations (V-B). Measured with the
-  hill-climber, case 1 (``devlearn run --oracle acroban --case case1 --schedule-opt gain=G``): at
-  psi = 0 case 1 opens only the pelvis pitch at 9.4 % of its range, so the learning curve is
-  nearly flat (iteration best 1.44-1.47 cm, slope ~3e-6 m/iteration against noise of 6e-5 m) and
-  the clock only moves with a large gain: G = 10 gave psi 0.001 after 30 iterations, G = 300 0.044
-  after 58, G = 600 0.65 after 100; G = 1000 gave 2.0 after 230 iterations (seed 0) and 2.9 after
-  255 / 4.2 after 267 (another seed); G = 1500 overshoots (4.3 after 115). The gain is in units of
-  the oracle's fitness: on another oracle, recalibrate it (the synthetic oracle's curves are ~100x
-  steeper, so ``gain = 10`` suits it).
-* ``max_step = 1.0`` psi per iteration: a guard, not part of the paper's rule. One lucky iteration
-  (a gait that travels far once) can make the windowed slope jump and, with the gain above, open
-  the whole motor space at once; on Acroban, once every group is open (psi ~ 5 in case 1) the
-  rule ratchets on positive noise. The paper's case 1 moved psi by 4 over 300 iterations
-  (0.013 per iteration on average), so the cap does not bind on a normal learning curve.
-  ``max_step = inf`` is the paper's rule exactly.
-* ``signal = "iteration-best"``: the paper's fitBest(step). ``"global-best"`` (monotone) is the
-  option for a clock that only moves on real records.
+* **The gradient** is the least-squares slope ``b`` (fitness per iteration) of the last ``window``
+  values of ``fitBest(step)``, the per-iteration best of the candidates that stood (iterations
+  where every candidate fell are skipped, and the schedule's note says so).
+* **It must be significant.** The clock moves only when ``b > z * se(b)``, with ``se(b)`` the
+  standard error of the least-squares slope from the window's own residuals (``window >= 3``).
+  A learning curve made of noise has slopes of a few standard errors either way; the paper's clock
+  moves on learning, not on the draw of 30 samples.
+* **In units of the task.** ``dpsi = gain * b / scale``: ``scale`` is the oracle's
+  :attr:`~devlearn.oracles.base.Oracle.fitness_scale` (for walking, the robot's CoM height: a
+  distance in body sizes), or the ``scale`` option. So the same curve in metres or centimetres,
+  on Acroban or on a robot twice its size, gives the same psi.
+* ``gain = 5.3`` psi per scale unit: calibrated once, from the paper, which reports psi = 4 when
+  case 1's best had risen to 30 cm (V-B), from the 1.4 cm a robot standing in the trolley drifts:
+  0.286 m is 0.75 of Acroban's 0.381 m CoM height, and 4 / 0.75 = 5.3. Summed over a steady rise
+  the windowed slopes add up to the rise, so psi grows by ``gain`` per scale unit of progress.
+* ``window = 10`` iterations: long enough to estimate a slope and its error from a 30-sample
+  iteration best, short enough to follow a learning curve that changes over tens of iterations.
+* ``z = 2``: about a 2.5 % one-sided chance per window that noise alone moves the clock, by a
+  step of the size of the noise.
+* ``max_step = 1`` psi per iteration: a guard against one freak rollout opening the whole motor
+  space at once, not part of the paper's rule (``inf`` is the paper's rule exactly).
+* ``signal = "iteration-best"`` is the paper's fitBest(step); ``"global-best"`` (monotone) is the
+  option for a clock that moves on records only.
 """
 
 from __future__ import annotations
@@ -40,39 +38,58 @@ from typing import Literal
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..registry import schedules
 from .base import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class GradientOptions:
-    gain: float = 1000.0
+    gain: float = 5.3
+    scale: float | None = None
     window: int = 10
+    z: float = 2.0
     signal: Literal["iteration-best", "global-best"] = "iteration-best"
     max_step: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.gain) and self.gain >= 0):
             raise ValueError(f"gain must be finite and >= 0, got {self.gain}")
+        if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"scale must be finite and > 0 (or unset: the oracle's fitness_scale), got {self.scale}")
+        if not (math.isfinite(self.z) and self.z >= 0):
+            raise ValueError(f"z must be finite and >= 0, got {self.z}")
         if not self.max_step > 0:
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
-        if self.window < 2:
-            raise ValueError(f"window must be >= 2, got {self.window}")
+        if self.window < 3:
+            raise ValueError(f"window must be >= 3 (a slope and its standard error), got {self.window}")
 
 
 def window_slope(values: np.ndarray) -> float:
     """Least-squares slope of ``values`` against 0..n-1 (NaN for fewer than 2 points)."""
-    n = len(values)
+    return slope_and_error(values)[0]
+
+
+def slope_and_error(values: np.ndarray) -> tuple[float, float]:
+    """Least-squares slope of ``values`` against 0..n-1 and its standard error (NaN when undefined:
+    fewer than 2 points for the slope, fewer than 3 for the error)."""
+    y = np.asarray(values, dtype=float)
+    n = len(y)
     if n < 2:
-        return math.nan
+        return math.nan, math.nan
     t = np.arange(n, dtype=float)
     t -= t.mean()
-    return float(np.dot(t, values - np.mean(values)) / np.dot(t, t))
+    sxx = float(np.dot(t, t))
+    slope = float(np.dot(t, y - y.mean()) / sxx)
+    if n < 3:
+        return slope, math.nan
+    resid = y - y.mean() - slope * t
+    return slope, math.sqrt(float(np.dot(resid, resid)) / (n - 2) / sxx)
 
 
 @schedules.register("gradient")
 class GradientSchedule(Schedule):
-    """The paper's rule: dpsi = gain * slope of the per-iteration best fitness over a window."""
+    """The paper's rule: dpsi = gain * (significant slope of the iteration best) / fitness scale."""
 
     Options = GradientOptions
     name = "gradient"
@@ -81,9 +98,24 @@ class GradientSchedule(Schedule):
         super().__init__(options)
         self.history: deque[float] = deque(maxlen=self.options.window)
 
+    def scale_for(self, summary: IterationSummary) -> float:
+        """The fitness unit: the ``scale`` option, else the oracle's declared one."""
+        if self.options.scale is not None:
+            return float(self.options.scale)
+        if math.isfinite(summary.fitness_scale) and summary.fitness_scale > 0:
+            return float(summary.fitness_scale)
+        raise ConfigError("schedule 'gradient' scale",
+                          "the oracle declares no fitness_scale: give one, in the oracle's fitness unit",
+                          "--schedule-opt scale=VALUE")
+
     def _dpsi(self, summary: IterationSummary) -> float:
-        value = summary.best_fitness if self.options.signal == "iteration-best" else summary.global_best_fitness
+        o = self.options
+        value = summary.best_fitness if o.signal == "iteration-best" else summary.global_best_fitness
+        scale = self.scale_for(summary)
         if not math.isfinite(value):
             return 0.0
         self.history.append(float(value))
-        return min(self.options.gain * window_slope(np.array(self.history)), self.options.max_step)
+        slope, se = slope_and_error(np.array(self.history))
+        if not (math.isfinite(slope) and math.isfinite(se)) or slope <= o.z * se:
+            return 0.0
+        return min(o.gain * slope / scale, o.max_step)

@@ -37,6 +37,7 @@ class LinearSchedule(Schedule):
 
     Options = LinearOptions
     name = "linear"
+    follows_competence = False
 
     def _dpsi(self, summary: IterationSummary) -> float:
         t = summary.iteration if self.options.per == "iteration" else summary.evaluations
