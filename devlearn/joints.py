@@ -142,6 +142,12 @@ def models_dir() -> Path:
         raise DevlearnError("devlearn's shipped models are missing: reinstall devlearn") from None
 
 
-def acroban_joints() -> JointTable:
-    """The joint table of the shipped Acroban model (``models/acroban/joints.toml``)."""
-    return JointTable.from_toml(models_dir() / "acroban" / "joints.toml")
+ACROBAN_TABLES = {"paper": "joints.toml", "eleven-groups": "joints-eleven-groups.toml"}
+
+
+def acroban_joints(release_order: str = "paper") -> JointTable:
+    """The joint table of the shipped Acroban model: ``models/acroban/joints.toml``, or a named
+    variant of its release order (:data:`ACROBAN_TABLES`)."""
+    if release_order not in ACROBAN_TABLES:
+        raise ConfigError("acroban release_order", f"unknown order {release_order!r}", sorted(ACROBAN_TABLES))
+    return JointTable.from_toml(models_dir() / "acroban" / ACROBAN_TABLES[release_order])

@@ -35,7 +35,7 @@ def folded_gait(layout, knee=1.2, hip=-0.6):
 def test_model_matches_the_paper(oracle):
     m = oracle.model
     table = acroban_joints()
-    assert len(table) == 17 and table.n_groups == 11
+    assert len(table) == 17 and table.n_groups == 8
     servo_joints = {m.joint(int(m.actuator_trnid[a, 0])).name for a in range(m.nu)
                     if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
     assert set(table.names) <= servo_joints
@@ -200,3 +200,10 @@ def test_a_fall_just_after_t_end_is_a_fall():
     assert missed.status is Status.OK and missed.sim_time == pytest.approx(1.0)  # falls at ~1.27 s
     assert late.status is Status.FELL and 1.0 < late.sim_time <= 1.5
     assert late.metrics["time_to_fall"] == pytest.approx(late.sim_time)
+
+
+def test_fitness_scale_is_the_standing_com_height(oracle):
+    # the gradient clock reads distances in body sizes: Acroban's CoM stands 0.38 m high
+    standing = oracle.evaluate(oracle.layout.neutral()[None], evaluation_seeds(0, 0, 1))[0]
+    assert oracle.fitness_scale == pytest.approx(0.381, abs=0.002)
+    assert oracle.fitness_scale == pytest.approx(standing.metrics["com_height"], rel=0.01)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from devlearn import CASES, ConfigError, MotorSpace, motor_space_fraction
+from devlearn.joints import acroban_joints
 from devlearn.maturation import ParameterLayout, get_case
 from devlearn.primitives import KEYPOINTS, PERIOD, PHASE
 
@@ -22,9 +23,57 @@ def test_formula_matches_paper_expression_before_clipping():
     assert np.allclose(motor_space_fraction(psi, a, b, D, i), np.clip(raw, 0, 1))
 
 
-def test_case2_gives_almost_the_whole_space(acroban_layout):
-    f = MotorSpace(acroban_layout, CASES["case2"]).fractions(0.0)
-    assert f.min() > 0.7 and np.mean(f) > 0.9
+# The paper's statements on its cases (Fig. 5 caption, V-A), checked on the shipped release order.
+
+def _fractions(case, psi=0.0, order="paper"):
+    table = acroban_joints(order)
+    return table, dict(zip(table.names, MotorSpace(ParameterLayout(table), CASES[case]).fractions(psi)))
+
+
+def test_paper_fig5_case1_opens_joints_1_and_2_at_about_10_percent():
+    table, f = _fractions("case1")
+    opened = [n for n in table.names if f[n] > 0]
+    assert opened == ["pelvis_pitch", "pelvis_roll"]  # Fig. 3's joints 1 and 2: the pelvis
+    assert all(0.08 < f[n] < 0.12 for n in opened)  # "around 10% of their motor space"
+
+
+def test_paper_case2_has_all_motor_space_at_the_beginning():
+    _, f = _fractions("case2")
+    assert all(v == 1.0 for v in f.values())
+
+
+def test_paper_case3_releases_all_joints_from_the_beginning_in_a_small_space():
+    _, f = _fractions("case3")
+    assert all(0.0 < v < 0.2 for v in f.values())
+
+
+def test_paper_case4_begins_with_half_of_the_leg_articulation():
+    table, f = _fractions("case4")
+    legs = [n for n in table.names if n[:2] in ("l_", "r_")]
+    trunk = [n for n in table.names if n not in legs]
+    assert all(f[n] > 0 for n in trunk)
+    opened = [n for n in legs if f[n] > 0]
+    assert len(opened) == len(legs) // 2
+    assert {n[2:] for n in opened} == {"hip_roll", "hip_yaw", "hip_pitch"}  # the proximal half
+
+
+def test_case1_at_psi_4_where_the_paper_ended_has_every_joint_open():
+    _, f = _fractions("case1", 4.0)
+    assert all(v > 0 for v in f.values())
+    assert f["l_ankle_roll"] == pytest.approx(0.124, abs=0.001)
+
+
+def test_the_eleven_group_order_is_the_named_variant_the_paper_contradicts():
+    table, f = _fractions("case1", order="eleven-groups")
+    assert table.n_groups == 11 and [n for n in table.names if f[n] > 0] == ["pelvis_pitch"]
+    _, f2 = _fractions("case2", order="eleven-groups")
+    assert min(f2.values()) == pytest.approx(0.74, abs=0.01)
+    assert set(acroban_joints("eleven-groups").names) == set(acroban_joints().names)
+
+
+def test_unknown_release_order_is_one_clear_error():
+    with pytest.raises(ConfigError, match="release_order.*eleven-groups"):
+        acroban_joints("alphabetical")
 
 
 def test_case3_releases_every_joint_with_small_ranges(acroban_layout):
