@@ -148,3 +148,63 @@ def view_interactive(oracle, params: np.ndarray, speed: float = 1.0) -> Evaluati
             viewer.sync()
             step = int((_time.perf_counter() - t0) * speed / dt)
     return record
+
+
+def render_strip(oracle, params: np.ndarray, out: str | Path, frames: int = 8, view: View = View(320, 360)) -> Evaluation:
+    """Write ``out`` (.png): ``frames`` stills of the rollout at even times from 0 to its end (the
+    fall, when it fell), side by side, each labelled with its time and how far the CoM has moved
+    forwards -- a gait read at a glance."""
+    import imageio.v2 as imageio
+    import mujoco
+
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise ConfigError("--out", f"a strip is a .png, got {out.suffix!r}", [".png"])
+    if frames < 1:
+        raise ConfigError("--strip", f"needs at least one frame, got {frames}")
+    record, qpos = replay(oracle, params)
+    model = oracle.model
+    dt = model.opt.timestep
+    model.vis.quality.shadowsize = 0
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
+    data = mujoco.MjData(model)
+    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.plan.servo_actuators[0], 0]]]
+    cam, follow = _camera(model, data, view, int(root))
+    last = min(len(qpos) - 1, int(round(record.sim_time / dt)))
+    steps = np.linspace(0, last, frames).round().astype(int)
+    tiles = []
+    x0 = None
+    renderer = mujoco.Renderer(model, view.height, view.width)
+    try:
+        for s in steps:
+            data.qpos[:] = qpos[s]
+            mujoco.mj_forward(model, data)
+            x = float(data.subtree_com[root, 0])
+            x0 = x if x0 is None else x0
+            if follow is not None:
+                follow()
+            renderer.update_scene(data, cam)
+            tiles.append(_label(renderer.render().copy(), f"{s * dt:.1f} s  {100 * (x - x0):+.0f} cm"))
+    finally:
+        renderer.close()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(out, np.concatenate(tiles, axis=1))
+    return record
+
+
+def _label(frame: np.ndarray, text: str) -> np.ndarray:
+    """``frame`` with ``text`` drawn in its top-left corner (matplotlib's text rendering)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h, w = frame.shape[:2]
+    fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+    fig.figimage(frame, 0, 0, origin="upper")
+    fig.text(0.04, 0.93, text, fontsize=14, color="black", backgroundcolor=(1, 1, 1, 0.7))
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+    plt.close(fig)
+    return img

@@ -57,6 +57,22 @@ def test_render_still_and_gif(tmp_path):
     assert record["status"] == "ok" and record["sim_time"] == pytest.approx(0.2)
 
 
+@needs_gl
+def test_render_strip_tiles_stills_of_the_whole_rollout(tmp_path):
+    import imageio.v2 as imageio
+
+    png = tmp_path / "strip.png"
+    run = devlearn("render", "--neutral", "--oracle-opt", "t_end=0.3", "--out", str(png), "--strip", "4",
+                   "--width", "120", "--height", "100")
+    assert run.returncode == 0, run.stderr
+    img = imageio.imread(png)
+    assert img.shape == (100, 4 * 120, 3)
+    tiles = img.reshape(100, 4, 120, 3)
+    assert all(tiles[:, k].std() > 5 for k in range(4))  # four drawn frames, none blank
+    bad = devlearn("render", "--neutral", "--oracle-opt", "t_end=0.3", "--out", str(tmp_path / "s.gif"), "--strip", "3")
+    assert bad.returncode == 2 and ".png" in bad.stderr
+
+
 def test_render_rejects_unknown_format(tmp_path):
     from devlearn.cli import main
 

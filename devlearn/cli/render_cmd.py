@@ -24,6 +24,9 @@ def add_parser(sub) -> None:
     p.add_argument("--fps", type=int, default=30)
     p.add_argument("--camera", default=None, help="a camera of the model (default: a free camera following the CoM)")
     p.add_argument("--time", type=float, default=0.0, help="time (s) of the still for a .png")
+    p.add_argument("--strip", type=int, default=None, metavar="N",
+                   help="a .png of N stills side by side, from the start to the end (or the fall), labelled with "
+                        "time and distance")
     p.set_defaults(func=main)
 
 
@@ -43,7 +46,7 @@ def offscreen_backend(find_library=None) -> str:
 def main(args) -> int:
     if not args.viewer:
         os.environ["MUJOCO_GL"] = offscreen_backend()  # before mujoco is imported
-    from ..render import View, render, view_interactive
+    from ..render import View, render, render_strip, view_interactive
     from .evaluate_cmd import load_params
 
     oracle = registry.oracles.get(args.oracle)(opts(args.oracle_opt, "--oracle-opt"))
@@ -52,6 +55,9 @@ def main(args) -> int:
     x = oracle.layout.neutral() if args.neutral else load_params(args.params)
     if args.viewer:
         record = view_interactive(oracle, x)
+    elif args.strip is not None:
+        record = render_strip(oracle, x, args.out, args.strip, View(args.width, args.height, args.fps, args.camera))
+        print(f"wrote {args.out}")
     else:
         record = render(oracle, x, args.out, View(args.width, args.height, args.fps, args.camera), time=args.time)
         print(f"wrote {args.out}")
