@@ -32,7 +32,7 @@ def smoke(tmp_path_factory):
 def test_campaign_directory_and_partitioned_dataset(smoke):
     c = load_campaign(FIG7, profile="smoke")
     runs = c.runs()
-    assert len(runs) == 8
+    assert len(runs) == 2 * len(c.cases) == 10  # four cases and the ungated baseline, 2 seeds
     for r in runs:
         rd = smoke / "runs" / r.run_id
         assert (rd / "summary.json").exists()
@@ -53,14 +53,14 @@ def test_campaign_directory_and_partitioned_dataset(smoke):
         got_it = its[its["run_id"] == r.run_id].sort_values("iteration")
         assert list(got_it["psi_next"]) == [row["psi_next"] for row in rows]
     status = json.loads((smoke / "status.json").read_text())
-    assert status["complete"] == status["total"] == 8 and not status["failed"]
+    assert status["complete"] == status["total"] == 10 and not status["failed"]
 
 
 def test_rerun_skips_and_changed_campaign_is_refused(smoke, tmp_path, capsys):
     before = {p: p.stat().st_mtime_ns for p in (smoke / "dataset").rglob("*.parquet")}
     assert main(["campaign", str(FIG7), "--profile", "smoke", "--out", str(smoke), "--no-progress"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["skipped"] == 8 and out["completed"] == 0
+    assert out["skipped"] == 10 and out["completed"] == 0
     assert before == {p: p.stat().st_mtime_ns for p in (smoke / "dataset").rglob("*.parquet")}
     # another profile (another grid) against the same directory: refused, saying what changed
     code = main(["campaign", str(FIG7), "--profile", "quick", "--out", str(smoke), "--no-progress"])
@@ -124,7 +124,7 @@ def test_report_files_and_numbers_match_the_records(smoke, tmp_path):
     assert None not in b1 + b2  # every smoke run had a rollout that stayed up
     want_a12 = np.mean([(x > y) + 0.5 * (x == y) for x in b1 for y in b2])
     assert t["A12"] == pytest.approx(want_a12)
-    assert len(tests[tests["metric"] == "final best distance"]) == math.comb(4, 2)
+    assert len(tests[tests["metric"] == "final best distance"]) == math.comb(len(c.cases), 2)
 
     # provenance: the git commit and versions recorded by every run are stated
     manifest = json.loads((smoke / "runs" / c.runs()[0].run_id / "manifest.json").read_text())
@@ -175,8 +175,8 @@ def test_report_of_an_unfinished_campaign_says_so(smoke, tmp_path):
         (part / "dataset" / table / f"optimizer={victim.optimizer}" / f"case={victim.case}" / f"{victim.run_id}.parquet").unlink()
     res = make_report(part, formats=("md",), n_resamples=200)
     md = (res.path / "report.md").read_text()
-    assert "7 of 8 runs complete (the results below cover the completed runs only)" in md
-    assert victim.run_id not in md and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 7
+    assert "9 of 10 runs complete (the results below cover the completed runs only)" in md
+    assert victim.run_id not in md and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 9
 
 
 def test_load_table_lines_up_runs_with_different_metrics(tmp_path):

@@ -27,8 +27,10 @@ def _copy(d):
 
 
 @pytest.mark.parametrize("name", ["paper_fig7.toml", "compare_optimizers.toml"])
-@pytest.mark.parametrize("profile", ["smoke", "quick", "paper"])
+@pytest.mark.parametrize("profile", ["smoke", "quick", "paper", "three-seeds"])
 def test_shipped_campaigns_parse_and_validate(name, profile):
+    if profile not in load_campaign(BENCH / name).profiles:
+        pytest.skip(f"{name} has no {profile} profile")
     c = load_campaign(BENCH / name, profile=profile)
     c.validate()
     runs = c.runs()
@@ -37,10 +39,13 @@ def test_shipped_campaigns_parse_and_validate(name, profile):
     if profile == "paper":
         assert len(c.seeds) >= 10
     if name == "paper_fig7.toml":
-        assert [o.name for o in c.optimizers] == ["hill-climber"] and c.cases == ("case1", "case2", "case3", "case4")
+        assert [o.name for o in c.optimizers] == ["hill-climber"]
+        assert c.cases == ("case1", "case2", "case3", "case4", "none")  # the paper's four and the ungated baseline
         assert [s.name for s in c.schedules] == ["gradient"]
         if profile == "paper":
             assert c.iterations == 300 and c.optimizers[0].options == {}  # the paper's 200 + 300 x 30 rollouts
+        if profile == "three-seeds":  # the paper's budget, sized for one 2-core machine
+            assert c.iterations == 300 and len(c.seeds) == 3
 
 
 def test_compare_optimizers_lists_every_registered_optimizer():

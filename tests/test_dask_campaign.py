@@ -45,9 +45,9 @@ def test_dask_cluster_records_equal_serial_byte_for_byte(dask_scheduler, serial,
     campaign = load_campaign(FIG7, profile="smoke")
     out = tmp_path / "dask"
     res = run_campaign(campaign, out, execution=Execution(executor="dask", scheduler=dask_scheduler, parallel_runs=2))
-    assert res.complete and len(res.completed) == 8
+    assert res.complete and len(res.completed) == 10  # five cases x two seeds
     got, want = _records(out), _records(serial)
-    assert len(want) == 8 * 4 + 8 * 3 and set(got) == set(want)
+    assert len(want) == 10 * 4 + 10 * 3 and set(got) == set(want)
     for name in want:
         assert got[name] == want[name], name
 
@@ -72,7 +72,7 @@ def test_cli_dask_with_its_own_local_cluster(serial, tmp_path, capsys):
     code = main(["campaign", str(FIG7), "--profile", "smoke", "--out", str(out), "--executor", "dask",
                  "--workers", "2", "--no-progress"])
     assert code == 0, capsys.readouterr().err
-    assert json.loads(capsys.readouterr().out)["completed"] == 8
+    assert json.loads(capsys.readouterr().out)["completed"] == 10
     assert _records(out) == _records(serial)
 
 

@@ -1,0 +1,109 @@
+"""The paper's Fig. 7 numbers from a campaign directory, and each case's best gait checked as walking.
+
+For a campaign of ``benchmarks/paper_fig7.toml`` (any profile), per maturation case:
+
+* the final best distance over seeds (median, min, max), the share of all rollouts that fell,
+  the final psi (median), and the iterations each run took to reach 10 cm and 30 cm (median over
+  the runs that did; "-" when none did), next to what the paper reports (V-B);
+* the best gait of the case (the best run's ``best.json``) re-evaluated on its oracle: status,
+  distance, the trolley's support (mean share of the weight on the handle), the CoM height at the
+  end, the sideways drift, and a strip of frames rendered to ``OUT/gait_<case>.png``.
+
+    python benchmarks/fig7_table.py CAMPAIGN_DIR --out benchmarks/results/fig7_paper_acroban [--frames 8]
+
+Rendering needs an offscreen OpenGL (``MUJOCO_GL=egl``, set here when unset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from devlearn import registry  # noqa: E402
+from devlearn.render import View, render_strip  # noqa: E402
+
+# What the paper says of each case (V-B, Fig. 7), in the table's columns.
+PAPER = {
+    "case1": ("about 0.30 m", "5 %", "4", "-", "about 300"),
+    "case2": ("never walked", "about 80 %", "-", "-", "-"),
+    "case3": ("walked only early", "-", "1, then stopped", "-", "-"),
+    "case4": ("walked only early", "-", "1, then stopped", "-", "-"),
+    "none": ("(not run)", "", "", "", ""),
+}
+
+
+def reached(its: pd.DataFrame, target: float) -> list[int]:
+    """Per run: the first iteration whose global best reached ``target`` (runs that never did are left out)."""
+    out = []
+    for _, g in its.groupby("run_id"):
+        hit = g.loc[g["global_best_fitness"] >= target, "iteration"]
+        if len(hit):
+            out.append(int(hit.min()))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("campaign")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--frames", type=int, default=8)
+    args = ap.parse_args()
+    root = Path(args.campaign)
+    data = root / "dataset"
+    if not (data / "runs").is_dir():
+        sys.exit(f"fig7_table.py: {root} has no dataset/runs (run the campaign first)")
+    runs = pd.read_parquet(data / "runs")
+    its = pd.read_parquet(data / "iterations")
+    ev = pd.read_parquet(data / "evaluations", columns=["run_id", "status", "case"])
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    cases = [c for c in ("case1", "case2", "case3", "case4", "none") if c in set(runs["case"].astype(str))]
+    print("| case | runs | final best (m): median [min, max] | paper | fall rate | paper | final psi (median) | paper "
+          "| iterations to 10 cm | iterations to 30 cm | paper (30 cm) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for case in cases:
+        r = runs[runs["case"].astype(str) == case]
+        i = its[its["run_id"].isin(r["run_id"])]
+        e = ev[ev["case"].astype(str) == case]
+        best = r["best_fitness"].to_numpy(dtype=float)
+        stood = best[np.isfinite(best)]
+        best_txt = (f"{np.median(stood):.3f} [{stood.min():.3f}, {stood.max():.3f}]" if len(stood) == len(best)
+                    else f"{len(best) - len(stood)} of {len(best)} never stood") if len(stood) else "none stood"
+        fall = float((e["status"] != "ok").mean())
+        t10, t30 = reached(i, 0.10), reached(i, 0.30)
+        fmt = (lambda t: f"{int(np.median(t))} ({len(t)}/{len(r)})" if t else f"- (0/{len(r)})")
+        p = PAPER.get(case, ("",) * 5)
+        print(f"| {case} | {len(r)} | {best_txt} | {p[0]} | {fall:.1%} | {p[1]} | {np.median(r['psi_final']):.2f} | "
+              f"{p[2]} | {fmt(t10)} | {fmt(t30)} | {p[4]} |")
+
+    print()
+    print("| case | best run | status | distance (m) | trolley support (weight) | CoM height at the end (m) | "
+          "sideways (m) | frames |")
+    print("|---|---|---|---|---|---|---|---|")
+    for case in cases:
+        r = runs[runs["case"].astype(str) == case].sort_values("best_fitness", ascending=False)
+        r = r[np.isfinite(r["best_fitness"].to_numpy(dtype=float))]
+        if r.empty:
+            print(f"| {case} | - | no run stood | | | | | |")
+            continue
+        run_id = r["run_id"].iloc[0]
+        best = json.loads((root / "runs" / run_id / "best.json").read_text())
+        oracle = registry.oracles.get(best["oracle"])(best.get("oracle_options") or {})
+        png = out / f"gait_{case}.png"
+        rec = render_strip(oracle, np.array(best["params"]), png, args.frames, View(320, 360))
+        m = rec.metrics
+        print(f"| {case} | {run_id} | {rec.status.value} | {rec.fitness:.3f} | {m.get('hand_support', float('nan')):.3f} | "
+              f"{m['com_height']:.3f} | {m['lateral']:+.3f} | [{png.name}]({png.name}) |")
+
+
+if __name__ == "__main__":
+    main()
