@@ -1,12 +1,21 @@
-"""Exceptions raised by devlearn.
+"""Exceptions and warnings raised by devlearn.
 
-Every error a user can cause is a :class:`ConfigError` whose message is one line naming the
-field and the accepted values, so the CLI can print it as is and exit with status 2.
+Every error a user can cause is one line that the CLI prints as is:
+
+* :class:`ConfigError` -- bad input (an unknown name, an option out of range, a malformed file
+  given on the command line); the CLI exits with status 2.
+* :class:`DamagedError` -- a file devlearn wrote earlier is damaged, missing or foreign; the CLI
+  exits with status 1, since the fault is in the data, not in the command.
+
+Operating-system errors (a read-only directory, a full disk) reach the CLI as ``OSError`` and are
+turned into one line by :func:`os_error_line`, also with status 1.
 """
 
 from __future__ import annotations
 
+import errno
 from collections.abc import Iterable
+from pathlib import Path
 
 
 class DevlearnError(Exception):
@@ -29,5 +38,42 @@ class ConfigError(DevlearnError, ValueError):
         self.accepted = accepted
 
 
+class DamagedError(DevlearnError):
+    """A file of a run or campaign directory is damaged, missing or not written by that directory.
+
+    The message names the file, says what is wrong and what to do; nothing was changed on disk.
+    """
+
+    def __init__(self, path: str | Path, problem: str, remedy: str):
+        super().__init__(f"{path}: {problem}; {remedy}")
+        self.path = Path(path)
+        self.problem = problem
+        self.remedy = remedy
+
+
 class PluginError(DevlearnError):
     """A third-party plugin advertised through an entry point failed to load."""
+
+
+class DevlearnWarning(UserWarning):
+    """Something devlearn changed on the user's behalf (a capped worker count); the CLI prints it as one line."""
+
+
+_OS_REMEDY = {
+    errno.ENOSPC: "free some space, then rerun the same command with --resume",
+    errno.EDQUOT: "free some space, then rerun the same command with --resume",
+    errno.EACCES: "choose a writable location or fix its permissions",
+    errno.EPERM: "choose a writable location or fix its permissions",
+    errno.EROFS: "choose a location on a writable filesystem",
+    errno.ENOENT: "check the path",
+    errno.ENOTDIR: "check the path: a part of it is a file",
+    errno.EISDIR: "give a file, not a directory",
+}
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an operating-system error: the file, what the OS said, what to do."""
+    where = exc.filename if exc.filename is not None else "(no file)"
+    what = exc.strerror or str(exc) or type(exc).__name__
+    remedy = _OS_REMEDY.get(exc.errno or -1, "check the file and the disk, then rerun the same command")
+    return f"{where}: {what}; {remedy}"

@@ -10,8 +10,31 @@ submission order, so records do not depend on the worker count or the engine.
 
 from __future__ import annotations
 
+import os
+import warnings
 from concurrent.futures import Executor, Future
 from typing import Any, Callable
+
+from .errors import ConfigError, DevlearnWarning
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
+
+
+def cap_workers(workers: int, field: str = "--workers") -> int:
+    """``workers`` capped at the CPU count, with a :class:`DevlearnWarning` when capped: more processes
+    than CPUs only add memory and start-up time, and records do not depend on the count."""
+    n = available_cpus()
+    if workers > n:
+        warnings.warn(DevlearnWarning(f"{field} {workers} is more than the {n} CPUs available; using {n}"),
+                      stacklevel=2)
+        return n
+    return workers
 
 
 class SerialExecutor(Executor):
@@ -90,16 +113,24 @@ class DaskExecutor(Executor):
     default ``pure=True`` two identical calls would be deduplicated into one. A task whose worker
     dies is rescheduled by Dask itself. Scripts that start a ``LocalCluster`` need an
     ``if __name__ == "__main__":`` guard (its workers are spawned processes that import ``__main__``).
+    A scheduler that does not answer within ``connect_timeout`` s is a :class:`ConfigError`.
     """
 
-    def __init__(self, scheduler: str | None = None, workers: int = 2, *, silence_logs: bool = True):
+    def __init__(self, scheduler: str | None = None, workers: int = 2, *, silence_logs: bool = True,
+                 connect_timeout: float = 5.0):
         import logging
 
         from distributed import Client, LocalCluster
 
         if scheduler:
             self.cluster = None
-            self.client = Client(scheduler)
+            try:
+                self.client = Client(scheduler, timeout=connect_timeout)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError("--scheduler", f"cannot reach the Dask scheduler {scheduler} within "
+                                  f"{connect_timeout:g} s ({type(exc).__name__})",
+                                  "the address of a running scheduler (tcp://host:8786), or no --scheduler "
+                                  "for a local cluster") from None
         else:
             if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
                 raise ValueError(f"workers must be an integer >= 1, got {workers!r}")

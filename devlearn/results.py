@@ -9,7 +9,9 @@ from typing import Any
 
 import pandas as pd
 
-from .storage import JsonlLog, atomic_write_bytes, atomic_write_json
+from .errors import DamagedError
+from .rundir import BEST, EVALUATIONS, ITERATIONS, SUMMARY, RunDirectory
+from .storage import atomic_write_bytes, atomic_write_json
 
 ITERATION_COLUMNS = ["iteration", "psi", "psi_next", "n_released", "evaluations", "best_fitness",
                      "global_best_fitness", "fall_rate"]
@@ -44,22 +46,50 @@ def _parquet_bytes(df: pd.DataFrame) -> bytes:
     return buf.getvalue()
 
 
-def finalize(rd, config, state, wall_time: float) -> None:
-    """Write evaluations.parquet, iterations.parquet, best.json and (last) summary.json."""
-    rows = rd.log.read()
+def fallen_best(rows: list[dict]) -> dict | None:
+    """The candidate with the lowest loss among those that fell (None when none has a finite loss).
+
+    A run where every rollout fell still has a best to look at; the loss rule ranks falls the same
+    way the optimizers saw them."""
+    best = None
+    for r in rows:
+        for c in r["candidates"]:
+            loss = c.get("loss")
+            if c["status"] == "fell" and loss is not None and math.isfinite(loss) and (best is None or loss < best[0]):
+                best = (loss, {"iteration": r["iteration"], **{k: v for k, v in c.items() if k != "evaluation"}})
+    return None if best is None else best[1]
+
+
+def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
+    """Write evaluations.parquet, iterations.parquet, best.json and (last) summary.json.
+
+    ``best.json`` holds the best candidate that did not fall; when every rollout fell it holds the
+    fallen candidate of lowest loss, marked ``"fallen": true``; when none has a finite loss (every
+    rollout diverged or failed) there is no ``best.json`` and the summary's ``best_note`` says why.
+    The summary's ``iterations`` counts learning iterations as asked (``--iterations``); ``batches``
+    also counts iteration 0, the optimizer's first batch."""
+    rows = rd.log_rows()
     ev, its = tables(rows)
-    atomic_write_bytes(rd.path / "evaluations.parquet", _parquet_bytes(ev))
-    atomic_write_bytes(rd.path / "iterations.parquet", _parquet_bytes(its))
+    atomic_write_bytes(rd.file(EVALUATIONS), _parquet_bytes(ev))
+    atomic_write_bytes(rd.file(ITERATIONS), _parquet_bytes(its))
+    where = {"oracle": config.oracle, "oracle_options": config.oracle_options}
+    note = "the best candidate that did not fall"
     if state.best_params is not None:
-        atomic_write_json(rd.path / "best.json", {**state.best_record, "params": state.best_params.tolist(),
-                                                  "oracle": config.oracle, "oracle_options": config.oracle_options})
+        atomic_write_json(rd.file(BEST), {**state.best_record, "params": state.best_params.tolist(), **where})
+    elif (fallen := fallen_best(rows)) is not None:
+        note = "every rollout fell: best.json holds the fallen candidate of lowest loss"
+        atomic_write_json(rd.file(BEST), {**fallen, "fallen": True, **where})
+    else:
+        note = "no best.json: no rollout ended with a finite loss (every one diverged or failed)"
     n = len(ev)
     falls = int((ev["status"] != "ok").sum()) if n else 0
-    atomic_write_json(rd.path / "summary.json", {
+    atomic_write_json(rd.file(SUMMARY), {
         "complete": True,
-        "iterations": len(its),
+        "iterations": max(len(its) - 1, 0),
+        "batches": len(its),
         "evaluations": int(state.evaluations),
         "best_fitness": None if math.isnan(state.global_best_fitness) else state.global_best_fitness,
+        "best_note": note,
         "psi_final": float(its["psi_next"].iloc[-1]) if len(its) else 0.0,
         "fall_rate": falls / n if n else math.nan,
         "status_counts": {k: int(v) for k, v in ev["status"].value_counts().items()} if n else {},
@@ -69,10 +99,20 @@ def finalize(rd, config, state, wall_time: float) -> None:
 
 def load_run(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(evaluations, iterations) of a run directory: from Parquet if complete, else from its log."""
-    p = Path(path)
-    if (p / "evaluations.parquet").exists() and (p / "summary.json").exists():
-        return pd.read_parquet(p / "evaluations.parquet"), pd.read_parquet(p / "iterations.parquet")
-    return tables(JsonlLog(p / "log.jsonl").read())
+    rd = RunDirectory(path)
+    if rd.file(EVALUATIONS).exists() and rd.complete:
+        return read_parquet(rd.file(EVALUATIONS)), read_parquet(rd.file(ITERATIONS))
+    return tables(rd.log_rows())
 
 
-__all__ = ["finalize", "load_run", "tables"]
+def read_parquet(path: Path, remedy: str = "rerun the same command with --resume to rewrite it") -> pd.DataFrame:
+    """A Parquet file; a missing or unreadable one is a :class:`DamagedError` naming it."""
+    try:
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        raise DamagedError(path, "is missing", remedy) from None
+    except Exception as exc:  # noqa: BLE001 - pyarrow raises several types for a damaged file
+        raise DamagedError(path, f"is not a readable Parquet file ({type(exc).__name__})", remedy) from None
+
+
+__all__ = ["fallen_best", "finalize", "load_run", "read_parquet", "tables"]

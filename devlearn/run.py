@@ -1,19 +1,13 @@
 """One run: build the components from a :class:`RunConfig`, drive the loop, keep a run directory.
 
-A run directory holds
-
-* ``manifest.json``    the full config, its hash, the seed and provenance (written first);
-* ``log.jsonl``        one line per iteration (summary + every candidate), appended and fsynced;
-* ``checkpoint.pkl``   optimizer, schedule and loop state after the last logged iteration (atomic);
-* at the end: ``evaluations.parquet`` (one row per rollout), ``iterations.parquet``, ``best.json``
-  (the best candidate that did not fall) and ``summary.json``, whose presence marks the run complete.
-
+The directory's files and their checks belong to :class:`devlearn.rundir.RunDirectory`.
 Everything is validated before the directory is created, so bad input never leaves a run
 directory behind; an interrupted run resumes from its checkpoint to the same records.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -24,26 +18,24 @@ import numpy as np
 
 from . import registry
 from .errors import ConfigError
-from .executors import make_executor
+from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState
 from .maturation import MotorSpace, get_case
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import options_as_dict
 from .outcome import LossPolicy
-from .provenance import config_hash, provenance
 from .schedules.base import Schedule
 from .seeding import optimizer_rng
-from .storage import JsonlLog, atomic_write_json, atomic_write_pickle, read_pickle
+from .rundir import RunDirectory, robot_files
 
-MANIFEST, LOG, CHECKPOINT, SUMMARY = "manifest.json", "log.jsonl", "checkpoint.pkl", "summary.json"
 
 
 @dataclass(frozen=True)
 class RunConfig:
     """Everything that determines a run's records (the worker count does not)."""
 
-    oracle: str = "synthetic"
+    oracle: str = "acroban"
     optimizer: str = "hill-climber"
     schedule: str = "gradient"
     case: str = "case1"
@@ -100,6 +92,11 @@ def build(config: RunConfig) -> Components:
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
+    if config.evaluations is not None:
+        first = len(copy.deepcopy(optimizer).ask(motor_space.box(schedule.psi)))
+        if config.evaluations < first:
+            raise ConfigError("evaluations", f"{config.evaluations} is below the optimizer's first batch of {first} "
+                              "rollouts, which is always evaluated whole", f"an integer >= {first}")
     return Components(
         oracle, optimizer, schedule, motor_space,
         Budget(config.iterations, config.evaluations), LossPolicy(config.fall_penalty),
@@ -114,73 +111,6 @@ def resolved_options(comps: Components) -> dict[str, Any]:
         "schedule": options_as_dict(comps.schedule.options),
         "case": dataclasses.asdict(comps.motor_space.case),
     }
-
-
-def _diff(old: dict, new: dict, prefix: str = "") -> list[str]:
-    out = []
-    for k in sorted(set(old) | set(new)):
-        a, b = old.get(k, "<absent>"), new.get(k, "<absent>")
-        if isinstance(a, dict) and isinstance(b, dict):
-            out += _diff(a, b, f"{prefix}{k}.")
-        elif a != b:
-            out.append(f"{prefix}{k}: {a!r} -> {b!r}")
-    return out
-
-
-class RunDirectory:
-    """The files of one run (see the module docstring)."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self.log = JsonlLog(self.path / LOG)
-
-    @property
-    def complete(self) -> bool:
-        return (self.path / SUMMARY).exists()
-
-    def manifest(self) -> dict:
-        import json
-
-        return json.loads((self.path / MANIFEST).read_text())
-
-    def check_same_config(self, config: RunConfig) -> None:
-        old = self.manifest()["config"]
-        changes = _diff(old, config.to_json())
-        if changes:
-            raise ConfigError("--out", f"{self.path} holds a run with another config ({'; '.join(changes)})",
-                              "the same config, or a new --out")
-
-    def prepare(self, config: RunConfig, resume: bool, resolved: dict | None = None) -> bool:
-        """Create or reopen the directory. Returns True when an existing run is resumed."""
-        p = self.path
-        if p.exists() and not p.is_dir():
-            raise ConfigError("--out", f"{p} exists and is not a directory")
-        if p.exists() and any(p.iterdir()):
-            if not resume:
-                raise ConfigError("--out", f"{p} exists and is not empty", "an empty or new directory, or --resume")
-            if not (p / MANIFEST).exists():
-                raise ConfigError("--out", f"{p} is not a devlearn run directory (no {MANIFEST})")
-            self.check_same_config(config)
-            return True
-        p.mkdir(parents=True, exist_ok=True)
-        cfg = config.to_json()
-        atomic_write_json(p / MANIFEST, {
-            "config": cfg, "config_hash": config_hash(cfg), "seed": config.seed, "provenance": provenance(),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            # every option with its value, defaults included: a later change of a default stays visible
-            "resolved_options": resolved or {},
-        })
-        return False
-
-    def save_checkpoint(self, loop: DevelopmentalLoop, log_lines: int) -> None:
-        atomic_write_pickle(self.path / CHECKPOINT, {
-            "optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state, "log_lines": log_lines,
-        })
-
-    def load_checkpoint(self) -> dict | None:
-        if not (self.path / CHECKPOINT).exists():
-            return None
-        return read_pickle(self.path / CHECKPOINT)
 
 
 def run(
@@ -204,13 +134,17 @@ def run(
         raise ConfigError("workers", f"must be an integer >= 1, got {workers!r}")
     comps = build(config)
     rd = RunDirectory(out)
-    resumed = rd.prepare(config, resume, resolved_options(comps))
+    resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
     if resumed and rd.complete:
+        rd.was_complete = True
         return rd
-    state, log_lines = LoopState(), 0
-    if resumed and (ck := rd.load_checkpoint()) is not None:
-        comps.optimizer, comps.schedule, state, log_lines = ck["optimizer"], ck["schedule"], ck["state"], ck["log_lines"]
-    rd.log.truncate_to(log_lines)
+    state = LoopState()
+    ck = rd.load_checkpoint() if resumed else None
+    if ck is not None:
+        comps.optimizer, comps.schedule, state = ck["optimizer"], ck["schedule"], ck["state"]
+    cursor = rd.restore_log(ck)
+    if executor is None:
+        workers = cap_workers(workers)
     own_executor = executor is None
     executor = executor or make_executor(workers)
     loop = DevelopmentalLoop(
@@ -222,12 +156,11 @@ def run(
     t0 = time.perf_counter()
     try:
         for rec in loop.iterate():
-            rd.log.append(rec.to_json())
-            log_lines += 1
+            cursor.add(rd.log.append(rec.to_json()))
             now = time.perf_counter()
             loop.state.wall_time += now - t0  # checkpointed: a resumed run reports its whole time
             t0 = now
-            rd.save_checkpoint(loop, log_lines)
+            rd.save_checkpoint({"optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state}, cursor)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(best=f"{rec.global_best_fitness:.3f}m", psi=f"{rec.psi_next:.2f}",
@@ -257,21 +190,8 @@ def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str,
 
 
 def best_of(path: str | Path) -> tuple[np.ndarray, dict]:
-    """The best candidate of a run directory (``best.json``, or the log of an unfinished run)."""
-    import json
-
-    p = Path(path)
-    if (p / "best.json").exists():
-        d = json.loads((p / "best.json").read_text())
-        return np.array(d["params"], dtype=float), d
-    best, rec = None, None
-    for row in JsonlLog(p / LOG).read():
-        for c in row["candidates"]:
-            if c["status"] == "ok" and (best is None or c["fitness"] > best):
-                best, rec = c["fitness"], c
-    if rec is None:
-        raise ConfigError("run directory", f"{p} holds no candidate that did not fall")
-    return np.array(rec["params"], dtype=float), rec
+    """The best candidate of a run directory (see :meth:`RunDirectory.best`)."""
+    return RunDirectory(path).best()
 
 
 __all__ = ["RunConfig", "RunDirectory", "build", "run", "best_of"]

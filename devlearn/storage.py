@@ -3,8 +3,8 @@
 * :func:`atomic_write_bytes` writes a temp file in the same directory, fsyncs it, ``os.replace``\\ s
   it over the target and fsyncs the directory: a reader sees the old file or the new one, never half.
 * :class:`JsonlLog` appends one JSON object per line and fsyncs; :meth:`JsonlLog.read` drops a
-  truncated last line (a ``kill -9`` mid-write) and :meth:`JsonlLog.truncate_to` cuts the log back
-  to a checkpoint on resume.
+  truncated last line (a ``kill -9`` mid-write) and :meth:`JsonlLog.truncate_bytes` cuts the log
+  back to a checkpoint on resume (:mod:`devlearn.rundir` decides where).
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import pickle
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -82,27 +81,20 @@ def atomic_write_json(path: str | Path, obj: Any) -> None:
     atomic_write_bytes(path, (dumps(obj, indent=2, sort_keys=True) + "\n").encode())
 
 
-def atomic_write_pickle(path: str | Path, obj: Any) -> None:
-    atomic_write_bytes(path, pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
-
-
-def read_pickle(path: str | Path) -> Any:
-    with open(path, "rb") as f:
-        return pickle.load(f)
-
-
 class JsonlLog:
     """Append-only JSON-lines file, fsynced per append."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
 
-    def append(self, obj: Any) -> None:
-        line = dumps(obj, sort_keys=True) + "\n"
-        with open(self.path, "a", encoding="utf-8") as f:
+    def append(self, obj: Any) -> bytes:
+        """Append ``obj`` as one line and fsync; returns the bytes written."""
+        line = (dumps(obj, sort_keys=True) + "\n").encode()
+        with open(self.path, "ab") as f:
             f.write(line)
             f.flush()
             os.fsync(f.fileno())
+        return line
 
     def read(self) -> list[dict]:
         if not self.path.exists():
@@ -115,21 +107,9 @@ class JsonlLog:
                 rows.append(json.loads(line))
         return rows
 
-    def truncate_to(self, n_lines: int) -> None:
-        """Keep the first ``n_lines`` complete lines (drop anything after, torn or not)."""
-        if not self.path.exists():
-            if n_lines:
-                raise RuntimeError(f"{self.path} is missing but {n_lines} lines were checkpointed")
-            return
-        data = self.path.read_bytes()
-        keep, count = 0, 0
-        while count < n_lines:
-            nl = data.find(b"\n", keep)
-            if nl < 0:
-                raise RuntimeError(f"{self.path} holds fewer than the {n_lines} checkpointed lines")
-            keep, count = nl + 1, count + 1
-        if keep != len(data):
-            with open(self.path, "r+b") as f:
-                f.truncate(keep)
-                f.flush()
-                os.fsync(f.fileno())
+    def truncate_bytes(self, size: int) -> None:
+        """Cut the file back to its first ``size`` bytes (a tail the checkpoint does not cover)."""
+        with open(self.path, "r+b") as f:
+            f.truncate(size)
+            f.flush()
+            os.fsync(f.fileno())

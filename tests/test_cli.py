@@ -30,7 +30,7 @@ def test_run_end_to_end_and_resume_of_a_complete_run(tmp_path, capsys):
     code, out, err = _run(args, capsys)
     assert code == 0, err
     summary = json.loads(out)
-    assert summary["complete"] and summary["evaluations"] == 70 and summary["iterations"] == 6
+    assert summary["complete"] and summary["evaluations"] == 70 and summary["iterations"] == 5
     for name in ("manifest.json", "log.jsonl", "evaluations.parquet", "iterations.parquet", "best.json"):
         assert (out_dir / name).exists()
     code, _, err = _run(args, capsys)  # same command again without --resume: refused
@@ -40,10 +40,10 @@ def test_run_end_to_end_and_resume_of_a_complete_run(tmp_path, capsys):
 
 
 def test_resume_with_a_changed_config_is_refused(tmp_path, capsys):
-    base = ["run", "--iterations", "3", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
+    base = ["run", "--oracle", "synthetic", "--iterations", "3", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
             "--no-progress"]
     assert _run(base, capsys)[0] == 0
-    code, _, err = _run(base[:2] + ["4"] + base[3:] + ["--resume"], capsys)
+    code, _, err = _run(base[:4] + ["4"] + base[5:] + ["--resume"], capsys)
     assert code == 2 and "iterations: 3 -> 4" in err
 
 
@@ -51,12 +51,12 @@ def test_evaluate_neutral_and_saved_params(tmp_path, capsys):
     code, out, _ = _run(["evaluate", "--oracle", "synthetic", "--neutral"], capsys)
     rec = json.loads(out)
     assert code == 0 and rec["status"] == "ok" and rec["fitness"] == 0.0 and rec["sim_time"] == 9.0
-    _run(["run", "--iterations", "2", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
+    _run(["run", "--oracle", "synthetic", "--iterations", "2", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
           "--no-progress"], capsys)
-    code, out, _ = _run(["evaluate", "--params", str(tmp_path / "r")], capsys)
+    code, out, _ = _run(["evaluate", "--oracle", "synthetic", "--params", str(tmp_path / "r")], capsys)
     best = json.loads((tmp_path / "r" / "best.json").read_text())
     assert code == 0 and json.loads(out)["fitness"] == best["fitness"]
-    code, out, _ = _run(["evaluate", "--params", str(tmp_path / "r" / "best.json")], capsys)
+    code, out, _ = _run(["evaluate", "--oracle", "synthetic", "--params", str(tmp_path / "r" / "best.json")], capsys)
     assert code == 0 and json.loads(out)["fitness"] == best["fitness"]
 
 
@@ -88,7 +88,7 @@ def _bad(args, capsys, *words):
 ])
 def test_bad_run_input_is_one_line_exit_2_and_leaves_no_run_directory(args, words, tmp_path, capsys):
     out_dir = tmp_path / "never"
-    _bad(["run", *args, "--out", str(out_dir), "--no-progress"], capsys, *words)
+    _bad(["run", "--oracle", "synthetic", *args, "--out", str(out_dir), "--no-progress"], capsys, *words)
     assert not out_dir.exists()
 
 
@@ -102,12 +102,12 @@ def test_existing_non_empty_out_without_resume(tmp_path, capsys):
 def test_bad_parameter_vectors(tmp_path, capsys):
     short = tmp_path / "short.json"
     short.write_text(json.dumps(list(range(10))))
-    _bad(["evaluate", "--params", str(short)], capsys, "--params", "shape", "(153,)")
+    _bad(["evaluate", "--oracle", "synthetic", "--params", str(short)], capsys, "--params", "shape", "(153,)")
     nan = tmp_path / "nan.json"
     x = [1.0] * 153
     nan.write_text(json.dumps({"params": x}).replace("1.0", "NaN", 1))
-    _bad(["evaluate", "--params", str(nan)], capsys, "--params", "NaN")
-    _bad(["evaluate", "--params", str(tmp_path / "missing.json")], capsys, "--params", "not found")
+    _bad(["evaluate", "--oracle", "synthetic", "--params", str(nan)], capsys, "--params", "NaN")
+    _bad(["evaluate", "--oracle", "synthetic", "--params", str(tmp_path / "missing.json")], capsys, "--params", "not found")
 
 
 def test_oracle_rejects_bad_batches():

@@ -49,12 +49,12 @@ def test_records_carry_psi_and_released_joints():
 
 
 def test_same_seed_same_records_with_1_and_2_workers(tmp_path):
-    cfg = RunConfig(iterations=6, seed=3, optimizer_options=SMALL, case="case2")
+    cfg = RunConfig(oracle="synthetic", iterations=6, seed=3, optimizer_options=SMALL, case="case2")
     a = run(cfg, tmp_path / "w1", workers=1)
     b = run(cfg, tmp_path / "w2", workers=2)
     assert _log_bytes(a.path) == _log_bytes(b.path)
     assert (a.path / "best.json").read_bytes() == (b.path / "best.json").read_bytes()
-    c = run(RunConfig(iterations=6, seed=4, optimizer_options=SMALL, case="case2"), tmp_path / "other")
+    c = run(RunConfig(oracle="synthetic", iterations=6, seed=4, optimizer_options=SMALL, case="case2"), tmp_path / "other")
     assert _log_bytes(a.path) != _log_bytes(c.path)
 
 
@@ -95,7 +95,7 @@ def test_failed_chunk_is_retried_then_reported():
 
 
 def test_interrupted_run_resumes_to_identical_records(run_interrupted, tmp_path):
-    cfg = RunConfig(iterations=12, seed=5, optimizer_options=SMALL)
+    cfg = RunConfig(oracle="synthetic", iterations=12, seed=5, optimizer_options=SMALL)
     ref = run(cfg, tmp_path / "ref")
 
     run_interrupted(cfg, tmp_path / "cut", at=5)
@@ -106,7 +106,7 @@ def test_interrupted_run_resumes_to_identical_records(run_interrupted, tmp_path)
     run(cfg, tmp_path / "cut", resume=True)
     assert _log_bytes(ref.path) == _log_bytes(tmp_path / "cut")
     summary = json.loads((tmp_path / "cut" / "summary.json").read_text())
-    assert summary["wall_time_s"] > 0 and summary["iterations"] == 13
+    assert summary["wall_time_s"] > 0 and summary["iterations"] == 12 and summary["batches"] == 13
     assert (ref.path / "best.json").read_bytes() == (tmp_path / "cut" / "best.json").read_bytes()
 
 
@@ -121,7 +121,7 @@ def test_checkpoint_restores_the_identical_next_ask(tmp_path):
 def test_run_directory_contents(tmp_path):
     import pandas as pd
 
-    rd = run(RunConfig(iterations=4, optimizer_options=SMALL, case="none"), tmp_path / "r")
+    rd = run(RunConfig(oracle="synthetic", iterations=4, optimizer_options=SMALL, case="none"), tmp_path / "r")
     manifest = json.loads((rd.path / "manifest.json").read_text())
     assert manifest["config"]["optimizer"] == "hill-climber" and manifest["seed"] == 0
     assert manifest["provenance"]["libraries"]["numpy"] == np.__version__

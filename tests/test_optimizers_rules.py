@@ -106,7 +106,7 @@ LOOP_VARIANTS = [
 
 @pytest.mark.parametrize("name,options", LOOP_VARIANTS, ids=[n for n, _ in LOOP_VARIANTS])
 def test_interrupted_run_resumes_to_identical_records(run_interrupted, tmp_path, name, options):
-    cfg = RunConfig(optimizer=name, optimizer_options=options, iterations=8, seed=3, case="case1",
+    cfg = RunConfig(oracle="synthetic", optimizer=name, optimizer_options=options, iterations=8, seed=3, case="case1",
                     schedule="linear", schedule_options={"rate": 0.5})
     ref = run(cfg, tmp_path / "ref")
 

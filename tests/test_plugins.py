@@ -47,7 +47,7 @@ def test_installed_plugins_are_listed_and_usable(plugin_path, tmp_path):
     assert re.search(r"one-plus-one .*\[plugin: devlearn-one-plus-one\]", listing.stdout)
     assert re.search(r"step .*\[plugin: devlearn-step-schedule\]", listing.stdout)
     out = tmp_path / "run"
-    res = _devlearn(["run", "--optimizer", "one-plus-one", "--optimizer-opt", "batch_size=8", "--schedule", "step",
+    res = _devlearn(["run", "--oracle", "synthetic", "--optimizer", "one-plus-one", "--optimizer-opt", "batch_size=8", "--schedule", "step",
                      "--schedule-opt", "every=5", "--schedule-opt", "size=0.5", "--iterations", "20",
                      "--no-progress", "--out", str(out)], plugin_path)
     assert res.returncode == 0, res.stderr
@@ -57,7 +57,7 @@ def test_installed_plugins_are_listed_and_usable(plugin_path, tmp_path):
 
 
 def test_plugin_options_are_strict(plugin_path, tmp_path):
-    res = _devlearn(["run", "--optimizer", "one-plus-one", "--optimizer-opt", "sigma=0.1", "--iterations", "2",
+    res = _devlearn(["run", "--oracle", "synthetic", "--optimizer", "one-plus-one", "--optimizer-opt", "sigma=0.1", "--iterations", "2",
                      "--out", str(tmp_path / "r")], plugin_path)
     assert res.returncode == 2
     assert "accepted: batch_size, sigma0" in res.stderr

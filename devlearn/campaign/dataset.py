@@ -14,17 +14,18 @@ dataset is byte for byte the same however it was executed or interrupted.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import pandas as pd
 
-from ..results import _parquet_bytes, load_run
+from ..results import _parquet_bytes, load_run, read_parquet
+from ..rundir import RunDirectory
 from ..storage import atomic_write_bytes
 from .spec import RunSpec
 
 TABLES = ("evaluations", "iterations", "runs")
+REPAIR = "rerun the same devlearn campaign command to repair it"
 PARTITIONS = ("optimizer", "case")
 
 
@@ -32,15 +33,11 @@ def partition_file(root: Path, table: str, spec: RunSpec) -> Path:
     return Path(root) / table / f"optimizer={spec.optimizer}" / f"case={spec.case}" / f"{spec.run_id}.parquet"
 
 
-def is_consolidated(root: Path, spec: RunSpec) -> bool:
-    return all(partition_file(root, t, spec).exists() for t in TABLES)
-
-
 def consolidate(root: Path, spec: RunSpec, run_dir: Path) -> None:
-    """Write the run's three dataset files (the ``runs`` row last: its presence marks the run as consolidated)."""
+    """Write the run's three dataset files (the ``runs`` row last); the campaign then seals them."""
     ev, its = load_run(run_dir)
-    manifest = json.loads((Path(run_dir) / "manifest.json").read_text())
-    summary = json.loads((Path(run_dir) / "summary.json").read_text())
+    rd = RunDirectory(run_dir)
+    manifest, summary = rd.manifest(), rd.summary()
     ident = {"run_id": spec.run_id, "schedule": spec.schedule, "seed": spec.seed}
     ev = ev.drop(columns=[c for c in ("params",) if c in ev.columns])
     ev = pd.concat([pd.DataFrame(ident, index=ev.index), ev], axis=1)
@@ -48,7 +45,7 @@ def consolidate(root: Path, spec: RunSpec, run_dir: Path) -> None:
     best = summary.get("best_fitness")
     row = {
         **ident, "oracle": spec.config.oracle, "config_hash": manifest["config_hash"],
-        "iterations": int(summary["iterations"]), "evaluations": int(summary["evaluations"]),
+        "iterations": int(summary["iterations"]), "evaluations": int(summary["evaluations"]),  # iterations as asked
         "best_fitness": math.nan if best is None else float(best),
         "psi_final": float(summary["psi_final"]),
         "fall_rate": math.nan if summary["fall_rate"] is None else float(summary["fall_rate"]),
@@ -70,7 +67,7 @@ def load_table(root: str | Path, table: str) -> pd.DataFrame:
     for f in sorted(path.glob("optimizer=*/case=*/*.parquet")):
         if f.name.startswith("."):
             continue
-        df = pd.read_parquet(f)
+        df = read_parquet(f, REPAIR)
         df["optimizer"] = f.parent.parent.name.split("=", 1)[1]
         df["case"] = f.parent.name.split("=", 1)[1]
         frames.append(df)
@@ -81,4 +78,4 @@ def load_table(root: str | Path, table: str) -> pd.DataFrame:
     return df.sort_values(sort, kind="stable").reset_index(drop=True)
 
 
-__all__ = ["TABLES", "consolidate", "is_consolidated", "load_table", "partition_file"]
+__all__ = ["REPAIR", "TABLES", "consolidate", "load_table", "partition_file"]

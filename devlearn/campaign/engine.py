@@ -5,12 +5,17 @@ A campaign directory holds::
     campaign.json        the resolved campaign (grid, profile, source text), provenance (written first)
     runs/<run_id>/       one run directory per run (see :mod:`devlearn.run`)
     dataset/             the Parquet dataset, partitioned by optimizer and case (:mod:`.dataset`)
+    verified/<run_id>.json  size and SHA-256 of a finished run's files and dataset files
+    damaged/<run_id>.<k>/   a run directory found damaged beyond repair, set aside and rerun
     status.json          runs complete / failed, rewritten after every run (informational)
 
-Rerunning the same campaign into the same directory skips the runs that are complete and
-consolidated, consolidates the complete ones that are not, and resumes every other run from its
-last checkpoint: after ``kill -9`` at any moment the records end up identical to those of an
-uninterrupted campaign. A directory holding another grid is refused, with the differences.
+Rerunning the same campaign into the same directory checks every finished run's files against
+its ``verified`` record: a damaged dataset file is consolidated again, a damaged result file is
+rewritten by resuming the run, and a run whose log, checkpoint or manifest is damaged is set
+aside under ``damaged/`` and rerun (records are deterministic, so the rerun restores them).
+Every other run resumes from its last checkpoint: after ``kill -9`` at any moment the records
+end up identical to those of an uninterrupted campaign. A directory holding another grid is
+refused, with the differences.
 
 Execution (never changes a record): each batch is split into ``chunks`` contiguous chunks
 evaluated on one shared executor -- in this process (``local``, 1 worker), loky's reusable
@@ -21,7 +26,6 @@ process, sharing that executor. Results are gathered in ask order.
 
 from __future__ import annotations
 
-import json
 import queue
 import threading
 import time
@@ -32,15 +36,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import ConfigError, DevlearnError
-from ..executors import DaskExecutor, make_executor
+from ..errors import ConfigError, DamagedError, DevlearnError
+from ..executors import DaskExecutor, cap_workers, make_executor
 from ..provenance import config_hash, provenance
 from ..run import run
+from ..rundir import BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, read_json_object, sha256_file
 from ..storage import atomic_write_json
-from .dataset import consolidate, is_consolidated
+from .dataset import TABLES, consolidate, partition_file
 from .spec import Campaign, Execution, RunSpec
 
 CAMPAIGN_FILE, STATUS_FILE = "campaign.json", "status.json"
+VERIFIED_DIR, DAMAGED_DIR = "verified", "damaged"
+SEALED_RUN_FILES = (MANIFEST, LOG, CHECKPOINT, EVALUATIONS, ITERATIONS, BEST, SUMMARY)
 
 
 class CampaignInterrupted(DevlearnError):
@@ -69,6 +76,7 @@ class CampaignResult:
     total: int
     skipped: list[str] = field(default_factory=list)  # complete before this invocation
     completed: list[str] = field(default_factory=list)  # finished by this invocation
+    repaired: list[str] = field(default_factory=list)  # finished runs whose damaged files were restored
     failed: dict[str, str] = field(default_factory=dict)  # run_id -> error
     wall_time_s: float = 0.0
 
@@ -78,7 +86,7 @@ class CampaignResult:
 
     def to_json(self) -> dict[str, Any]:
         return {"out": str(self.path), "total": self.total, "skipped": len(self.skipped),
-                "completed": len(self.completed), "failed": self.failed, "complete": self.complete,
+                "completed": len(self.completed), "repaired": sorted(self.repaired), "failed": self.failed, "complete": self.complete,
                 "wall_time_s": self.wall_time_s}
 
 
@@ -94,7 +102,51 @@ class CampaignDirectory:
         return self.runs / spec.run_id
 
     def record(self) -> dict:
-        return json.loads((self.path / CAMPAIGN_FILE).read_text())
+        return read_json_object(self.path / CAMPAIGN_FILE, "restore it from a backup, or start a new --out")
+
+    def _sealed_files(self, spec: RunSpec) -> list[Path]:
+        rd = self.run_dir(spec)
+        return [rd / n for n in SEALED_RUN_FILES if (rd / n).exists()] + \
+            [partition_file(self.dataset, t, spec) for t in TABLES]
+
+    def _seal_path(self, spec: RunSpec) -> Path:
+        return self.path / VERIFIED_DIR / f"{spec.run_id}.json"
+
+    def seal(self, spec: RunSpec) -> None:
+        """Record the size and SHA-256 of a finished, consolidated run's files."""
+        atomic_write_json(self._seal_path(spec), {"run_id": spec.run_id, "files": {
+            str(f.relative_to(self.path)): {"size": f.stat().st_size, "sha256": sha256_file(f)}
+            for f in self._sealed_files(spec)}})
+
+    def damaged_files(self, spec: RunSpec) -> list[Path] | None:
+        """Files of a finished run that differ from its seal (None: no readable seal)."""
+        try:
+            files = read_json_object(self._seal_path(spec), "")["files"]
+        except (DamagedError, KeyError, TypeError):
+            return None
+        bad = []
+        for rel, want in files.items():
+            f = self.path / rel
+            if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
+                bad.append(f)
+        return bad
+
+    def reopen(self, spec: RunSpec) -> None:
+        """Make a finished run unfinished again (seal, then summary, then the other result files), so
+        that resuming it rewrites them from its checkpoint."""
+        rd = self.run_dir(spec)
+        for f in (self._seal_path(spec), rd / SUMMARY, rd / EVALUATIONS, rd / ITERATIONS, rd / BEST):
+            f.unlink(missing_ok=True)
+
+    def set_aside(self, spec: RunSpec) -> Path:
+        """Move a damaged run directory to ``damaged/<run_id>.<k>`` (kept, never overwritten)."""
+        self.reopen(spec)
+        (self.path / DAMAGED_DIR).mkdir(exist_ok=True)
+        k = 1
+        while (target := self.path / DAMAGED_DIR / f"{spec.run_id}.{k}").exists():
+            k += 1
+        self.run_dir(spec).rename(target)
+        return target
 
     def prepare(self, campaign: Campaign, source_text: str | None) -> bool:
         """Create the directory or check that it holds this grid. True when it already existed."""
@@ -153,7 +205,7 @@ def campaign_lock(path: Path) -> Iterator[None]:
         os.close(fd)  # releases the lock
 
 
-def _clear_torn_start(directory: Path, first_file: str = "manifest.json") -> None:
+def _clear_torn_start(directory: Path, first_file: str = MANIFEST) -> None:
     """A process killed while atomically writing a directory's first file leaves only the temp file
     (``.<name>.*.tmp``): remove it so the directory starts afresh."""
     if directory.is_dir() and not (directory / first_file).exists():
@@ -166,11 +218,13 @@ def _clear_torn_start(directory: Path, first_file: str = "manifest.json") -> Non
 def open_executor(execution: Execution) -> Iterator[tuple[Executor, int]]:
     """The executor a campaign shares between its runs, and the chunks per batch."""
     if execution.executor == "dask":
-        ex: Executor = DaskExecutor(execution.scheduler or None, execution.workers)
+        workers = execution.workers if execution.scheduler else cap_workers(execution.workers)
+        ex: Executor = DaskExecutor(execution.scheduler or None, workers)
         chunks = execution.chunks or ex.nthreads  # type: ignore[attr-defined]
     else:
-        ex = make_executor(execution.workers)
-        chunks = execution.chunks or execution.workers
+        workers = cap_workers(execution.workers)
+        ex = make_executor(workers)
+        chunks = execution.chunks or workers
     try:
         yield ex, chunks
     finally:
@@ -194,22 +248,46 @@ def run_campaign(
     execution = execution or campaign.execution
     campaign.validate()
     cd = CampaignDirectory(out)
-    cd.prepare(campaign, source_text)
-    with campaign_lock(cd.path):
-        return _run_locked(campaign, cd, execution, progress, on_run)
+    # the executor first: an unreachable scheduler leaves no directory behind
+    with open_executor(execution) as (executor, chunks):
+        cd.prepare(campaign, source_text)
+        with campaign_lock(cd.path):
+            return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+
+
+def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
+    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened: resume it)."""
+    rd = cd.run_dir(spec)
+    damaged = cd.damaged_files(spec)
+    if damaged is None or (damaged and not any(f.is_relative_to(rd) for f in damaged)):
+        try:  # no seal yet (killed just after the run finished), or only dataset files damaged
+            consolidate(cd.dataset, spec, rd)
+        except DamagedError:
+            cd.reopen(spec)
+            return "rerun"
+        cd.seal(spec)
+        return "ok" if damaged is None else "repaired"
+    if damaged:
+        cd.reopen(spec)
+        return "rerun"
+    return "ok"
 
 
 def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
-                on_run: Callable[[RunSpec, str], None] | None) -> CampaignResult:
+                on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
     specs = campaign.runs()
     result = CampaignResult(cd.path, len(specs))
     t0 = time.perf_counter()
     todo = []
     for spec in specs:
-        rd = cd.run_dir(spec)
-        if (rd / "summary.json").exists():
-            if not is_consolidated(cd.dataset, spec):
-                consolidate(cd.dataset, spec, rd)
+        if cd.run_dir(spec).joinpath(SUMMARY).exists():
+            outcome = _check_finished(cd, spec)
+            if outcome == "rerun":
+                result.repaired.append(spec.run_id)
+                todo.append(spec)
+                continue
+            if outcome == "repaired":
+                result.repaired.append(spec.run_id)
             result.skipped.append(spec.run_id)
             if on_run:
                 on_run(spec, "skipped")
@@ -236,54 +314,65 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
         if stop.is_set():
             raise _Stop
 
-    with open_executor(execution) as (executor, chunks):
-        def one(spec: RunSpec) -> None:
-            if stop.is_set():
-                return
-            rd = cd.run_dir(spec)
-            _clear_torn_start(rd)
-            slot = slots.get()
+    def one(spec: RunSpec) -> None:
+        if stop.is_set():
+            return
+        rd = cd.run_dir(spec)
+        _clear_torn_start(rd)
+        slot = slots.get()
+
+        def go() -> None:
+            run(spec.config, rd, workers=chunks, resume=True, executor=executor, progress=progress,
+                on_iteration=check_stop, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
+                progress_position=slot, progress_leave=False)
+
+        try:
             try:
-                run(spec.config, rd, workers=chunks, resume=True, executor=executor, progress=progress,
-                    on_iteration=check_stop, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
-                    progress_position=slot, progress_leave=False)
-                consolidate(cd.dataset, spec, rd)
-            except _Stop:
-                return
-            except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
+                go()
+            except DamagedError:  # kept under damaged/, then rerun: records are deterministic
+                cd.set_aside(spec)
                 with lock:
-                    result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
-                _write_status(cd, result, lock)
-                if on_run:
-                    on_run(spec, "failed")
-                return
-            finally:
-                slots.put(slot)
+                    if spec.run_id not in result.repaired:
+                        result.repaired.append(spec.run_id)
+                go()
+            consolidate(cd.dataset, spec, rd)
+            cd.seal(spec)
+        except _Stop:
+            return
+        except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
             with lock:
-                result.completed.append(spec.run_id)
-                if bar is not None:
-                    bar.update(1)
+                result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
             _write_status(cd, result, lock)
             if on_run:
-                on_run(spec, "completed")
-
-        pool = ThreadPoolExecutor(max_workers=min(execution.parallel_runs, len(todo)), thread_name_prefix="devlearn-run")
-        futures = [pool.submit(one, spec) for spec in todo]
-        try:
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                for f in done:
-                    f.result()
-        except KeyboardInterrupt:
-            stop.set()
-            pool.shutdown(wait=True, cancel_futures=True)
+                on_run(spec, "failed")
+            return
+        finally:
+            slots.put(slot)
+        with lock:
+            result.completed.append(spec.run_id)
             if bar is not None:
-                bar.close()
-            raise CampaignInterrupted(
-                f"campaign interrupted after {len(result.completed)} new runs; rerun the same command to resume"
-            ) from None
-        pool.shutdown(wait=True)
+                bar.update(1)
+        _write_status(cd, result, lock)
+        if on_run:
+            on_run(spec, "completed")
+
+    pool = ThreadPoolExecutor(max_workers=min(execution.parallel_runs, len(todo)), thread_name_prefix="devlearn-run")
+    futures = [pool.submit(one, spec) for spec in todo]
+    try:
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in done:
+                f.result()
+    except KeyboardInterrupt:
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        if bar is not None:
+            bar.close()
+        raise CampaignInterrupted(
+            f"campaign interrupted after {len(result.completed)} new runs; rerun the same command to resume"
+        ) from None
+    pool.shutdown(wait=True)
     if bar is not None:
         bar.close()
     result.wall_time_s = time.perf_counter() - t0

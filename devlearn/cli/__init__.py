@@ -1,19 +1,42 @@
 """The ``devlearn`` command line. Each sub-command lives in its own module of this package,
-exposing ``add_parser(subparsers)`` and ``main(args) -> int``."""
+exposing ``add_parser(subparsers)`` and ``main(args) -> int``.
+
+No traceback reaches the user: bad input exits 2 and a damaged file, an OS error or an internal
+fault exits 1, each with one line. ``--debug`` (or ``DEVLEARN_DEBUG=1``) lets the exception through,
+traceback and all, for a bug report.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import warnings
 
-from ..errors import ConfigError, PluginError
+from ..errors import ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, os_error_line
 
 # Sub-command modules, in the order ``devlearn --help`` lists them.
 COMMANDS = ("list", "run", "evaluate", "campaign", "report", "render")
+DEBUG_ENV = "DEVLEARN_DEBUG"
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Shows each option's default (when it has a value) and keeps the epilog's example as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if "%(default)" in text or default in (None, False, [], argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -21,30 +44,62 @@ class _Parser(argparse.ArgumentParser):
 def parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = _Parser(prog="devlearn", description="Developmental motor learning with maturational constraints.")
+    p = _Parser(prog="devlearn", description="Developmental motor learning with maturational constraints.",
+                epilog=f"--debug or {DEBUG_ENV}=1 shows the traceback of an error.")
     p.add_argument("--version", action="version", version=f"devlearn {__version__}")
+    p.add_argument("--debug", action="store_true", help="show the traceback of an error instead of one line")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f".{name}_cmd", __name__).add_parser(sub)
+    for command in sub.choices.values():  # --debug is accepted after the sub-command too
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return p
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    if issubclass(category, DevlearnWarning):
+        print(f"devlearn: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _debug(args: argparse.Namespace) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    debug = _debug(args)
+    previous = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
-    except ConfigError as exc:
-        print(f"devlearn: error: {exc}", file=sys.stderr)
-        return 2
-    except PluginError as exc:
-        print(f"devlearn: error: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # e.g. `devlearn list | head`: the reader left, nothing to report
-        import os
-
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
         print("devlearn: interrupted; rerun with --resume to continue", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - every error becomes one line; --debug lets it through
+        if debug:
+            raise
+        code, line = _one_line(exc)
+        print(f"devlearn: error: {line}", file=sys.stderr)
+        return code
+    finally:
+        warnings.showwarning = previous
+
+
+def _one_line(exc: Exception) -> tuple[int, str]:
+    """(exit status, message) for an exception: 2 for bad input, 1 for a fault."""
+    if isinstance(exc, (ConfigError, PluginError)):
+        return 2, str(exc)
+    if isinstance(exc, DamagedError):
+        return 1, str(exc)
+    if isinstance(exc, OSError):
+        return 1, os_error_line(exc)
+    text = " ".join(str(exc).split()) or "(no message)"
+    if isinstance(exc, DevlearnError):
+        return 1, text
+    return 1, f"internal error ({type(exc).__name__}: {text}); rerun with --debug and report the traceback"

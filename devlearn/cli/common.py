@@ -7,8 +7,11 @@ import argparse
 from ..options import parse_pairs
 
 
-def add_component_args(p: argparse.ArgumentParser, *, oracle_default: str = "synthetic") -> None:
-    p.add_argument("--oracle", default=oracle_default, help="oracle name (see devlearn list)")
+DEFAULT_ORACLE = "acroban"  # the main job; every command defaults to it
+
+
+def add_component_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--oracle", default=DEFAULT_ORACLE, help="oracle name (see devlearn list)")
     p.add_argument("--oracle-opt", action="append", metavar="KEY=VALUE", default=[], help="oracle option (repeatable)")
 
 

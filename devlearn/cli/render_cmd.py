@@ -12,7 +12,7 @@ from .common import add_component_args, opts
 
 def add_parser(sub) -> None:
     p = sub.add_parser("render", help="render a candidate's rollout to MP4/GIF/PNG, or open the viewer")
-    add_component_args(p, oracle_default="acroban")
+    add_component_args(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--params", help="a JSON file (list or {'params': [...]}) or a run directory (its best)")
     src.add_argument("--neutral", action="store_true", help="every joint at its neutral angle, no motion")
