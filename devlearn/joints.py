@@ -13,14 +13,18 @@ code, so a study can bring its own robot without touching devlearn. The file for
     neutral = 0.0                   # rad; the angle of a frozen joint (motor space 0)
     range = [-0.35, 0.35]           # rad; the full angular range (motor space 1)
 
-Rows are in actuation order; a left/right pair of leg joints shares one group.
+Rows are in actuation order; a left/right pair of leg joints shares one group. Each row is checked
+like a campaign file: an unknown key, a value of the wrong type or a non-integer group is one line
+naming the file, the row and the key. The other sections belong to the oracle that reads them.
 """
 
 from __future__ import annotations
 
 import tomllib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -104,18 +108,18 @@ class JointTable:
             raise ConfigError("joint table", f"file not found: {path}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("joint table", f"{path} is not valid TOML: {exc}") from None
+        except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
+            raise ConfigError("joint table", f"{path} cannot be read as a TOML file ({type(exc).__name__})") from None
         rows = data.get("joint")
-        if not isinstance(rows, list):
+        if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
             raise ConfigError("joint table", f"{path} has no [[joint]] rows")
-        joints = []
-        for k, row in enumerate(rows):
-            missing = {"name", "group", "neutral", "range"} - set(row)
-            if missing:
-                raise ConfigError(f"{path} joint #{k + 1}", f"missing keys {sorted(missing)}", "name, group, neutral, range")
-            lo, hi = row["range"]
-            joints.append(JointSpec(str(row["name"]), int(row["group"]), float(row["neutral"]), float(lo), float(hi)))
+        joints = [_joint_row(row, f"{path} joint #{k + 1}") for k, row in enumerate(rows)]
         model = data.get("model", {})
+        if not isinstance(model, dict):
+            raise ConfigError(f"{path} model", "must be a table ([model])")
         mjcf = model.get("mjcf")
+        if mjcf is not None and (not isinstance(mjcf, str) or not mjcf):
+            raise ConfigError(f"{path} [model] mjcf", f"must be a file name (a string), got {mjcf!r}")
         return cls(
             tuple(joints),
             name=str(model.get("name", path.parent.name)),
@@ -123,6 +127,36 @@ class JointTable:
             mjcf=(path.parent / mjcf) if mjcf else None,
             extra={k: v for k, v in data.items() if k not in ("joint",)},
         )
+
+
+JOINT_KEYS = ("name", "group", "neutral", "range")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(where, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _joint_row(row: dict, where: str) -> JointSpec:
+    """One ``[[joint]]`` row, every key checked (a typo would otherwise be dropped silently)."""
+    unknown = sorted(set(row) - set(JOINT_KEYS))
+    if unknown:
+        raise ConfigError(where, f"unknown keys {unknown}", JOINT_KEYS)
+    missing = [k for k in JOINT_KEYS if k not in row]
+    if missing:
+        raise ConfigError(where, f"missing keys {missing}", JOINT_KEYS)
+    name = row["name"]
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{where} name", f"must be a non-empty string, got {name!r}")
+    group = row["group"]
+    if isinstance(group, bool) or not isinstance(group, int):  # 2.9 is not silently group 2
+        raise ConfigError(f"{where} ({name}) group", f"must be an integer >= 1, got {group!r}")
+    rng = row["range"]
+    if not isinstance(rng, list) or len(rng) != 2:
+        raise ConfigError(f"{where} ({name}) range", f"must be a list of two numbers [low, high], got {rng!r}")
+    low, high = (_number(v, f"{where} ({name}) range") for v in rng)
+    return JointSpec(name, group, _number(row["neutral"], f"{where} ({name}) neutral"), low, high)
 
 
 def models_dir() -> Path:

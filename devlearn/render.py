@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 
 FORMATS = (".mp4", ".gif", ".png")
+MAX_SIZE = 4096  # pixels a side: larger offscreen buffers fail in the GL driver, not with a message
+MAX_FPS = 240
 
 
 @dataclass(frozen=True)
@@ -35,8 +37,11 @@ class View:
     elevation: float = -12.0
 
     def __post_init__(self) -> None:
-        if self.width < 16 or self.height < 16 or self.fps < 1:
-            raise ConfigError("render view", f"needs width, height >= 16 and fps >= 1, got {self}")
+        for name, value, high in (("--width", self.width, MAX_SIZE), ("--height", self.height, MAX_SIZE),
+                                  ("--fps", self.fps, MAX_FPS)):
+            low = 1 if name == "--fps" else 16
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ConfigError(name, f"must be an integer from {low} to {high}, got {value!r}")
 
 
 def replay(oracle, params: np.ndarray) -> tuple[Evaluation, np.ndarray]:
@@ -88,9 +93,13 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
         raise ConfigError("--out", f"unknown format {out.suffix!r}", list(FORMATS))
+    if time is not None and not (math.isfinite(time) and time >= 0):
+        raise ConfigError("--time", f"must be a time >= 0 s within the rollout, got {time}")
     record, qpos = replay(oracle, params)
     model = oracle.model
     dt = model.opt.timestep
+    if time is not None and time > (len(qpos) - 1) * dt:
+        raise ConfigError("--time", f"{time:g} s is after the rollout's end", f"0 to {(len(qpos) - 1) * dt:g} s")
     model.vis.quality.shadowsize = 0
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
@@ -101,7 +110,11 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     if out.suffix.lower() == ".png":
         steps = np.array([min(int(round((time or 0.0) / dt)), len(qpos) - 1)])
     out.parent.mkdir(parents=True, exist_ok=True)
-    renderer = mujoco.Renderer(model, view.height, view.width)
+    try:
+        renderer = mujoco.Renderer(model, view.height, view.width)
+    except Exception as exc:  # noqa: BLE001 - no GL context: the backend's library or driver is missing
+        raise DevlearnError(f"offscreen rendering could not start ({type(exc).__name__}: {exc}); "
+                            "try MUJOCO_GL=egl or MUJOCO_GL=osmesa") from None
     try:
         writer = None if out.suffix.lower() == ".png" else (
             imageio.get_writer(out, fps=view.fps, codec="libx264", quality=7, macro_block_size=8)

@@ -6,22 +6,42 @@ import json
 import sys
 from pathlib import Path
 
+from ..errors import ConfigError
 from .common import opts
+
+EXAMPLE = """example:
+  devlearn campaign benchmarks/paper_fig7.toml --profile smoke --out out/fig7-smoke   # seconds
+  devlearn campaign benchmarks/paper_fig7.toml --profile quick --workers 2 --out out/fig7-quick"""
+
+
+def read_campaign_text(path: str) -> str:
+    """The campaign file's text; a directory, a binary file or an unreadable one is one line."""
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError("campaign file", f"{p} is a directory", "a campaign TOML file (see benchmarks/)")
+    try:
+        return p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError("campaign file", f"not found: {p}") from None
+    except UnicodeDecodeError:
+        raise ConfigError("campaign file", f"{p} is not a text file (not UTF-8)", "a campaign TOML file") from None
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "campaign", help="run or resume a campaign file (optimizers x cases x seeds) into a directory",
         description="Run every run of a campaign file into --out. Rerunning the same command resumes: finished "
-                    "runs are skipped, unfinished ones continue from their last checkpoint.")
+                    "runs are checked (and repaired if damaged), unfinished ones continue from their last checkpoint.",
+        epilog=EXAMPLE)
     p.add_argument("file", help="campaign TOML file (see benchmarks/ and docs/campaigns.md)")
     p.add_argument("--out", required=True, help="campaign directory (new, or one this campaign started)")
-    p.add_argument("--profile", default=None, help="size: smoke, quick or paper (the default), as the file defines")
-    p.add_argument("--oracle", default=None, help="replace the file's oracle (its options are dropped)")
+    p.add_argument("--profile", default=None, help="size: smoke, quick or paper, as the file defines (default: paper)")
+    p.add_argument("--oracle", default=None, help="replace the file's oracle (its options are dropped; default: the file's)")
     p.add_argument("--oracle-opt", action="append", metavar="KEY=VALUE", default=[], help="oracle option (repeatable)")
     p.add_argument("--executor", choices=("local", "dask"), default=None, help="execution engine (default: the file's)")
     p.add_argument("--scheduler", default=None, help="dask: address of a running scheduler (default: start a LocalCluster)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (local pool, or LocalCluster size)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (local pool, or LocalCluster size; at most the CPU count; default: the file's)")
     p.add_argument("--parallel-runs", type=int, default=None, help="runs driven at once, sharing the workers")
     p.add_argument("--chunks", type=int, default=None, help="chunks per batch (default: one per worker)")
     bars = p.add_mutually_exclusive_group()
@@ -42,13 +62,14 @@ def execution_from_args(base, args):
 def main(args) -> int:
     from ..campaign import CampaignInterrupted, load_campaign, run_campaign
 
+    text = read_campaign_text(args.file)
     campaign = load_campaign(args.file, profile=args.profile, oracle=args.oracle,
                              oracle_options=opts(args.oracle_opt, "--oracle-opt") or None)
     execution = execution_from_args(campaign.execution, args)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     try:
         result = run_campaign(campaign, args.out, execution=execution, progress=progress,
-                              source_text=Path(args.file).read_text())
+                              source_text=text)
     except CampaignInterrupted as exc:
         print(f"devlearn: {exc}", file=sys.stderr)
         return 130

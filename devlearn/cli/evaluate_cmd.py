@@ -9,19 +9,26 @@ import numpy as np
 
 from .. import registry
 from ..errors import ConfigError
-from ..run import best_of
+from ..rundir import MANIFEST, RunDirectory
 from ..seeding import evaluation_seeds
 from ..storage import dumps
 from .common import add_component_args, opts
 
+EXAMPLE = """example:
+  devlearn evaluate --params models/acroban/gaits/walk.json   # the hand-tuned gait on Acroban: about 0.5 m
+  devlearn evaluate --params runs/quickstart                  # a run's best gait
+  devlearn evaluate --oracle synthetic --neutral"""
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("evaluate", help="evaluate one candidate and print its record as JSON")
+    p = sub.add_parser("evaluate", help="evaluate one candidate and print its record as JSON",
+                       description="Evaluate one candidate through an oracle and print its record as JSON.",
+                       epilog=EXAMPLE)
     add_component_args(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--params", help="a JSON file: a list of numbers, an object with 'params', or a run directory")
     src.add_argument("--neutral", action="store_true", help="every joint at its neutral angle, no motion")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the evaluation's random stream (>= 0)")
     p.set_defaults(func=main)
 
 
@@ -29,13 +36,15 @@ def load_params(source: str) -> np.ndarray:
     """A parameter vector from a JSON file (list or {'params': [...]}) or a run directory's best."""
     path = Path(source)
     if path.is_dir():
-        return best_of(path)[0]
+        if not (path / MANIFEST).exists():
+            raise ConfigError("--params", f"{path} is a directory but not a devlearn run directory (no {MANIFEST})")
+        return RunDirectory(path).best()[0]
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_bytes())
     except FileNotFoundError:
         raise ConfigError("--params", f"file not found: {path}") from None
-    except json.JSONDecodeError as exc:
-        raise ConfigError("--params", f"{path} is not valid JSON ({exc.msg})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError("--params", f"{path} is not valid JSON ({type(exc).__name__})") from None
     if isinstance(data, dict):
         if "params" not in data:
             raise ConfigError("--params", f"{path} has no 'params' key", "a list of numbers or {'params': [...]}")
@@ -47,6 +56,8 @@ def load_params(source: str) -> np.ndarray:
 
 
 def main(args) -> int:
+    if args.seed < 0:
+        raise ConfigError("--seed", f"must be an integer >= 0, got {args.seed}")
     oracle = registry.oracles.get(args.oracle)(opts(args.oracle_opt, "--oracle-opt"))
     layout = oracle.layout
     x = layout.neutral() if args.neutral else layout.validate(load_params(args.params), "--params")

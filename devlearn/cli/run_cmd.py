@@ -4,25 +4,37 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 from ..errors import ConfigError
 from ..run import RunConfig, run
 from .common import add_component_args, opts
 
+EXAMPLE = """example:
+  devlearn run --case case1 --iterations 30 --out runs/quickstart   # Acroban, 200 + 30 x 30 rollouts
+  devlearn run --oracle synthetic --iterations 30 --out runs/try    # the analytic stand-in: seconds
+
+--iterations counts learning iterations after iteration 0 (the optimizer's first batch): the
+summary reports the number asked, and "batches" counts iteration 0 too."""
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="run one (oracle, optimizer, schedule, case) into a run directory")
+    p = sub.add_parser("run", help="run one (oracle, optimizer, schedule, case) into a run directory",
+                       description="Run one developmental learning run into --out (resumable with --resume).",
+                       epilog=EXAMPLE)
     add_component_args(p)
-    p.add_argument("--optimizer", default="hill-climber")
-    p.add_argument("--optimizer-opt", action="append", metavar="KEY=VALUE", default=[])
-    p.add_argument("--schedule", default="gradient")
-    p.add_argument("--schedule-opt", action="append", metavar="KEY=VALUE", default=[])
+    p.add_argument("--optimizer", default="hill-climber", help="optimizer name (see devlearn list)")
+    p.add_argument("--optimizer-opt", action="append", metavar="KEY=VALUE", default=[],
+                   help="optimizer option (repeatable)")
+    p.add_argument("--schedule", default="gradient", help="maturational clock (see devlearn list)")
+    p.add_argument("--schedule-opt", action="append", metavar="KEY=VALUE", default=[],
+                   help="schedule option (repeatable)")
     p.add_argument("--case", default="case1", help="maturation case: case1..case4, none, or alpha=A,beta=B,D=N")
-    p.add_argument("--iterations", type=int, default=None, help="learning iterations after iteration 0 (default 300)")
-    p.add_argument("--evaluations", type=int, default=None, help="rollout budget (alternative or extra stop)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="processes evaluating each batch")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="learning iterations after iteration 0 (default: 300 when --evaluations is not given)")
+    p.add_argument("--evaluations", type=int, default=None,
+                   help="rollout budget, at least the optimizer's first batch (alternative or extra stop)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random stream of the run")
+    p.add_argument("--workers", type=int, default=1, help="processes evaluating each batch (at most the CPU count)")
     p.add_argument("--fall-penalty", type=float, default=2.0, help="loss of a fall = penalty - distance (m)")
     p.add_argument("--out", required=True, help="run directory (new or empty, or existing with --resume)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -31,11 +43,11 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    if args.workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
     iterations = args.iterations
     if iterations is None and args.evaluations is None:
         iterations = 300
-    if args.workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
     config = RunConfig(
         oracle=args.oracle, optimizer=args.optimizer, schedule=args.schedule, case=args.case,
         iterations=iterations, evaluations=args.evaluations, seed=args.seed,
@@ -46,6 +58,8 @@ def main(args) -> int:
     )
     progress = not args.no_progress and sys.stderr.isatty()
     rd = run(config, args.out, workers=args.workers, resume=args.resume, progress=progress)
-    summary = json.loads((Path(rd.path) / "summary.json").read_text())
-    print(json.dumps({"out": str(rd.path), **summary}, indent=2))
+    if rd.was_complete:
+        print(f"devlearn: {rd.path} was already complete: nothing was run; its summary follows "
+              "(a new --out runs again)", file=sys.stderr)
+    print(json.dumps({"out": str(rd.path), **rd.summary()}, indent=2))
     return 0
