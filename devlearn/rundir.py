@@ -41,6 +41,7 @@ ITERATIONS = "iterations.parquet"
 BEST = "best.json"
 SUMMARY = "summary.json"
 RESULT_FILES = (EVALUATIONS, ITERATIONS, BEST, SUMMARY)  # written by finalize, summary last
+_OWN_FILES = (MANIFEST, LOG, CHECKPOINT, *RESULT_FILES)
 LAYOUT = 2  # manifests with checkpoint and robot hashes; older ones (no "layout") are read without them
 
 _NEW_OUT = "start a new --out (this directory is left as it is)"
@@ -181,6 +182,8 @@ class RunDirectory:
         p = self.path
         if p.exists() and not p.is_dir():
             raise ConfigError("--out", f"{p} exists and is not a directory")
+        if p.is_dir():
+            self._clear_temp_files()
         if p.exists() and any(p.iterdir()):
             if not resume:
                 raise ConfigError("--out", f"{p} exists and is not empty", "an empty or new directory, or --resume")
@@ -199,6 +202,13 @@ class RunDirectory:
             "robot": robot or {}, "layout": LAYOUT, "checkpoint": {"sha256": None, "pending": None},
         })
         return False
+
+    def _clear_temp_files(self) -> None:
+        """Remove the temp files (``.<name>.*.tmp``) a kill left mid atomic write: the file itself is
+        still the old one (or absent, for a run killed while writing its manifest)."""
+        for f in self.path.iterdir():
+            if f.is_file() and f.name.endswith(".tmp") and any(f.name.startswith(f".{n}.") for n in _OWN_FILES):
+                f.unlink()
 
     def check_same_config(self, config: dict) -> None:
         changes = _diff(self.manifest()["config"], config)

@@ -205,7 +205,7 @@ def campaign_lock(path: Path) -> Iterator[None]:
         os.close(fd)  # releases the lock
 
 
-def _clear_torn_start(directory: Path, first_file: str = MANIFEST) -> None:
+def _clear_torn_start(directory: Path, first_file: str) -> None:
     """A process killed while atomically writing a directory's first file leaves only the temp file
     (``.<name>.*.tmp``): remove it so the directory starts afresh."""
     if directory.is_dir() and not (directory / first_file).exists():
@@ -318,7 +318,6 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
         if stop.is_set():
             return
         rd = cd.run_dir(spec)
-        _clear_torn_start(rd)
         slot = slots.get()
 
         def go() -> None:
@@ -372,6 +371,12 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
         raise CampaignInterrupted(
             f"campaign interrupted after {len(result.completed)} new runs; rerun the same command to resume"
         ) from None
+    except BaseException:  # a run's thread died of something no run catches: stop the others at a checkpoint
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        if bar is not None:
+            bar.close()
+        raise
     pool.shutdown(wait=True)
     if bar is not None:
         bar.close()

@@ -11,8 +11,9 @@ import numpy as np
 import pandas as pd
 
 from ..campaign.dataset import load_table
-from ..campaign.engine import CAMPAIGN_FILE
+from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
 from ..errors import ConfigError
+from ..rundir import RunDirectory
 
 
 @dataclass
@@ -51,7 +52,7 @@ def load_campaign_data(path: str | Path) -> CampaignData:
     p = Path(path)
     if not (p / CAMPAIGN_FILE).exists():
         raise ConfigError("campaign directory", f"{p} holds no {CAMPAIGN_FILE}", "a directory written by devlearn campaign")
-    record = json.loads((p / CAMPAIGN_FILE).read_text())
+    record = CampaignDirectory(p).record()
     runs = load_table(p / "dataset", "runs")
     if runs.empty:
         raise ConfigError("campaign directory", f"{p} holds no complete run yet", "run devlearn campaign first")
@@ -78,9 +79,8 @@ def load_campaign_data(path: str | Path) -> CampaignData:
     runs, its, evs = order(runs), order(its), order(evs)
     manifests, summaries = {}, {}
     for run_id in runs["run_id"]:
-        rd = p / "runs" / run_id
-        manifests[run_id] = json.loads((rd / "manifest.json").read_text())
-        summaries[run_id] = json.loads((rd / "summary.json").read_text())
+        rd = RunDirectory(p / "runs" / run_id)
+        manifests[run_id], summaries[run_id] = rd.manifest(), rd.summary()
     return CampaignData(p, record, runs, its, evs, manifests, summaries)
 
 

@@ -1,0 +1,318 @@
+"""Fault injection on a run directory: truncated, corrupt, deleted and foreign files, OS errors (read-only,
+disk full) and a kill at every write. Each fault gets one line and the documented exit status, no earlier
+record changes, and a repairable run resumes to the records of an uninterrupted one (docs/faults.md)."""
+
+import errno
+import json
+import os
+import pathlib
+import pickle
+import shutil
+
+import pytest
+
+from devlearn.cli import main
+from devlearn.run import RunConfig, run
+from devlearn.storage import JsonlLog
+
+CFG = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": "3"}, iterations=3,
+                seed=2)
+ARGS = ["run", "--oracle", "synthetic", "--optimizer-opt", "initial_samples=6", "--optimizer-opt", "batch_size=3",
+        "--iterations", "3", "--seed", "2", "--no-progress"]
+RECORDS = ("log.jsonl", "evaluations.parquet", "iterations.parquet", "best.json")
+
+
+class Crash(BaseException):
+    """A simulated kill: nothing in devlearn catches it."""
+
+
+def cli(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def resume(path, capsys):
+    return cli([*ARGS, "--out", path, "--resume"], capsys)
+
+
+def one_line(err: str) -> str:
+    line = err.strip()
+    assert line and "\n" not in line and "Traceback" not in line, err
+    return line
+
+
+def records(path: pathlib.Path) -> dict:
+    out = {name: (path / name).read_bytes() for name in RECORDS}
+    summary = json.loads((path / "summary.json").read_text())
+    summary.pop("wall_time_s")
+    out["summary"] = summary
+    return out
+
+
+def files(path: pathlib.Path) -> dict:
+    return {f.name: f.read_bytes() for f in path.iterdir() if f.is_file()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    path = tmp_path_factory.mktemp("faults") / "ref"
+    run(CFG, path)
+    return records(path)
+
+
+@pytest.fixture
+def cut(tmp_path, run_interrupted):
+    """A run stopped after iteration 2 (three log lines, checkpointed)."""
+    path = tmp_path / "cut"
+    run_interrupted(CFG, path, at=2)
+    return path
+
+
+# -- the log ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("tail", [b'{"iteration": 3, "candi', b"garbage\n", b"\x00\xff\n{}\n"])
+def test_a_torn_or_corrupt_tail_is_cut_back_to_the_checkpoint(cut, tail, reference, capsys):
+    with open(cut / "log.jsonl", "ab") as f:
+        f.write(tail)
+    code, _, err = resume(cut, capsys)
+    assert code == 0, err
+    assert records(cut) == reference
+
+
+def test_a_corrupt_middle_line_is_refused_and_nothing_changes(cut, capsys):
+    lines = (cut / "log.jsonl").read_bytes().splitlines(keepends=True)
+    lines[1] = b"this line was damaged\n"
+    (cut / "log.jsonl").write_bytes(b"".join(lines))
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and "log.jsonl" in line and "line 2" in line and "--out" in line
+    assert files(cut) == before
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
+    assert code == 1 and "line 2" in one_line(err)
+
+
+def test_a_valid_but_edited_line_is_refused(cut, capsys):
+    rows = (cut / "log.jsonl").read_text().splitlines(keepends=True)
+    row = json.loads(rows[1])
+    row["best_fitness"] = 99.0
+    rows[1] = json.dumps(row, sort_keys=True) + "\n"
+    (cut / "log.jsonl").write_text("".join(rows))
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "log.jsonl" in one_line(err)
+    assert files(cut) == before
+
+
+def test_a_log_shorter_than_its_checkpoint_is_refused(cut, capsys):
+    data = (cut / "log.jsonl").read_bytes()
+    (cut / "log.jsonl").write_bytes(data[: data.index(b"\n") + 1])
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "shorter than its checkpoint" in one_line(err)
+    assert files(cut) == before
+
+
+def test_a_deleted_log_is_refused(cut, capsys):
+    (cut / "log.jsonl").unlink()
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "log.jsonl" in one_line(err) and "missing" in err
+    assert files(cut) == before
+
+
+# -- the checkpoint and the manifest ---------------------------------------------------------------
+def test_a_deleted_checkpoint_is_refused_and_the_log_kept(cut, capsys):
+    (cut / "checkpoint.pkl").unlink()
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and "checkpoint.pkl" in line and "missing" in line
+    assert files(cut) == before
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "garbage"])
+def test_a_damaged_checkpoint_is_refused_before_unpickling(cut, damage, capsys):
+    data = (cut / "checkpoint.pkl").read_bytes()
+    (cut / "checkpoint.pkl").write_bytes({"truncated": data[:len(data) // 2], "empty": b"",
+                                          "garbage": b"\x80\x05garbage"}[damage])
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and "checkpoint.pkl" in line and "not the checkpoint this run directory wrote" in line
+    assert files(cut) == before
+
+
+class _Touch:
+    """A pickle that creates a file when it is loaded: proof that the checkpoint was not unpickled."""
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+
+    def __reduce__(self):
+        return (pathlib.Path.touch, (self.path,))
+
+
+def test_a_foreign_checkpoint_is_never_unpickled(cut, tmp_path, run_interrupted, capsys):
+    marker = tmp_path / "code-ran"
+    (cut / "checkpoint.pkl").write_bytes(pickle.dumps(_Touch(marker)))
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "not the checkpoint" in one_line(err)
+    assert not marker.exists()
+    other = tmp_path / "other"  # a genuine checkpoint of another run directory is refused too
+    run_interrupted(CFG, other, at=2)
+    shutil.copy(other / "checkpoint.pkl", cut / "checkpoint.pkl")
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "copied from elsewhere" in one_line(err)
+
+
+@pytest.mark.parametrize("content", [b"not json", b"[1, 2]", b"\xff\xfe"])
+def test_a_damaged_manifest_is_one_line(cut, content, capsys):
+    (cut / "manifest.json").write_bytes(content)
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "manifest.json" in one_line(err)
+    assert files(cut) == before
+
+
+def test_temp_files_of_a_killed_atomic_write_are_ignored(cut, reference, capsys):
+    (cut / ".checkpoint.pkl.k1l2.tmp").write_bytes(b"half a pickle")
+    (cut / ".manifest.json.x9.tmp").write_bytes(b"{")
+    code, _, err = resume(cut, capsys)
+    assert code == 0, err
+    assert records(cut) == reference
+    assert not list(cut.glob(".*.tmp"))
+
+
+def test_a_run_killed_while_writing_its_manifest_starts_afresh(tmp_path, reference, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / ".manifest.json.abc.tmp").write_text('{"config"')
+    code, _, err = resume(out, capsys)
+    assert code == 0, err
+    assert records(out) == reference
+
+
+# -- a kill at every write -------------------------------------------------------------------------
+class Writes:
+    """Counts the durable writes (atomic replaces and log appends); at write ``crash_at`` a log append
+    is torn halfway, or an atomic file is left replaced, and the process 'dies'."""
+
+    def __init__(self, monkeypatch, crash_at: int | None = None, error: OSError | None = None):
+        self.count, self.crash_at, self.error = 0, crash_at, error
+        real_replace, real_append = os.replace, JsonlLog.append
+        writes = self
+
+        def replace(src, dst):
+            if writes._hit() and writes.error is not None:
+                raise writes.error
+            real_replace(src, dst)
+            if writes.count == writes.crash_at and writes.error is None:
+                raise Crash
+
+        def append(log, obj):
+            if writes._hit():
+                line = (json.dumps(obj, sort_keys=True) + "\n").encode()
+                with open(log.path, "ab") as f:
+                    f.write(line[: len(line) // 2])
+                raise writes.error or Crash
+            return real_append(log, obj)
+
+        monkeypatch.setattr(os, "replace", replace)
+        monkeypatch.setattr(JsonlLog, "append", append)
+
+    def _hit(self) -> bool:
+        self.count += 1
+        return self.count == self.crash_at
+
+
+def _write_count(tmp_path) -> int:
+    with pytest.MonkeyPatch.context() as mp:
+        w = Writes(mp)
+        run(CFG, tmp_path / "count")
+    return w.count
+
+
+def test_a_kill_at_every_write_resumes_to_identical_records(tmp_path, reference):
+    n = _write_count(tmp_path)
+    assert n >= 15  # manifest, 4 x (log line, manifest, checkpoint), the first confirmation, 4 results
+    for k in range(1, n + 1):
+        out = tmp_path / f"kill{k}"
+        with pytest.MonkeyPatch.context() as mp:
+            Writes(mp, crash_at=k)
+            with pytest.raises(Crash):
+                run(CFG, out)
+        run(CFG, out, resume=True)
+        assert records(out) == reference, f"kill at write {k}"
+
+
+@pytest.mark.parametrize("at", [2, 4, 16])  # the first log line, a checkpoint, finalize
+def test_disk_full_is_one_line_exit_1_and_resume_completes_identically(at, tmp_path, reference, capsys,
+                                                                       monkeypatch):
+    out = tmp_path / "full"
+    with pytest.MonkeyPatch.context() as mp:
+        Writes(mp, crash_at=at, error=OSError(errno.ENOSPC, "No space left on device", str(out / "x")))
+        code, _, err = cli([*ARGS, "--out", out], capsys)
+    line = one_line(err)
+    assert code == 1 and "No space left on device" in line and "--resume" in line
+    logged = (out / "log.jsonl").read_bytes() if (out / "log.jsonl").exists() else b""
+    complete = logged[: logged.rfind(b"\n") + 1]
+    assert reference["log.jsonl"].startswith(complete)  # no earlier record changed
+    code, _, err = resume(out, capsys)
+    assert code == 0, err
+    assert records(out) == reference
+
+
+def test_an_unwritable_out_is_one_line_exit_1(tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    code, _, err = cli([*ARGS, "--out", blocker / "run"], capsys)
+    assert code == 1 and "Not a directory" in one_line(err)
+
+    def denied(self, *a, **k):
+        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+
+    monkeypatch.setattr(pathlib.Path, "mkdir", denied)
+    code, _, err = cli([*ARGS, "--out", tmp_path / "ro" / "run"], capsys)
+    line = one_line(err)
+    assert code == 1 and "Permission denied" in line and "writable" in line
+    assert not (tmp_path / "ro").exists()
+
+
+# -- what the user sees around it -------------------------------------------------------------------
+def test_debug_shows_the_traceback(tmp_path, capsys, monkeypatch):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "x").write_text("x")
+    with pytest.raises(Exception, match="not empty"):
+        main([*ARGS, "--out", str(tmp_path / "r"), "--debug"])
+    monkeypatch.setenv("DEVLEARN_DEBUG", "1")
+    with pytest.raises(Exception, match="not empty"):
+        main([*ARGS, "--out", str(tmp_path / "r")])
+
+
+def test_an_internal_error_is_one_line_that_asks_for_debug(tmp_path, capsys, monkeypatch):
+    import devlearn.cli.run_cmd as run_cmd
+
+    def broken(*a, **k):
+        raise ZeroDivisionError("division by zero\nsecond line")
+
+    monkeypatch.setattr(run_cmd, "run", broken)
+    code, _, err = cli([*ARGS, "--out", tmp_path / "r"], capsys)
+    line = one_line(err)
+    assert code == 1 and "internal error" in line and "ZeroDivisionError" in line and "--debug" in line
+
+
+def test_a_rerun_of_a_finished_run_says_so(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert cli([*ARGS, "--out", out], capsys)[0] == 0
+    before = files(out)
+    code, stdout, err = resume(out, capsys)
+    assert code == 0 and "already complete" in err and json.loads(stdout)["iterations"] == 3
+    assert files(out) == before
+
+
+def test_iterations_are_reported_as_asked(tmp_path, capsys):
+    code, out, _ = cli([*ARGS, "--out", tmp_path / "r"], capsys)
+    summary = json.loads(out)
+    assert code == 0 and summary["iterations"] == 3 and summary["batches"] == 4
+    assert summary["evaluations"] == 6 + 3 * 3

@@ -1,0 +1,235 @@
+"""Fault injection on a campaign directory: damaged dataset and run files are found by their seals and
+repaired to identical bytes, a damaged campaign record or campaign file is one line, an unreachable Dask
+scheduler is one line within 10 s and leaves nothing behind, and a kill at every write resumes to the
+records of an uninterrupted campaign (docs/faults.md)."""
+
+import json
+import os
+import pathlib
+import shutil
+import time
+
+import pytest
+
+from devlearn.campaign import load_campaign, run_campaign
+from devlearn.cli import main
+from devlearn.storage import JsonlLog
+
+CAMPAIGN = """
+[campaign]
+name = "faults"
+
+[grid]
+oracle = "synthetic"
+cases = ["case1", "case2"]
+seeds = 1
+iterations = 2
+
+[[grid.optimizers]]
+name = "hill-climber"
+options = { initial_samples = 6, batch_size = 3 }
+
+[[grid.schedules]]
+name = "gradient"
+"""
+
+
+class Crash(BaseException):
+    """A simulated kill: nothing in devlearn catches it."""
+
+
+def cli(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line(err: str) -> str:
+    line = err.strip()
+    assert line and "\n" not in line and "Traceback" not in line, err
+    return line
+
+
+def records(path: pathlib.Path) -> dict:
+    """Every record of a campaign directory: dataset files and the runs' records (no wall time)."""
+    out = {str(f.relative_to(path)): f.read_bytes() for f in sorted((path / "dataset").rglob("*.parquet"))}
+    for rd in sorted((path / "runs").iterdir()):
+        for name in ("log.jsonl", "evaluations.parquet", "iterations.parquet", "best.json"):
+            out[f"{rd.name}/{name}"] = (rd / name).read_bytes()
+    return out
+
+
+@pytest.fixture
+def spec_file(tmp_path):
+    f = tmp_path / "faults.toml"
+    f.write_text(CAMPAIGN)
+    return f
+
+
+@pytest.fixture
+def done(spec_file, tmp_path, capsys):
+    out = tmp_path / "c"
+    code, _, err = cli(["campaign", spec_file, "--out", out, "--no-progress"], capsys)
+    assert code == 0, err
+    return out
+
+
+def _rerun(spec_file, out, capsys):
+    code, stdout, err = cli(["campaign", spec_file, "--out", out, "--no-progress"], capsys)
+    assert code == 0, err
+    return json.loads(stdout)
+
+
+def _damage(f: pathlib.Path) -> None:
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2] + b"\x00damaged")
+
+
+def test_a_damaged_dataset_file_is_reported_then_repaired(done, spec_file, capsys):
+    before = records(done)
+    f = next((done / "dataset" / "evaluations").rglob("*.parquet"))
+    _damage(f)
+    code, _, err = cli(["report", done, "--format", "md"], capsys)
+    line = one_line(err)
+    assert code == 1 and f.name in line and "rerun the same devlearn campaign command" in line
+    result = _rerun(spec_file, done, capsys)
+    assert result["complete"] and len(result["repaired"]) == 1 and result["completed"] == 0
+    assert records(done) == before
+
+
+@pytest.mark.parametrize("name", ["evaluations.parquet", "summary.json", "best.json"])
+def test_a_damaged_result_file_of_a_finished_run_is_rewritten(done, spec_file, name, capsys):
+    before = records(done)
+    rd = sorted((done / "runs").iterdir())[0]
+    _damage(rd / name)
+    result = _rerun(spec_file, done, capsys)
+    assert result["complete"] and result["repaired"] == [rd.name]
+    assert records(done) == before
+    assert not (done / "damaged").exists()  # repaired in place, from the run's checkpoint
+
+
+@pytest.mark.parametrize("name", ["log.jsonl", "checkpoint.pkl", "manifest.json"])
+def test_a_run_damaged_beyond_repair_is_set_aside_and_rerun(done, spec_file, name, capsys):
+    before = records(done)
+    rd = sorted((done / "runs").iterdir())[1]
+    _damage(rd / name)
+    damaged_bytes = (rd / name).read_bytes()
+    result = _rerun(spec_file, done, capsys)
+    assert result["complete"] and result["repaired"] == [rd.name] and result["completed"] == 1
+    assert records(done) == before
+    kept = done / "damaged" / f"{rd.name}.1"
+    assert (kept / name).read_bytes() == damaged_bytes  # kept as it was found, never overwritten
+
+
+def test_a_deleted_run_file_is_noticed(done, spec_file, capsys):
+    before = records(done)
+    rd = sorted((done / "runs").iterdir())[0]
+    (rd / "iterations.parquet").unlink()
+    assert _rerun(spec_file, done, capsys)["repaired"] == [rd.name]
+    assert records(done) == before
+
+
+@pytest.mark.parametrize("content", [b"{ broken", b"\x00\x01"])
+def test_a_damaged_campaign_record_is_one_line(done, spec_file, content, capsys):
+    (done / "campaign.json").write_bytes(content)
+    code, _, err = cli(["campaign", spec_file, "--out", done, "--no-progress"], capsys)
+    assert code == 1 and "campaign.json" in one_line(err)
+    code, _, err = cli(["report", done], capsys)
+    assert code == 1 and "campaign.json" in one_line(err)
+
+
+def test_a_campaign_file_that_is_binary_or_a_directory_is_one_line(tmp_path, capsys):
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b"\x89PNG\x00\xff\xfe")
+    for f, word in ((binary, "not a text file"), (tmp_path, "is a directory"), (tmp_path / "nope.toml", "not found")):
+        code, _, err = cli(["campaign", f, "--out", tmp_path / "out"], capsys)
+        assert code == 2 and word in one_line(err)
+    assert not (tmp_path / "out").exists()
+
+
+def test_report_of_a_missing_directory_says_so(tmp_path, capsys):
+    code, _, err = cli(["report", tmp_path / "nowhere"], capsys)
+    assert code == 2 and "does not exist" in one_line(err)
+
+
+def test_an_unwritable_campaign_or_report_out_is_one_line(done, spec_file, tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = cli(["campaign", spec_file, "--out", blocker / "c", "--no-progress"], capsys)
+    assert code == 1 and "Not a directory" in one_line(err)
+    code, _, err = cli(["report", done, "--out", blocker / "r", "--format", "md"], capsys)
+    assert code == 1 and "Not a directory" in one_line(err)
+
+
+def test_an_unreachable_dask_scheduler_is_one_line_within_10_s_and_leaves_nothing(spec_file, tmp_path, capsys):
+    pytest.importorskip("distributed")
+    out = tmp_path / "c"
+    t0 = time.perf_counter()
+    code, _, err = cli(["campaign", spec_file, "--out", out, "--executor", "dask", "--scheduler",
+                        "tcp://127.0.0.1:1", "--no-progress"], capsys)
+    assert time.perf_counter() - t0 < 10
+    line = one_line(err)
+    assert code == 2 and "--scheduler" in line and "tcp://127.0.0.1:1" in line
+    assert not out.exists()
+
+
+def test_workers_above_the_cpu_count_are_capped_with_a_warning(spec_file, tmp_path, capsys, monkeypatch):
+    import devlearn.executors as executors
+
+    monkeypatch.setattr(executors, "available_cpus", lambda: 1)
+    code, _, err = cli(["campaign", spec_file, "--out", tmp_path / "c", "--workers", "1000", "--no-progress"], capsys)
+    assert code == 0 and "warning: --workers 1000 is more than the 1 CPUs available; using 1" in err
+
+
+# -- a kill at every write -------------------------------------------------------------------------
+class Writes:
+    """Counts durable writes; at write ``crash_at`` the process 'dies' (after an atomic replace, or
+    halfway through a log line), and every later write of another run's thread dies too."""
+
+    def __init__(self, monkeypatch, crash_at=None):
+        self.count, self.crash_at = 0, crash_at
+        real_replace, real_append = os.replace, JsonlLog.append
+        writes = self
+
+        def dead() -> bool:
+            return writes.crash_at is not None and writes.count >= writes.crash_at
+
+        def replace(src, dst):
+            if dead():
+                raise Crash
+            real_replace(src, dst)
+            writes.count += 1
+            if writes.count == writes.crash_at:
+                raise Crash
+
+        def append(log, obj):
+            if dead():
+                raise Crash
+            writes.count += 1
+            if writes.count == writes.crash_at:
+                line = (json.dumps(obj, sort_keys=True) + "\n").encode()
+                with open(log.path, "ab") as f:
+                    f.write(line[: len(line) // 3])
+                raise Crash
+            return real_append(log, obj)
+
+        monkeypatch.setattr(os, "replace", replace)
+        monkeypatch.setattr(JsonlLog, "append", append)
+
+
+def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
+    campaign = load_campaign(spec_file)
+    with pytest.MonkeyPatch.context() as mp:
+        w = Writes(mp)
+        run_campaign(campaign, tmp_path / "ref")
+    reference, n = records(tmp_path / "ref"), w.count
+    assert n > 30
+    for k in range(1, n + 1, 2):  # every other write: the suite stays fast, each kind of write is hit
+        out = tmp_path / f"kill{k}"
+        with pytest.MonkeyPatch.context() as mp:
+            Writes(mp, crash_at=k)
+            with pytest.raises(Crash):
+                run_campaign(campaign, out)
+        assert run_campaign(campaign, out).complete
+        assert records(out) == reference, f"kill at write {k}"
+        shutil.rmtree(out)
