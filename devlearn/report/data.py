@@ -3,7 +3,6 @@ run manifests (provenance)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
