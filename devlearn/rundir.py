@@ -288,11 +288,12 @@ class RunDirectory:
             size = self._prefix_size(data, lines)
         prefix = data[:size]
         digest = hashlib.sha256(prefix)
-        if len(data) < size or (ck is not None and "log_sha256" in ck and digest.hexdigest() != ck["log_sha256"]) \
-                or prefix.count(b"\n") != lines:
+        hashed = ck is not None and "log_sha256" in ck
+        if len(data) < size or prefix.count(b"\n") != lines or (hashed and digest.hexdigest() != ck["log_sha256"]):
             self._raise_first_damage(prefix, lines)
-        for k, line in enumerate(prefix.splitlines(keepends=True)):
-            self._parse_line(line, k)
+        if not hashed:  # an older checkpoint: at least every covered line must be its iteration's record
+            for k, line in enumerate(prefix.splitlines(keepends=True)):
+                self._parse_line(line, k)
         if len(data) != size:
             self.log.truncate_bytes(size)
         return LogCursor(lines, size, digest)

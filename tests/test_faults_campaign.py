@@ -118,7 +118,7 @@ def test_a_run_damaged_beyond_repair_is_set_aside_and_rerun(done, spec_file, nam
     assert result["complete"] and result["repaired"] == [rd.name] and result["completed"] == 1
     assert records(done) == before
     kept = done / "damaged" / f"{rd.name}.1"
-    assert (kept / name).read_bytes() == damaged_bytes  # kept as it was found, never overwritten
+    assert (kept / name).read_bytes() == damaged_bytes and (kept / "summary.json").exists()  # kept as found
 
 
 def test_a_deleted_run_file_is_noticed(done, spec_file, capsys):

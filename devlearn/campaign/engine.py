@@ -139,8 +139,8 @@ class CampaignDirectory:
             f.unlink(missing_ok=True)
 
     def set_aside(self, spec: RunSpec) -> Path:
-        """Move a damaged run directory to ``damaged/<run_id>.<k>`` (kept, never overwritten)."""
-        self.reopen(spec)
+        """Move a damaged run directory, as found, to ``damaged/<run_id>.<k>`` (never overwritten)."""
+        self._seal_path(spec).unlink(missing_ok=True)
         (self.path / DAMAGED_DIR).mkdir(exist_ok=True)
         k = 1
         while (target := self.path / DAMAGED_DIR / f"{spec.run_id}.{k}").exists():
@@ -256,7 +256,7 @@ def run_campaign(
 
 
 def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
-    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened: resume it)."""
+    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened or set aside: run it)."""
     rd = cd.run_dir(spec)
     damaged = cd.damaged_files(spec)
     if damaged is None or (damaged and not any(f.is_relative_to(rd) for f in damaged)):
@@ -267,8 +267,11 @@ def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
             return "rerun"
         cd.seal(spec)
         return "ok" if damaged is None else "repaired"
+    if any(f.parent == rd and f.name in (MANIFEST, LOG, CHECKPOINT) for f in damaged):
+        cd.set_aside(spec)  # it cannot be resumed: run it again from the start
+        return "rerun"
     if damaged:
-        cd.reopen(spec)
+        cd.reopen(spec)  # its log and checkpoint are whole: resuming rewrites its results
         return "rerun"
     return "ok"
 
