@@ -164,6 +164,9 @@ def test_parallel_runs_and_cli_report(smoke, tmp_path, capsys):
     assert (out / "report" / "report.html").exists() and not (out / "report" / "report.md").exists()
     capsys.readouterr()
     assert main(["report", str(tmp_path / "nothing")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main(["report", str(tmp_path / "empty")]) == 2
     assert "campaign.json" in capsys.readouterr().err
 
 
