@@ -68,6 +68,7 @@ _OS_REMEDY = {
     errno.ENOENT: "check the path",
     errno.ENOTDIR: "check the path: a part of it is a file",
     errno.EISDIR: "give a file, not a directory",
+    errno.EEXIST: "a file is in the way: choose another path",
 }
 
 

@@ -222,3 +222,12 @@ def test_a_run_where_every_rollout_diverged_says_why_it_has_no_best(robot, tmp_p
     rd = run(_robot_config(robot, status="diverged"), tmp_path / "r")
     assert not (rd.path / "best.json").exists() and "diverged" in rd.summary()["best_note"]
     bad(["evaluate", "--oracle", "synthetic", "--params", rd.path], capsys, "no best.json", "diverged")
+
+
+def test_render_into_an_unwritable_place_is_one_line_exit_1(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = cli(["render", "--oracle-opt", "t_end=0.2", "--neutral", "--out", blocker / "x.png"], capsys)
+    line = err.strip()
+    assert code == 1 and "\n" not in line and "File exists; a file is in the way" in line, repr(err)
