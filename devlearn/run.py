@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
 
 from . import registry
 from .errors import ConfigError
@@ -25,9 +24,9 @@ from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import options_as_dict
 from .outcome import LossPolicy
+from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
 from .seeding import optimizer_rng
-from .rundir import RunDirectory, robot_files
 
 
 
@@ -189,9 +188,4 @@ def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str,
                 position=position, leave=leave)
 
 
-def best_of(path: str | Path) -> tuple[np.ndarray, dict]:
-    """The best candidate of a run directory (see :meth:`RunDirectory.best`)."""
-    return RunDirectory(path).best()
-
-
-__all__ = ["RunConfig", "RunDirectory", "build", "run", "best_of"]
+__all__ = ["RunConfig", "RunDirectory", "build", "run"]

@@ -193,6 +193,21 @@ def test_a_run_killed_while_writing_its_manifest_starts_afresh(tmp_path, referen
     assert records(out) == reference
 
 
+def test_a_run_directory_of_the_layout_before_hashes_still_resumes(cut, reference, capsys):
+    manifest = json.loads((cut / "manifest.json").read_text())
+    for key in ("layout", "checkpoint", "robot"):
+        del manifest[key]
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    ck = pickle.loads((cut / "checkpoint.pkl").read_bytes())
+    del ck["log_size"], ck["log_sha256"]
+    (cut / "checkpoint.pkl").write_bytes(pickle.dumps(ck))
+    with open(cut / "log.jsonl", "ab") as f:
+        f.write(b'{"torn')
+    code, _, err = resume(cut, capsys)
+    assert code == 0, err
+    assert records(cut) == reference
+
+
 # -- a kill at every write -------------------------------------------------------------------------
 class Writes:
     """Counts the durable writes (atomic replaces and log appends); at write ``crash_at`` a log append
