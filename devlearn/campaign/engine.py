@@ -40,7 +40,8 @@ from ..errors import ConfigError, DamagedError, DevlearnError
 from ..executors import DaskExecutor, cap_workers, make_executor
 from ..provenance import config_hash, provenance
 from ..run import run
-from ..rundir import BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, read_json_object, sha256_file
+from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
+                      sha256_file)
 from ..storage import atomic_write_json
 from .dataset import TABLES, consolidate, partition_file
 from .spec import Campaign, Execution, RunSpec
@@ -261,6 +262,8 @@ def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
     damaged = cd.damaged_files(spec)
     if damaged is None or (damaged and not any(f.is_relative_to(rd) for f in damaged)):
         try:  # no seal yet (killed just after the run finished), or only dataset files damaged
+            if damaged is None and (rd / BEST).exists():
+                RunDirectory(rd).best()  # consolidation does not read it: check it before sealing it
             consolidate(cd.dataset, spec, rd)
         except DamagedError:
             cd.reopen(spec)
