@@ -5,8 +5,8 @@ consolidated into a Parquet dataset partitioned by optimizer and case.
 >>> c = load_campaign("benchmarks/paper_fig7.toml", profile="smoke")
 >>> run_campaign(c, "out/fig7-smoke")
 
-See ``docs/campaigns.md``, :mod:`.spec` (file format), :mod:`.engine` (execution, resume) and
-:mod:`.dataset` (the Parquet layout).
+See ``docs/campaigns.md``, :mod:`.spec` (file format), :mod:`.engine` (execution, resume, repair),
+:mod:`.directory` (its files and seals) and :mod:`.dataset` (the Parquet layout).
 """
 
 from .dataset import load_table

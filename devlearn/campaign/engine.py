@@ -9,6 +9,8 @@ A campaign directory holds::
     damaged/<run_id>.<k>/   a run directory found damaged beyond repair, set aside and rerun
     status.json          runs complete / failed, rewritten after every run (informational)
 
+(:mod:`.directory` owns these files.)
+
 Rerunning the same campaign into the same directory checks every finished run's files against
 its ``verified`` record: a damaged dataset file is consolidated again, a damaged result file is
 rewritten by resuming the run, and a run whose log, checkpoint or manifest is damaged is set
@@ -36,19 +38,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import ConfigError, DamagedError, DevlearnError
+from ..errors import DamagedError, DevlearnError
 from ..executors import DaskExecutor, cap_workers, make_executor
-from ..provenance import config_hash, provenance
 from ..run import run
-from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
-                      sha256_file)
+from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
-from .dataset import TABLES, consolidate, partition_file
+from .dataset import consolidate
+from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
 from .spec import Campaign, Execution, RunSpec
-
-CAMPAIGN_FILE, STATUS_FILE = "campaign.json", "status.json"
-VERIFIED_DIR, DAMAGED_DIR = "verified", "damaged"
-SEALED_RUN_FILES = (MANIFEST, LOG, CHECKPOINT, EVALUATIONS, ITERATIONS, BEST, SUMMARY)
 
 
 class CampaignInterrupted(DevlearnError):
@@ -57,16 +54,6 @@ class CampaignInterrupted(DevlearnError):
 
 class _Stop(Exception):
     """Raised inside a run's iteration callback to stop it at a checkpoint."""
-
-
-def diff(old: Any, new: Any, prefix: str = "") -> list[str]:
-    """``key: old -> new`` for every leaf that differs between two JSON-like values."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        out = []
-        for k in list(old) + [k for k in new if k not in old]:
-            out += diff(old.get(k, "<absent>"), new.get(k, "<absent>"), f"{prefix}{k}.")
-        return out
-    return [] if old == new else [f"{prefix.rstrip('.')}: {old!r} -> {new!r}"]
 
 
 @dataclass
@@ -87,132 +74,8 @@ class CampaignResult:
 
     def to_json(self) -> dict[str, Any]:
         return {"out": str(self.path), "total": self.total, "skipped": len(self.skipped),
-                "completed": len(self.completed), "repaired": sorted(self.repaired), "failed": self.failed, "complete": self.complete,
-                "wall_time_s": self.wall_time_s}
-
-
-class CampaignDirectory:
-    """The files of one campaign (see the module docstring)."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self.runs = self.path / "runs"
-        self.dataset = self.path / "dataset"
-
-    def run_dir(self, spec: RunSpec) -> Path:
-        return self.runs / spec.run_id
-
-    def record(self) -> dict:
-        return read_json_object(self.path / CAMPAIGN_FILE, "restore it from a backup, or start a new --out")
-
-    def _sealed_files(self, spec: RunSpec) -> list[Path]:
-        rd = self.run_dir(spec)
-        return [rd / n for n in SEALED_RUN_FILES if (rd / n).exists()] + \
-            [partition_file(self.dataset, t, spec) for t in TABLES]
-
-    def _seal_path(self, spec: RunSpec) -> Path:
-        return self.path / VERIFIED_DIR / f"{spec.run_id}.json"
-
-    def seal(self, spec: RunSpec) -> None:
-        """Record the size and SHA-256 of a finished, consolidated run's files."""
-        atomic_write_json(self._seal_path(spec), {"run_id": spec.run_id, "files": {
-            str(f.relative_to(self.path)): {"size": f.stat().st_size, "sha256": sha256_file(f)}
-            for f in self._sealed_files(spec)}})
-
-    def damaged_files(self, spec: RunSpec) -> list[Path] | None:
-        """Files of a finished run that differ from its seal (None: no readable seal)."""
-        try:
-            files = read_json_object(self._seal_path(spec), "")["files"]
-        except (DamagedError, KeyError, TypeError):
-            return None
-        bad = []
-        for rel, want in files.items():
-            f = self.path / rel
-            if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
-                bad.append(f)
-        return bad
-
-    def reopen(self, spec: RunSpec) -> None:
-        """Make a finished run unfinished again (seal, then summary, then the other result files), so
-        that resuming it rewrites them from its checkpoint."""
-        rd = self.run_dir(spec)
-        for f in (self._seal_path(spec), rd / SUMMARY, rd / EVALUATIONS, rd / ITERATIONS, rd / BEST):
-            f.unlink(missing_ok=True)
-
-    def set_aside(self, spec: RunSpec) -> Path:
-        """Move a damaged run directory, as found, to ``damaged/<run_id>.<k>`` (never overwritten)."""
-        self._seal_path(spec).unlink(missing_ok=True)
-        (self.path / DAMAGED_DIR).mkdir(exist_ok=True)
-        k = 1
-        while (target := self.path / DAMAGED_DIR / f"{spec.run_id}.{k}").exists():
-            k += 1
-        self.run_dir(spec).rename(target)
-        return target
-
-    def prepare(self, campaign: Campaign, source_text: str | None) -> bool:
-        """Create the directory or check that it holds this grid. True when it already existed."""
-        p = self.path
-        if p.exists() and not p.is_dir():
-            raise ConfigError("--out", f"{p} exists and is not a directory")
-        if p.is_dir() and not (p / CAMPAIGN_FILE).exists():
-            _clear_torn_start(p, CAMPAIGN_FILE)  # killed while writing campaign.json: start afresh
-        if p.exists() and any(p.iterdir()):
-            if not (p / CAMPAIGN_FILE).exists():
-                raise ConfigError("--out", f"{p} is not empty and holds no {CAMPAIGN_FILE}",
-                                  "an empty or new directory, or a campaign directory")
-            old = self.record()
-            changes = diff(old["grid"], campaign.grid())
-            if changes:
-                raise ConfigError(
-                    "--out", f"{p} holds campaign {old.get('name')!r} (profile {old.get('profile')!r}) with another grid: "
-                    + "; ".join(changes), "the same campaign file and profile, or a new --out")
-            return True
-        p.mkdir(parents=True, exist_ok=True)
-        grid = campaign.grid()
-        atomic_write_json(p / CAMPAIGN_FILE, {
-            **campaign.to_json(), "grid_hash": config_hash(grid), "runs": [r.run_id for r in campaign.runs()],
-            # JSON objects are written with sorted keys: keep the file's order for reports
-            "order": {"optimizers": [c.label for c in campaign.optimizers],
-                      "schedules": [c.label for c in campaign.schedules]},
-            "source_text": source_text, "provenance": provenance(),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        })
-        return False
-
-
-LOCK_FILE = ".campaign.lock"
-
-
-@contextmanager
-def campaign_lock(path: Path) -> Iterator[None]:
-    """Hold an exclusive lock on a campaign directory: a second ``devlearn campaign`` on the same
-    directory would resume the same runs twice. The OS drops the lock when the holder dies, even
-    by ``kill -9``."""
-    import fcntl
-    import os
-
-    fd = os.open(path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
-            raise ConfigError("--out", f"{path} is in use by another devlearn campaign (pid {holder})",
-                              "wait for it to finish, or another --out") from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        yield
-    finally:
-        os.close(fd)  # releases the lock
-
-
-def _clear_torn_start(directory: Path, first_file: str) -> None:
-    """A process killed while atomically writing a directory's first file leaves only the temp file
-    (``.<name>.*.tmp``): remove it so the directory starts afresh."""
-    if directory.is_dir() and not (directory / first_file).exists():
-        for f in directory.iterdir():
-            if f.is_file() and f.name.startswith(f".{first_file}.") and f.name.endswith(".tmp"):
-                f.unlink()
+                "completed": len(self.completed), "repaired": sorted(self.repaired), "failed": self.failed,
+                "complete": self.complete, "wall_time_s": self.wall_time_s}
 
 
 @contextmanager
@@ -398,5 +261,5 @@ def _write_status(cd: CampaignDirectory, result: CampaignResult, lock: threading
         atomic_write_json(cd.path / STATUS_FILE, data)
 
 
-__all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "CampaignDirectory", "campaign_lock", "CampaignInterrupted", "CampaignResult", "diff", "open_executor",
-           "run_campaign"]
+__all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "CampaignDirectory", "campaign_lock", "CampaignInterrupted", "CampaignResult",
+           "diff", "open_executor", "run_campaign"]
