@@ -135,8 +135,11 @@ def run(
     rd = RunDirectory(out)
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
     if resumed and rd.complete:
-        rd.was_complete = True
-        return rd
+        rd.rewritten = rd.unreadable_results()
+        if not rd.rewritten:
+            rd.was_complete = True
+            return rd
+        rd.reopen()  # the checkpoint is at the end: resuming only rewrites the results
     state = LoopState()
     ck = rd.load_checkpoint() if resumed else None
     if ck is not None:

@@ -116,6 +116,7 @@ class RunDirectory:
         self.path = Path(path)
         self.log = JsonlLog(self.path / LOG)
         self.was_complete = False  # set by devlearn.run.run when it found the run already complete
+        self.rewritten: list[str] = []  # set by devlearn.run.run: result files it found unreadable and rewrote
         self._on_disk: str | None = None  # SHA-256 of the checkpoint file this process knows is on disk
 
     def file(self, name: str) -> Path:
@@ -136,6 +137,8 @@ class RunDirectory:
         """The best candidate: ``best.json`` of a finished run, else the log's best that did not fall."""
         if (self.path / BEST).exists():
             d = read_json_object(self.path / BEST, "rerun with --resume to rewrite it")
+            if not isinstance(d.get("params"), list):
+                raise DamagedError(self.path / BEST, "holds no 'params' list", "rerun with --resume to rewrite it")
             return np.array(d["params"], dtype=float), d
         if self.complete:
             reason = self.summary().get("best_note", "it records no best")
@@ -148,6 +151,30 @@ class RunDirectory:
         if rec is None:
             raise ConfigError("run directory", f"{self.path} holds no candidate that did not fall")
         return np.array(rec["params"], dtype=float), rec
+
+    def unreadable_results(self) -> list[str]:
+        """The result files of a finished run that do not read back whole (resuming rewrites them)."""
+        import pandas as pd
+
+        bad = []
+        for name in (SUMMARY, BEST):
+            try:
+                if name == SUMMARY or (self.path / name).exists():
+                    read_json_object(self.path / name, "")
+            except DamagedError:
+                bad.append(name)
+        for name in (EVALUATIONS, ITERATIONS):
+            try:
+                pd.read_parquet(self.path / name)
+            except Exception:  # noqa: BLE001 - pyarrow raises several types for a damaged file
+                bad.append(name)
+        return bad
+
+    def reopen(self) -> None:
+        """Make a finished run unfinished again (its summary first), so that resuming it rewrites its
+        results from its checkpoint."""
+        for name in (SUMMARY, EVALUATIONS, ITERATIONS, BEST):
+            (self.path / name).unlink(missing_ok=True)
 
     def log_rows(self) -> list[dict]:
         """The log's complete lines; a line that is not JSON is a :class:`DamagedError`."""
@@ -182,7 +209,7 @@ class RunDirectory:
         p = self.path
         if p.exists() and not p.is_dir():
             raise ConfigError("--out", f"{p} exists and is not a directory")
-        if p.is_dir():
+        if p.is_dir() and (resume or all(self._is_temp(f) for f in p.iterdir())):
             self._clear_temp_files()
         if p.exists() and any(p.iterdir()):
             if not resume:
@@ -207,8 +234,12 @@ class RunDirectory:
         """Remove the temp files (``.<name>.*.tmp``) a kill left mid atomic write: the file itself is
         still the old one (or absent, for a run killed while writing its manifest)."""
         for f in self.path.iterdir():
-            if f.is_file() and f.name.endswith(".tmp") and any(f.name.startswith(f".{n}.") for n in _OWN_FILES):
+            if self._is_temp(f):
                 f.unlink()
+
+    @staticmethod
+    def _is_temp(f: Path) -> bool:
+        return f.is_file() and f.name.endswith(".tmp") and any(f.name.startswith(f".{n}.") for n in _OWN_FILES)
 
     def check_same_config(self, config: dict) -> None:
         changes = _diff(self.manifest()["config"], config)

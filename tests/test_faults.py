@@ -121,6 +121,20 @@ def test_a_deleted_log_is_refused(cut, capsys):
     assert files(cut) == before
 
 
+@pytest.mark.parametrize("name", ["summary.json", "best.json", "evaluations.parquet", "iterations.parquet"])
+def test_a_damaged_result_of_a_finished_run_is_rewritten_on_resume(name, tmp_path, reference, capsys):
+    out = tmp_path / "r"
+    assert cli([*ARGS, "--out", out], capsys)[0] == 0
+    data = (out / name).read_bytes()
+    (out / name).write_bytes(data[: len(data) // 2])
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", out], capsys)
+    if name == "best.json":
+        assert code == 1 and "best.json" in one_line(err) and "--resume" in err
+    code, _, err = resume(out, capsys)
+    assert code == 0 and f"{name} did not read back; rewritten from the checkpoint" in one_line(err)
+    assert records(out) == reference
+
+
 # -- the checkpoint and the manifest ---------------------------------------------------------------
 def test_a_deleted_checkpoint_is_refused_and_the_log_kept(cut, capsys):
     (cut / "checkpoint.pkl").unlink()

@@ -14,7 +14,8 @@ from typing import Any, Iterator
 
 from ..errors import ConfigError, DamagedError
 from ..provenance import config_hash, provenance
-from ..rundir import BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, read_json_object, sha256_file
+from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
+                      sha256_file)
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
@@ -76,11 +77,10 @@ class CampaignDirectory:
         return bad
 
     def reopen(self, spec: RunSpec) -> None:
-        """Make a finished run unfinished again (seal, then summary, then the other result files), so
-        that resuming it rewrites them from its checkpoint."""
-        rd = self.run_dir(spec)
-        for f in (self._seal_path(spec), rd / SUMMARY, rd / EVALUATIONS, rd / ITERATIONS, rd / BEST):
-            f.unlink(missing_ok=True)
+        """Make a finished run unfinished again (its seal first), so that resuming it rewrites its
+        results from its checkpoint."""
+        self._seal_path(spec).unlink(missing_ok=True)
+        RunDirectory(self.run_dir(spec)).reopen()
 
     def set_aside(self, spec: RunSpec) -> Path:
         """Move a damaged run directory, as found, to ``damaged/<run_id>.<k>`` (never overwritten)."""

@@ -58,6 +58,9 @@ def main(args) -> int:
     )
     progress = not args.no_progress and sys.stderr.isatty()
     rd = run(config, args.out, workers=args.workers, resume=args.resume, progress=progress)
+    if rd.rewritten:
+        print(f"devlearn: {rd.path}: {', '.join(rd.rewritten)} did not read back; rewritten from the checkpoint",
+              file=sys.stderr)
     if rd.was_complete:
         print(f"devlearn: {rd.path} was already complete: nothing was run; its summary follows "
               "(a new --out runs again)", file=sys.stderr)
