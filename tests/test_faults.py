@@ -314,6 +314,8 @@ def test_debug_shows_the_traceback(tmp_path, capsys, monkeypatch):
     (tmp_path / "r" / "x").write_text("x")
     with pytest.raises(Exception, match="not empty"):
         main([*ARGS, "--out", str(tmp_path / "r"), "--debug"])
+    with pytest.raises(Exception, match="not empty"):
+        main(["--debug", *ARGS, "--out", str(tmp_path / "r")])
     monkeypatch.setenv("DEVLEARN_DEBUG", "1")
     with pytest.raises(Exception, match="not empty"):
         main([*ARGS, "--out", str(tmp_path / "r")])
