@@ -97,7 +97,7 @@ def test_gradient_a_run_where_every_rollout_fell_says_so():
     for it in (1, 2, 3):
         s.update(summ(it, math.nan))
     assert s.psi == 0.0 and s.held == 3
-    assert "every rollout fell" in s.note and "3 iterations in a row" in s.note
+    assert "no rollout stood" in s.note and "3 iterations in a row" in s.note
     s.update(summ(4, 0.1))
     s.update(summ(5, 0.2))  # the skipped iterations do not count: 3 points 0, 0.1, 0.2
     assert s.note == "" and s.held == 0
@@ -156,7 +156,7 @@ def test_competence_progress_zero_progress_does_not_advance():
 def test_competence_progress_says_when_every_rollout_fell():
     s = schedules.get("competence-progress")()
     s.update(summ(0, math.nan))
-    assert "every rollout fell" in s.note and s.held == 1
+    assert "no rollout stood" in s.note and s.held == 1
 
 
 def test_linear_clock_has_no_note_when_all_fall():

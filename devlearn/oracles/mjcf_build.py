@@ -38,7 +38,9 @@ def _default_threads() -> int:
     """All CPUs in the main process; 1 in a worker process (the pool already spreads the work)."""
     import multiprocessing
 
-    return 1 if multiprocessing.parent_process() is not None else (os.cpu_count() or 1)
+    from ..executors import available_cpus
+
+    return 1 if multiprocessing.parent_process() is not None else available_cpus()
 
 
 def _need(cond: bool, where: str, problem: str, accepted=None) -> None:

@@ -5,7 +5,7 @@ returns the new psi. :meth:`Schedule.update` enforces the paper's rule
 ``psi(step) = max(psi(step-1) + dpsi, psi(step-1))`` (IV-B) for every schedule: subclasses only
 compute ``dpsi`` in :meth:`_dpsi`. Schedules are plain picklable objects (checkpoints).
 
-A schedule that cannot follow the learner in an iteration (every rollout fell, so there is no
+A schedule that cannot follow the learner in an iteration (no rollout stood, so there is no
 competence to measure) says so in :attr:`Schedule.note`, which the loop records with the
 iteration, instead of silently holding psi.
 """
@@ -52,7 +52,7 @@ class Schedule(ABC):
             self.held, self.note = 0, ""
         else:
             self.held += 1
-            self.note = (f"every rollout fell: no competence to follow, {self.name} clock held "
+            self.note = (f"no rollout stood (all fell or diverged): no competence to follow, {self.name} clock held "
                          f"({self.held} iteration{'s' if self.held > 1 else ''} in a row)")
         dpsi = float(self._dpsi(summary))
         if math.isfinite(dpsi):
