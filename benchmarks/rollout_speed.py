@@ -49,7 +49,7 @@ def main() -> None:
     args = ap.parse_args()
 
     oracle = registry.oracles.get("acroban")({"threads": args.threads, "t_end": args.t_end})
-    plan = oracle.compiled.plan
+    plan = oracle.compiled
     m = oracle.model
     x = MotorSpace(oracle.layout, get_case("case1")).box(0.0).uniform(np.random.default_rng(0), args.n)
     seeds = evaluation_seeds(0, 0, args.n)
@@ -57,7 +57,7 @@ def main() -> None:
     # (a) bare stepping of the same model and controls
     ctrl = np.zeros((args.n, plan.n_steps, m.nu))
     ctrl[:, :, plan.servo_actuators] = oracle.targets(x)
-    ctrl[:, :, plan.trolley_actuator] = oracle.options.trolley_speed
+    ctrl[:, :, plan.trolley.actuator] = oracle.options.trolley_speed
     data = [mujoco.MjData(m) for _ in range(args.threads)]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     d0 = mujoco.MjData(m)

@@ -1,6 +1,6 @@
 """Render a candidate's rollout offscreen (MP4, GIF or a PNG still) or replay it in MuJoCo's viewer.
 
-The rollout is the oracle's own (:func:`devlearn.oracles.rollout.simulate` with the positions
+The rollout is the oracle's own (:meth:`~devlearn.oracles.mujoco_oracle.MujocoOracle.replay`, the positions
 recorded), so the video shows exactly what was evaluated: trolley feedback, hands letting go, the
 fall that ended it. Frames are drawn with ``mujoco.Renderer`` (offscreen: set ``MUJOCO_GL=egl``, or
 ``osmesa`` where EGL is missing, before mujoco is imported; the CLI defaults to EGL), shadows off
@@ -10,14 +10,13 @@ for speed (about 11 ms per 480x360 frame against 60 ms with shadows), and encode
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ConfigError
-from .evaluation import Evaluation, Status
+from .evaluation import Evaluation
 
 FORMATS = (".mp4", ".gif", ".png")
 
@@ -41,16 +40,7 @@ class View:
 
 def replay(oracle, params: np.ndarray) -> tuple[Evaluation, np.ndarray]:
     """The oracle's rollout of one candidate: its record and the positions of every physics step."""
-    from .oracles.rollout import simulate
-
-    x = oracle.layout.validate(params, "--params")
-    if x.ndim != 1:
-        raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({oracle.layout.dim},)")
-    plan = oracle.compiled.plan
-    oc = simulate(plan, oracle.targets(x[None, :]), record_qpos=True)[0]
-    status = Status(oc.status)
-    fitness = math.nan if status is Status.DIVERGED else float(oc.com[0] - oc.com0[0])
-    return Evaluation(fitness, status, oc.steps * plan.model.opt.timestep, oc.metrics), oc.qpos
+    return oracle.replay(params)
 
 
 def frame_steps(n_steps: int, simulated: int, dt: float, fps: int, hold: float = 0.5) -> np.ndarray:
@@ -95,7 +85,7 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
     data = mujoco.MjData(model)
-    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.plan.servo_actuators[0], 0]]]
+    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
     cam, follow = _camera(model, data, view, int(root))
     steps = frame_steps(len(qpos), int(record.sim_time / dt), dt, view.fps)
     if out.suffix.lower() == ".png":

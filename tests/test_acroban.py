@@ -91,7 +91,7 @@ def test_unstable_configuration_is_diverged():
     unstable = registry.oracles.get("acroban")({"t_end": 1.0, "threads": 1, "timestep": 0.01})
     m = unstable.model
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    servos = unstable.compiled.plan.servo_actuators
+    servos = unstable.compiled.servo_actuators
     m.actuator_gainprm[servos, 0] *= 1e4
     m.actuator_biasprm[servos, 1] *= 1e4
     m.actuator_forcerange[servos] *= 1e4

@@ -15,6 +15,7 @@ by the loop from (iteration, index), see :mod:`devlearn.seeding`) to ``n``
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import Any, ClassVar
@@ -33,7 +34,14 @@ class Oracle(ABC):
     name: ClassVar[str] = "oracle"
 
     def __init__(self, options: Any = None):
-        self.options = build_options(self.Options, options, owner=f"oracle {self.name!r}")
+        cls = self.options_class()
+        if dataclasses.is_dataclass(options) and not isinstance(options, cls):
+            options = options_as_dict(options)  # an instance of a sibling class: rebuilt, checked again
+        self.options = build_options(cls, options, owner=f"oracle {self.name!r}")
+
+    def options_class(self) -> type:
+        """The class of this oracle's options (``Options``; an oracle may pick it from its robot)."""
+        return self.Options
 
     @property
     @abstractmethod
@@ -43,10 +51,3 @@ class Oracle(ABC):
     @abstractmethod
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         """Evaluate ``params`` (n, dim), one seed per row; return n records in order."""
-
-    def describe(self) -> dict[str, Any]:
-        """Options and provenance for the run manifest."""
-        return {"name": self.name, "options": options_as_dict(self.options)}
-
-    def close(self) -> None:
-        """Release resources held by this process (default: nothing)."""

@@ -10,28 +10,21 @@ MuJoCo's auto-reset so that a blow-up can never pass for a valid state.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from ..errors import ConfigError
 from ..joints import JointTable
-from .rollout import Plan, Probes
-from .trolley import TrolleyParams
+from .rollout import CompiledRobot
+from .rollout_options import RolloutOptions, TrolleyRolloutOptions
+from .stepping import Stepping
+from .trolley_hooks import GripParams, TrolleyRig
+from .walk_forward import WalkForward, WalkProbes
 
 _S = mujoco.mjtSensor
 _O = mujoco.mjtObj
-
-
-@dataclass(frozen=True)
-class CompiledRobot:
-    plan: Plan
-    times: np.ndarray  # (n_updates,) times of the servo target updates
-    hold: int  # physics steps each servo target is held
-    q_init: np.ndarray  # (J,) initial angle of every table joint (qpos0 or the keyframe)
-    ramp: np.ndarray  # (n_updates,) blend factor 0 -> 1 of the start ramp
-    keyframe: int  # -1 for qpos0
+_WINDOW = 0.05  # s between two fall / grip checks: hooks see every step, the window only batches them
 
 
 def _default_threads() -> int:
@@ -46,8 +39,8 @@ def _need(cond: bool, where: str, problem: str, accepted=None) -> None:
         raise ConfigError(where, problem, accepted)
 
 
-def compile_robot(table: JointTable, options) -> CompiledRobot:
-    """Build the :class:`Plan` of ``table``'s robot under the oracle ``options``."""
+def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
+    """Build the :class:`CompiledRobot` of ``table``'s robot under the oracle ``options``."""
     where = f"model {table.mjcf}"
     try:
         spec = mujoco.MjSpec.from_file(str(table.mjcf))
@@ -118,14 +111,13 @@ def compile_robot(table: JointTable, options) -> CompiledRobot:
     vel = [adr(n) for n in names["vel"]]
     # the per-servo sensors were added in order, so they are contiguous
     assert force == list(range(force[0], force[0] + len(force))) and vel == list(range(vel[0], vel[0] + len(vel)))
-    probes = Probes(
+    probes = WalkProbes(
         com=adr(names["com"]), servo_force=force[0], servo_velocity=vel[0], n_servos=len(table),
         torso_gyro=adr(names["torso_site"]) if "torso_site" in names else None,
         head_pos=adr(names["head_site"]) if "head_site" in names else None,
-        front=adr(names["front"]) if "front" in names else None,
-        follow=adr(names["follow"]) if "follow" in names else None,
-        grips=tuple(adr(n) for n in names.get("grips", ())),
     )
+    servo_ids = np.array([model.actuator(a).id for a in servo_names])
+    _check_servos(model, table, servo_ids, where)
 
     # joint ranges of the table must lie inside the model's limits
     for j in table.joints:
@@ -156,27 +148,48 @@ def compile_robot(table: JointTable, options) -> CompiledRobot:
         ramp = u * u * (3.0 - 2.0 * u)  # smoothstep
     else:
         ramp = np.ones(len(times))
-    tparams = TrolleyParams(options.trolley_gain, options.trolley_speed, options.control_rate,
-                            options.trolley_max_speed)
-    chunk = tparams.period_steps(dt)
-    grip_eqs = []
-    for g in (trolley["grip_sites"] if trolley is not None else ()):
-        sid = model.site(g).id
-        eqs = tuple(int(e) for e in range(model.neq) if model.eq_objtype[e] == int(_O.mjOBJ_SITE)
-                    and sid in (model.eq_obj1id[e], model.eq_obj2id[e]))
-        _need(bool(eqs), f"{table.source} [trolley]", f"no equality constraint attaches a hand to grip site {g!r}")
-        grip_eqs.append(eqs)
-    root_id = model.body(root).id
-    weight = float(model.body_subtreemass[root_id] * np.linalg.norm(model.opt.gravity))
-    plan = Plan(
-        model=model, probes=probes,
-        servo_actuators=np.array([model.actuator(a).id for a in servo_names]),
-        n_steps=n_steps, chunk=chunk, fall_fraction=options.fall_fraction,
-        trolley_actuator=model.actuator(trolley_act).id if trolley_act else None,
-        trolley=tparams if trolley_act else None,
-        threads=options.threads or _default_threads(), robot_weight=weight, keyframe=keyframe,
-        end_step=end_step, grip_equalities=tuple(grip_eqs), grip_strength=options.grip_strength,
-        support_limit=options.support_limit,
-    )
-    return CompiledRobot(plan, times, hold, q_init, ramp, keyframe)
+    chunk = options.control_steps(dt)
+    rig = None
+    if trolley is not None:
+        if not isinstance(options, TrolleyRolloutOptions):
+            raise TypeError(f"a robot with a [trolley] needs TrolleyRolloutOptions, got {type(options).__name__}")
+        grip_eqs = []
+        for g in trolley["grip_sites"]:
+            sid = model.site(g).id
+            eqs = tuple(int(e) for e in range(model.neq) if model.eq_objtype[e] == int(_O.mjOBJ_SITE)
+                        and sid in (model.eq_obj1id[e], model.eq_obj2id[e]))
+            _need(bool(eqs), f"{table.source} [trolley]", f"no equality constraint attaches a hand to grip site {g!r}")
+            grip_eqs.append(eqs)
+        root_id = model.body(root).id
+        rig = TrolleyRig(
+            actuator=model.actuator(trolley_act).id, front=adr(names["front"]), follow=adr(names["follow"]),
+            grips=tuple(adr(n) for n in names.get("grips", ())), grip_equalities=tuple(grip_eqs),
+            drive=options.trolley_params(), release=GripParams(options.grip_strength, options.support_limit),
+            robot_weight=float(model.body_subtreemass[root_id] * np.linalg.norm(model.opt.gravity)),
+            last_step=end_step,
+        )
+    stepping = Stepping(model, n_steps, chunk, chunk * max(1, int(round(_WINDOW / (chunk * dt)))),
+                        threads=options.threads or _default_threads(), keyframe=keyframe)
+    task = WalkForward(probes, options.fall_fraction, end_step, n_steps - end_step)
+    return CompiledRobot(stepping, servo_ids, task, rig, times, hold, q_init, ramp)
 
+
+def _check_servos(model: mujoco.MjModel, table: JointTable, servo_ids: np.ndarray, where: str) -> None:
+    """Every driven joint has a position servo whose ctrlrange does not clip the joint's range:
+    the oracle sends target angles, which a torque or velocity actuator would read as forces or
+    speeds, and a narrower ctrlrange would silently clip the gaits."""
+    affine = int(mujoco.mjtBias.mjBIAS_AFFINE)
+    for j, a in zip(table.joints, servo_ids):
+        name = model.actuator(int(a)).name
+        kp = float(model.actuator_gainprm[a, 0])
+        bias = model.actuator_biasprm[a]
+        position = (int(model.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+                    and int(model.actuator_biastype[a]) == affine and kp > 0
+                    and bias[0] == 0 and bias[1] == -kp and float(model.actuator_gear[a, 0]) == 1.0)
+        _need(position, where, f"actuator {name!r} of joint {j.name!r} is not a position servo: "
+              "it would read the target angles as torques or speeds", "a <position> actuator (kp > 0, gear 1)")
+        if model.actuator_ctrllimited[a]:
+            lo, hi = (float(v) for v in model.actuator_ctrlrange[a])
+            _need(lo - 1e-9 <= j.low and j.high <= hi + 1e-9, where,
+                  f"actuator {name!r} ctrlrange [{lo}, {hi}] would clip joint {j.name!r}'s range [{j.low}, {j.high}]",
+                  "a ctrlrange covering the joint table's range, or none")

@@ -1,0 +1,92 @@
+"""Snapshot the records of fixed candidates, to prove a refactoring leaves them bit-identical.
+
+Evaluates 22 fixed Acroban candidates (random gaits of cases 1-4 and none at several psi, falling
+ones included, the example gait ``models/acroban/gaits/walk.json`` and one that cannot be built)
+under the default and two other option sets, plus the small biped of ``tests/test_mjcf_oracle.py``
+(stable and unstable), and pickles every (fitness, status, sim_time, metrics).
+
+    python benchmarks/records_snapshot.py save before.pkl     # on the old code
+    python benchmarks/records_snapshot.py save after.pkl      # on the new code
+    python benchmarks/records_snapshot.py compare before.pkl after.pkl   # exact equality, NaN == NaN
+"""
+import importlib.util
+import json
+import math
+import pickle
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from devlearn import registry
+from devlearn.maturation import MotorSpace, get_case
+from devlearn.seeding import evaluation_seeds
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def snapshot() -> dict:
+    out = {}
+
+    ac = registry.oracles.get("acroban")({"threads": 2})
+    rng = np.random.default_rng(2024)
+    xs = []
+    for case, psi, n in (("case1", 0.0, 3), ("case2", 0.0, 4), ("case3", 1.0, 4), ("case3", 3.0, 3), ("case4", 2.0, 3), ("none", 0.0, 3)):
+        xs.append(MotorSpace(ac.layout, get_case(case)).box(psi).uniform(rng, n))
+    walk = np.array(json.loads((ROOT / "models/acroban/gaits/walk.json").read_text())["params"])
+    xs.append(walk[None])
+    X = np.vstack(xs)
+    bad = ac.layout.neutral().copy(); bad[0] = -1.0
+    X = np.vstack([X, bad[None]])
+    recs = ac.evaluate(X, evaluation_seeds(0, 0, len(X)))
+    out["acroban"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in recs]
+    for opts in ({"trolley_speed": 0.1, "settle_time": 0.0, "t_end": 3.0}, {"servo_rate": None, "t_end": 2.0, "grip_strength": 5.0, "support_limit": 0.05, "max_block": 3}):
+        o = registry.oracles.get("acroban")({"threads": 2, **opts})
+        r2 = o.evaluate(X[:8], evaluation_seeds(0, 0, 8))
+        out[json.dumps(opts)] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in r2]
+    # the stickbot of tests/test_mjcf_oracle.py (no trolley)
+    spec = importlib.util.spec_from_file_location("tm", ROOT / "tests/test_mjcf_oracle.py"); tm = importlib.util.module_from_spec(spec); spec.loader.exec_module(tm)
+    d = Path(tempfile.mkdtemp())
+    o = registry.oracles.get("mjcf")({"joints": str(tm.write_robot(d)), "t_end": 1.0, "threads": 1})
+    Xs = MotorSpace(o.layout, get_case("none")).box(0.0).uniform(np.random.default_rng(5), 8)
+    Xs = np.vstack([Xs, o.layout.neutral()[None], MotorSpace(o.layout, get_case("case1")).box(0.0).uniform(np.random.default_rng(6), 3)])
+    d2 = Path(tempfile.mkdtemp())
+    u = registry.oracles.get("mjcf")({"joints": str(tm.write_robot(d2, dt=0.02, integrator="Euler", kp=1e6, frc=1e6)), "t_end": 2.0, "threads": 1})
+    out["unstable"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in u.evaluate(Xs, evaluation_seeds(0, 0, len(Xs)))]
+    out["stickbot"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in o.evaluate(Xs, evaluation_seeds(0, 0, len(Xs)))]
+    for k, v in out.items():
+        print(k, [s for _, s, _, _ in v])
+    return out
+
+
+def same(x, y) -> bool:
+    if isinstance(x, float) and isinstance(y, float):
+        return (math.isnan(x) and math.isnan(y)) or x == y
+    if isinstance(x, dict):
+        return x.keys() == y.keys() and all(same(x[k], y[k]) for k in x)
+    if isinstance(x, (list, tuple)):
+        return len(x) == len(y) and all(same(u, v) for u, v in zip(x, y))
+    return x == y
+
+
+def compare(a: dict, b: dict) -> int:
+    assert a.keys() == b.keys(), (a.keys(), b.keys())
+    bad = 0
+    for k in a:
+        assert len(a[k]) == len(b[k]), k
+        for i, (x, y) in enumerate(zip(a[k], b[k])):
+            if not same(x, y):
+                bad += 1
+                print("DIFF", k, i, x, y)
+    print("records:", sum(len(v) for v in a.values()), "differences:", bad)
+    return bad
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "save":
+        with open(sys.argv[2], "wb") as f:
+            pickle.dump(snapshot(), f)
+    else:
+        with open(sys.argv[2], "rb") as fa, open(sys.argv[3], "rb") as fb:
+            sys.exit(1 if compare(pickle.load(fa), pickle.load(fb)) else 0)

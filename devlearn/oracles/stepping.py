@@ -1,0 +1,209 @@
+"""Stepping a batch of MuJoCo simulations: controls in, sensors out, hooks between windows.
+
+:func:`step_batch` runs every row of a block in one :class:`mujoco.batch.Batch` (threads with the
+GIL released; bit-identical to a loop over one ``MjData`` per simulation at any thread count). It
+knows nothing of robots or tasks. Between two *chunks* (``Stepping.chunk`` physics steps) each
+:class:`Hook` may write its actuators' controls from the latest sensors; after each *window* (a
+whole number of chunks) each hook sees the sensors of every step and may end simulations. An ended
+simulation stops stepping, so a rollout ended at ``t`` costs about ``t / t_end`` of a full one.
+
+Divergence is found here, for every task: MuJoCo does not produce NaN when it blows up (it resets
+the state to ``qpos0``, which the oracle disables), so a rise of the warning counters
+``mjWARN_BADQACC``, ``BADQPOS`` or ``BADQVEL`` (``Batch.rollout`` stops such a simulation), a
+non-finite sensor value, or an exception MuJoCo raised in a simulation ends it as ``diverged``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+DIVERGED = "diverged"
+RAN_OUT = "ok"  # ran every step it was given
+
+_DIVERGENCE_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+)
+
+
+@dataclass(frozen=True)
+class Stepping:
+    """How a block is stepped: the model, how long, and how often hooks are called."""
+
+    model: mujoco.MjModel
+    n_steps: int  # physics steps simulated at most
+    chunk: int  # physics steps between two control updates of the hooks
+    window: int  # physics steps between two window calls of the hooks (a multiple of chunk)
+    threads: int = 1
+    keyframe: int = -1  # initial state: -1 for qpos0
+
+
+@dataclass(eq=False)
+class Window:
+    """The sensors of one window of the simulations still running, handed to each hook in turn.
+
+    ``sensors[r, j]`` holds the sensors after step ``s0 + j`` of simulation ``rows[r]``. A hook
+    ends simulations with :meth:`end`; a later hook sees those ends in :attr:`valid`."""
+
+    s0: int
+    rows: np.ndarray  # simulation index of every row
+    sensors: np.ndarray  # (rows, k, nsensordata)
+    diverged: np.ndarray  # (rows,) bool
+    dt: float
+    last: np.ndarray = field(init=False)  # (rows,) index of the last step kept
+    reason: np.ndarray = field(init=False)  # (rows,) why a row ended ("" while it runs)
+
+    def __post_init__(self) -> None:
+        k = self.sensors.shape[1]
+        self.last = np.full(len(self.rows), k - 1)
+        self.reason = np.full(len(self.rows), "", dtype=object)
+
+    @property
+    def k(self) -> int:
+        return int(self.sensors.shape[1])
+
+    @property
+    def ended(self) -> np.ndarray:
+        """Rows ended by a hook in this window (diverged rows excluded)."""
+        return (self.reason != "") & ~self.diverged
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(rows, k) mask of the steps simulated and kept: up to each end, none of a diverged row."""
+        v = np.arange(self.k)[None, :] <= self.last[:, None]
+        v[self.diverged] = False
+        return v
+
+    def end(self, mask: np.ndarray, last: np.ndarray, reason: str) -> None:
+        """End the rows of ``mask`` after their step ``last`` (window index), for ``reason``."""
+        new = mask & (self.reason == "") & ~self.diverged
+        self.last = np.where(new, last, self.last)
+        self.reason[new] = reason
+
+
+class Hook:
+    """Something that acts on the simulations between steps; one instance per simulated block.
+
+    Every method is optional. ``binds`` names the :class:`mujoco.batch.Batch` fields the hook
+    writes (bound before the first step, handed to :meth:`start`)."""
+
+    binds: tuple[str, ...] = ()
+
+    def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
+        """Called once with the sensors at t = 0 of every simulation, (n, nsensordata)."""
+
+    def control(self, rows: np.ndarray, ctrl: np.ndarray, sensors: np.ndarray) -> None:
+        """Write the controls ``ctrl`` (rows, chunk, nu) of the next chunk from the latest ``sensors``."""
+
+    def window(self, w: Window) -> None:
+        """See the sensors of a window; may end simulations (:meth:`Window.end`)."""
+
+    def finish(self, rows: np.ndarray, sensors: np.ndarray) -> None:
+        """Called with the sensors of the final state of the simulations that ran out of steps."""
+
+    def metrics(self, scored_steps: np.ndarray) -> dict[str, np.ndarray]:
+        """Metrics of its own per simulation, given each one's number of scored steps."""
+        return {}
+
+
+@dataclass
+class Stepped:
+    """What stepping a block produced, per simulation."""
+
+    ends: np.ndarray  # (n,) "ok" (ran every step), "diverged", or the reason a hook ended it
+    steps: np.ndarray  # (n,) physics steps simulated and kept
+    errors: dict[int, str]  # message of each simulation MuJoCo raised in
+    qpos: np.ndarray | None = None  # (n, n_steps, nq) when recorded; repeats the last step after an end
+
+
+def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.ndarray,
+               hooks: Sequence[Hook], record_qpos: bool = False) -> Stepped:
+    """Step ``servo_ctrl`` (n, n_steps, J), the controls of ``servo_actuators``, through ``hooks``."""
+    m = stepping.model
+    n, n_steps = servo_ctrl.shape[0], stepping.n_steps
+    dt = m.opt.timestep
+    b = mjbatch.Batch(m, n, stepping.threads)
+    sensordata = b.bind("sensordata")  # bound before the first call, or it stays zero
+    bound = {name: b.bind(name) for hook in hooks for name in hook.binds}
+    b.reset(keyframe=stepping.keyframe)
+    last = np.array(sensordata)  # latest sensor row of every simulation; t = 0 after reset's mj_forward
+    for hook in hooks:
+        hook.start(last, bound)
+
+    ends = np.array([RAN_OUT] * n, dtype=object)
+    steps = np.zeros(n, dtype=int)
+    errors: dict[int, str] = {}
+    alive = np.arange(n)
+    qpos_log = None
+    if record_qpos:
+        qpos_log = np.empty((n, n_steps, m.nq))
+        qpos_log[:] = np.array(b.bind("qpos"))[:, None, :]
+    s0 = 0
+    while s0 < n_steps and alive.size:
+        k = min(stepping.window, n_steps - s0)
+        ctrl = np.zeros((alive.size, k, m.nu))
+        ctrl[:, :, servo_actuators] = servo_ctrl[alive, s0:s0 + k, :]
+        rec, failed = _run_window(b, stepping, hooks, alive, ctrl, last, errors, qpos_log, s0)
+        last[alive] = rec[:, -1, :]
+        warn = np.asarray(b.warning)[alive][:, _DIVERGENCE_WARNINGS, 1].sum(axis=1) > 0
+        bad = failed | warn | ~np.all(np.isfinite(rec), axis=(1, 2))
+        w = Window(s0, alive, rec, bad, dt)
+        for hook in hooks:
+            hook.window(w)
+        ended = w.ended
+        steps[alive] = s0 + np.where(bad, 0, w.last + 1)
+        ends[alive[ended]] = w.reason[ended]
+        ends[alive[bad]] = DIVERGED
+        if qpos_log is not None:
+            stop = ended | bad
+            for i, st in zip(alive[stop], np.where(bad, s0, s0 + w.last)[stop]):
+                qpos_log[i, st + 1:] = qpos_log[i, st]
+        alive = alive[~(ended | bad)]
+        s0 += k
+    if alive.size:
+        b.forward(ids=alive)
+        final = np.array(sensordata)[alive]
+        for hook in hooks:
+            hook.finish(alive, final)
+    return Stepped(ends, steps, errors, qpos_log)
+
+
+def _run_window(b, stepping: Stepping, hooks: Sequence[Hook], alive: np.ndarray, ctrl: np.ndarray,
+                last: np.ndarray, errors: dict[int, str], qpos_log: np.ndarray | None,
+                s0: int) -> tuple[np.ndarray, np.ndarray]:
+    """Step the ``alive`` simulations through ``ctrl`` (n, k, nu), letting the hooks write their
+    controls every ``stepping.chunk`` steps. Returns the sensors of every step and the mask of the
+    simulations MuJoCo raised in (their records are NaN)."""
+    n, k, _ = ctrl.shape
+    nsd = stepping.model.nsensordata
+    rec = np.empty((n, k, nsd))
+    failed = np.zeros(n, dtype=bool)
+    latest = last[alive]
+    record = ("sensordata", "qpos") if qpos_log is not None else ("sensordata",)
+    j = 0
+    while j < k:
+        c = min(stepping.chunk, k - j)
+        for hook in hooks:
+            hook.control(alive, ctrl[:, j:j + c], latest)
+        buf = np.empty((n, c, nsd))
+        try:
+            got = b.rollout(c, control=ctrl[:, j:j + c], record=record, ids=alive, out={"sensordata": buf})
+        except mjbatch.SimulationError as exc:  # MuJoCo raised in some simulations; the others ran
+            new = np.isin(alive, exc.ids) & ~failed
+            for i in alive[new]:
+                errors[int(i)] = b.error(int(i)) or str(exc)
+            failed |= new
+        else:
+            if qpos_log is not None:
+                qpos_log[alive, s0 + j:s0 + j + c] = got["qpos"]
+        buf[failed] = np.nan
+        rec[:, j:j + c] = buf
+        latest = buf[:, -1]
+        j += c
+    return rec, failed

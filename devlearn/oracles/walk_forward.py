@@ -1,0 +1,147 @@
+"""The walk-forward task: fitness, fall rule, settle check and metrics of a gait rollout.
+
+Fitness is the forward (x) displacement of the robot's whole-body centre of mass (paper: "maximizing
+the x position of CoG"). A fall -- the CoM below ``fall_fraction`` of its initial height (paper:
+"wCoG altitude is under a threshold") -- ends the rollout at that physics step with status ``fell``
+and the displacement at the fall. The simulation goes on for a settle time after ``t_end`` only to
+see whether the robot was falling then (a lunge that has not yet reached the floor at ``t_end`` is
+a fall); fitness, ``sim_time`` and metrics of a rollout that stays up are those at ``t_end``.
+
+Metrics, integrated over the physics steps up to the fall or ``t_end``: ``energy`` (J, sum over
+servos and steps of |torque x joint velocity| dt), ``torso_oscillation`` (rad/s, RMS angular
+velocity at the torso site), ``head_oscillation`` (m, RMS deviation of the head site's lateral and
+vertical position from their means), ``time_to_fall`` (s, NaN when it did not fall), ``lateral``
+(m, sideways CoM displacement) and ``com_height`` (m, at the end); the hooks add their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..evaluation import Evaluation, Status
+from .stepping import DIVERGED, Hook, Stepped, Window
+
+FELL = "fell"
+
+
+@dataclass(frozen=True)
+class WalkProbes:
+    """Addresses (start index in ``sensordata``) of the sensors the task reads."""
+
+    com: int  # subtreecom of the robot's root body (3)
+    servo_force: int  # actuatorfrc of each servo (J)
+    servo_velocity: int  # actuatorvel of each servo (J)
+    n_servos: int
+    torso_gyro: int | None = None  # gyro (3)
+    head_pos: int | None = None  # framepos (3)
+
+
+@dataclass(frozen=True)
+class WalkForward:
+    """Walk as far forward as possible in ``end_step`` physics steps without falling."""
+
+    probes: WalkProbes
+    fall_fraction: float
+    end_step: int  # physics step of t_end
+    settle_steps: int  # steps simulated after t_end, only to find falls
+
+    @property
+    def n_steps(self) -> int:
+        return self.end_step + self.settle_steps
+
+    def monitor(self, n: int) -> WalkMonitor:
+        """The per-block hook that applies the fall rule and integrates the metrics."""
+        return WalkMonitor(self, n)
+
+    def evaluations(self, monitor: WalkMonitor, stepped: Stepped, dt: float,
+                    hooks: Sequence[Hook] = ()) -> list[Evaluation]:
+        """One record per simulation of the block."""
+        pr, mon = self.probes, monitor
+        n = len(stepped.ends)
+        steps = np.where(stepped.ends == "ok", self.end_step, stepped.steps)
+        com_end = mon.com_end.copy()
+        ran_out = stepped.ends == "ok"
+        com_end[ran_out] = mon.com_at_end[ran_out]
+        scored = np.maximum(np.minimum(steps, self.end_step), 1)
+        extra = [h.metrics(scored) for h in hooks]
+        acc = mon.acc
+        out = []
+        for i in range(n):
+            end = str(stepped.ends[i])
+            status = Status.DIVERGED if end == DIVERGED else Status.FELL if end == FELL else Status.OK
+            ns = int(scored[i])
+            metrics = {
+                "energy": float(acc["energy"][i]),
+                "torso_oscillation": float(np.sqrt(acc["gyro2"][i] / ns)) if pr.torso_gyro is not None
+                else float("nan"),
+                "head_oscillation": float(np.sqrt(max(acc["hy2"][i] / ns - (acc["hy"][i] / ns) ** 2, 0.0)
+                                                  + max(acc["hz2"][i] / ns - (acc["hz"][i] / ns) ** 2, 0.0)))
+                if pr.head_pos is not None else float("nan"),
+                "time_to_fall": float(steps[i] * dt) if status is Status.FELL else float("nan"),
+                "lateral": float(com_end[i, 1] - mon.com0[i, 1]),
+                "com_height": float(com_end[i, 2]),
+            }
+            for m in extra:
+                metrics.update({k: float(v[i]) for k, v in m.items()})
+            if i in stepped.errors:
+                metrics["error"] = stepped.errors[i]
+            fitness = float(com_end[i, 0] - mon.com0[i, 0]) if status is not Status.DIVERGED else math.nan
+            out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics))
+        return out
+
+
+class WalkMonitor(Hook):
+    """Ends a simulation at the first step its CoM is below the fall height; integrates the metrics
+    over the steps up to the fall or ``t_end``; keeps the CoM at ``t_end`` and at the fall."""
+
+    def __init__(self, task: WalkForward, n: int):
+        self.task = task
+        self.acc = {k: np.zeros(n) for k in ("energy", "gyro2", "hy", "hz", "hy2", "hz2")}
+        self.com0 = np.zeros((n, 3))
+        self.com_end = np.zeros((n, 3))  # CoM at the fall
+        self.com_at_end = np.full((n, 3), np.nan)  # CoM at t_end, for the rollouts still up then
+        self.z_fall = np.zeros(n)
+
+    def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
+        c = self.task.probes.com
+        self.com0 = sensors[:, c:c + 3].copy()
+        self.com_end = self.com0.copy()
+        self.z_fall = self.task.fall_fraction * self.com0[:, 2]
+
+    def window(self, w: Window) -> None:
+        pr, end_step, rec, s0, k = self.task.probes, self.task.end_step, w.sensors, w.s0, w.k
+        below = rec[:, :, pr.com + 2] < self.z_fall[w.rows, None]
+        fell = below.any(axis=1) & ~w.diverged
+        j_fall = np.where(fell, np.argmax(below, axis=1), k - 1)
+        w.end(fell, j_fall, FELL)
+        if s0 <= end_step < s0 + k:  # record end_step - s0 holds the sensors at t_end
+            up = ~(w.diverged | (fell & (j_fall < end_step - s0)))
+            self.com_at_end[w.rows[up]] = rec[up, end_step - s0, pr.com:pr.com + 3]
+        valid = w.valid & ((s0 + np.arange(k))[None, :] < end_step)  # metrics describe the t_end rollout
+        self._accumulate(w.rows, rec, valid, w.dt)
+        self.com_end[w.rows[fell]] = rec[fell, j_fall[fell], pr.com:pr.com + 3]
+
+    def finish(self, rows: np.ndarray, sensors: np.ndarray) -> None:
+        if self.task.settle_steps == 0:  # no settle time: the sensors of the state after the last step
+            c = self.task.probes.com
+            self.com_at_end[rows] = sensors[:, c:c + 3]
+
+    def _accumulate(self, rows: np.ndarray, rec: np.ndarray, valid: np.ndarray, dt: float) -> None:
+        acc, pr = self.acc, self.task.probes
+        w = valid.astype(float)
+        f = rec[:, :, pr.servo_force:pr.servo_force + pr.n_servos]
+        v = rec[:, :, pr.servo_velocity:pr.servo_velocity + pr.n_servos]
+        acc["energy"][rows] += np.einsum("nk,nk->n", w, np.abs(f * v).sum(axis=2)) * dt
+        if pr.torso_gyro is not None:
+            g = rec[:, :, pr.torso_gyro:pr.torso_gyro + 3]
+            acc["gyro2"][rows] += np.einsum("nk,nk->n", w, (g * g).sum(axis=2))
+        if pr.head_pos is not None:
+            hy, hz = rec[:, :, pr.head_pos + 1], rec[:, :, pr.head_pos + 2]
+            acc["hy"][rows] += (w * hy).sum(axis=1)
+            acc["hz"][rows] += (w * hz).sum(axis=1)
+            acc["hy2"][rows] += (w * hy * hy).sum(axis=1)
+            acc["hz2"][rows] += (w * hz * hz).sum(axis=1)
