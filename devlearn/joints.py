@@ -56,6 +56,7 @@ class JointTable:
     source: Path | None = None
     mjcf: Path | None = None
     extra: dict = field(default_factory=dict, compare=False)
+    period_range: tuple[float, float] = (0.5, 2.0)  # s, of the CPG: ``[cpg] period_range`` in the TOML
 
     def __post_init__(self) -> None:
         if not self.joints:
@@ -116,12 +117,14 @@ class JointTable:
             joints.append(JointSpec(str(row["name"]), int(row["group"]), float(row["neutral"]), float(lo), float(hi)))
         model = data.get("model", {})
         mjcf = model.get("mjcf")
+        lo, hi = data.get("cpg", {}).get("period_range", (0.5, 2.0))
         return cls(
             tuple(joints),
             name=str(model.get("name", path.parent.name)),
             source=path,
             mjcf=(path.parent / mjcf) if mjcf else None,
             extra={k: v for k, v in data.items() if k not in ("joint",)},
+            period_range=(float(lo), float(hi)),
         )
 
 

@@ -164,7 +164,7 @@ class DevelopmentalLoop:
         self.motor_space = motor_space
         self.budget = budget
         self.seed = int(seed)
-        self.loss_policy = loss_policy or LossPolicy()
+        self.loss_policy = loss_policy or LossPolicy(oracle.fitness_scale)
         self.executor = executor or SerialExecutor()
         self.workers = max(1, int(workers))
         self.run_key = tuple(run_key)

@@ -9,6 +9,11 @@ how fast each joint's space widens, D how many release groups are open at psi = 
 1-based release group (trunk to tip; a left/right pair of leg joints shares one group). The value
 is clipped to [0, 1] and read as the *fraction* of the joint's angular range open for exploration.
 
+D is a number of groups, so a case that should open every group whatever the robot counts it from
+the robot's last group: ``D = G + 6`` for a table of G groups (written ``D=G+6`` in a custom case).
+The paper's case2 and case3 (D = 17 on Acroban's 11 groups) are written so; cases 1 and 4 open
+the first 2 and 6 groups, which is a count from the trunk on any robot.
+
 Choice (the paper does not say how a fraction maps to angles; option ``MotorSpace(mode=...)``):
 
 ``"scaled"`` (default)
@@ -66,48 +71,63 @@ class MaturationCase:
     D: float = 2.0
     gated: bool = True
     description: str = ""
+    D_after_last: bool = False  # D counts groups beyond the table's last one: D_eff = G + D
 
     def __post_init__(self) -> None:
-        if self.gated:
-            _check_case_parameters(self.alpha, self.beta, self.D, f"case {self.name!r}")
+        if self.gated:  # D = G + D may be checked only against a table (motor_space_fraction does)
+            _check_case_parameters(self.alpha, self.beta, 0.0 if self.D_after_last else self.D, f"case {self.name!r}")
+            if not math.isfinite(self.D):
+                raise ConfigError(f"case {self.name!r} D", f"must be finite, got {self.D!r}")
+
+    def depth(self, n_groups: int) -> float:
+        """The D of the formula for a table of ``n_groups`` release groups."""
+        return float(n_groups) + self.D if self.D_after_last else self.D
 
     def fraction(self, psi: float, groups) -> np.ndarray:
+        g = np.asarray(groups, dtype=float)
         if not self.gated:
-            return np.ones_like(np.asarray(groups, dtype=float))
-        return motor_space_fraction(psi, self.alpha, self.beta, self.D, groups)
+            return np.ones_like(g)
+        return motor_space_fraction(psi, self.alpha, self.beta, self.depth(int(g.max())), g)
 
 
 # The paper's four cases (section V-A) and the ungated baseline.
 CASES: dict[str, MaturationCase] = {
     "case1": MaturationCase("case1", 0.5, 0.17, 2, description="strong constraints: 2 groups at ~10 %, slow growth"),
-    "case2": MaturationCase("case2", 0.01, 1.49, 17, description="almost no constraint: nearly the whole space at once"),
-    "case3": MaturationCase("case3", 0.05, 0.18, 17, description="every joint released, small and slowly growing ranges"),
+    "case2": MaturationCase("case2", 0.01, 1.49, 6, D_after_last=True,
+                            description="almost no constraint: nearly the whole space at once (D = G + 6)"),
+    "case3": MaturationCase("case3", 0.05, 0.18, 6, D_after_last=True,
+                            description="every joint released, small and slowly growing ranges (D = G + 6)"),
     "case4": MaturationCase("case4", 0.4, 0.2, 6, description="compromise: like case1 but more groups open at start"),
     "none": MaturationCase("none", gated=False, description="ungated baseline: the whole motor space from the start"),
 }
 
 
 def get_case(case: str | MaturationCase) -> MaturationCase:
-    """A named case, or a custom one written ``"alpha=0.3,beta=0.2,D=4"``."""
+    """A named case, or a custom one written ``"alpha=0.3,beta=0.2,D=4"`` (or ``D=G+6``: six
+    groups beyond the table's last, see the module docstring)."""
     if isinstance(case, MaturationCase):
         return case
     if case in CASES:
         return CASES[case]
     if "=" in case:
         values: dict[str, float] = {}
+        after_last = False
         for part in case.split(","):
             key, _, value = part.partition("=")
-            key = key.strip()
+            key, value = key.strip(), value.strip()
             if key not in ("alpha", "beta", "D"):
                 raise ConfigError("case", f"unknown parameter {key!r} in {case!r}", "alpha, beta, D")
+            if key == "D" and value.startswith("G"):
+                after_last, value = True, value[1:].replace(" ", "") or "0"
             try:
                 values[key] = float(value)
             except ValueError:
-                raise ConfigError(f"case {key}", f"expected a number, got {value.strip()!r}") from None
+                raise ConfigError(f"case {key}", f"expected a number, got {value!r}", "a number, or D=G+N") from None
         missing = {"alpha", "beta", "D"} - set(values)
         if missing:
             raise ConfigError("case", f"{case!r} lacks {sorted(missing)}", "alpha=A,beta=B,D=N")
-        return MaturationCase(case, values["alpha"], values["beta"], values["D"], description="custom")
+        return MaturationCase(case, values["alpha"], values["beta"], values["D"], description="custom",
+                              D_after_last=after_last)
     raise ConfigError("case", f"unknown case {case!r}", [*sorted(CASES), "alpha=A,beta=B,D=N"])
 
 
@@ -115,22 +135,30 @@ def get_case(case: str | MaturationCase) -> MaturationCase:
 class ParameterLayout:
     """The flat parameter vector: 9 parameters per joint, joint-major (see :mod:`devlearn.primitives`).
 
-    ``period_range`` (s) and ``phase_range`` (periods) are fixed; the paper gives no period range.
-    Default 0.5-2.0 s: a toddler's stride lasts about 0.8 s and a small servo-driven humanoid such
-    as Poppy walks at about 1 s per stride; the range brackets both with margin.
+    ``period_range`` (s) and ``phase_range`` (periods) are fixed, not gated. The period range is the
+    joint table's (``[cpg] period_range``, default 0.5-2 s: it brackets a toddler's and a small
+    servo humanoid's stride); ``None`` here takes it.
     """
 
     joints: JointTable
-    period_range: tuple[float, float] = (0.5, 2.0)
+    period_range: tuple[float, float] | None = None
     phase_range: tuple[float, float] = (-0.5, 0.5)
 
     def __post_init__(self) -> None:
-        lo, hi = self.period_range
+        if self.period_range is None:
+            object.__setattr__(self, "period_range", tuple(self.joints.period_range))
+        lo, hi = self.periods
         if not (0 < lo < hi):
             raise ConfigError("period_range", f"needs 0 < low < high, got {self.period_range}")
         plo, phi = self.phase_range
         if not (-0.5 <= plo < phi <= 0.5):
             raise ConfigError("phase_range", f"needs -0.5 <= low < high <= 0.5 (periods), got {self.phase_range}")
+
+    @property
+    def periods(self) -> tuple[float, float]:
+        """The period range (s), resolved."""
+        assert self.period_range is not None
+        return self.period_range
 
     @property
     def n_joints(self) -> int:
@@ -153,7 +181,7 @@ class ParameterLayout:
     def neutral(self) -> np.ndarray:
         """A vector holding every joint at its neutral angle (period 1 s, phase 0)."""
         p = np.zeros((self.n_joints, PARAMS_PER_JOINT))
-        p[:, PERIOD] = float(np.clip(1.0, *self.period_range))
+        p[:, PERIOD] = float(np.clip(1.0, *self.periods))
         p[:, KEYPOINTS] = self.joints.neutral[:, None]
         p[:, PHASE] = float(np.clip(0.0, *self.phase_range))
         return p.reshape(-1)
@@ -168,6 +196,15 @@ class ParameterLayout:
         return arr
 
 
+MODES = ("scaled", "symmetric")
+
+
+def check_mode(mode: str) -> None:
+    """A motor-space mode is one of :data:`MODES`."""
+    if mode not in MODES:
+        raise ConfigError("motor_space_mode", f"unknown mode {mode!r}", list(MODES))
+
+
 @dataclass(frozen=True)
 class MotorSpace:
     """Turns the maturational clock psi into the per-parameter box of a maturation case."""
@@ -177,8 +214,7 @@ class MotorSpace:
     mode: Literal["scaled", "symmetric"] = "scaled"
 
     def __post_init__(self) -> None:
-        if self.mode not in ("scaled", "symmetric"):
-            raise ConfigError("motor space mode", f"unknown mode {self.mode!r}", "scaled, symmetric")
+        check_mode(self.mode)
 
     def fractions(self, psi: float) -> np.ndarray:
         """Per-joint fraction of the angular range open at ``psi``, shape (J,)."""
@@ -203,12 +239,8 @@ class MotorSpace:
         J = self.layout.n_joints
         low = np.empty((J, PARAMS_PER_JOINT))
         up = np.empty((J, PARAMS_PER_JOINT))
-        low[:, PERIOD], up[:, PERIOD] = self.layout.period_range
+        low[:, PERIOD], up[:, PERIOD] = self.layout.periods
         low[:, PHASE], up[:, PHASE] = self.layout.phase_range
         low[:, KEYPOINTS] = lo_j[:, None]
         up[:, KEYPOINTS] = hi_j[:, None]
         return Box(low.reshape(-1), up.reshape(-1))
-
-    def full_box(self) -> Box:
-        """The box with every joint's whole range (the ``none`` case)."""
-        return MotorSpace(self.layout, CASES["none"], self.mode).box(0.0)

@@ -4,11 +4,10 @@ Optimizers minimise a finite loss. The loop converts every :class:`~devlearn.eva
 into a loss with :class:`LossPolicy`, the same for every optimizer, so comparisons are fair:
 
 * ``ok``        loss = -distance (m): walking further is better;
-* ``fell``      loss = fall_penalty - distance at the fall. With the default penalty of 2 m, larger
-                than any distance a fall of a 0.7 m robot can add, a fall is worse than standing
-                still or walking forward whatever distance the body covered by toppling (falling
-                forward must never look like progress), yet falls still rank among themselves by how
-                far the body got;
+* ``fell``      loss = fall_penalty - distance at the fall. The penalty defaults to the oracle's
+                ``fitness_scale``, farther than a fall can add: a fall is worse than standing still
+                or walking whatever distance the body covered by toppling (falling forward must never
+                look like progress), yet falls still rank among themselves by how far they got;
 * ``diverged`` and ``error``  loss = diverged_loss (default fall_penalty + 10): worst of all, finite.
 
 Optimizers also receive the statuses (:class:`~devlearn.optimizers.base.Feedback`), so the paper's
@@ -29,14 +28,21 @@ from .evaluation import Evaluation, Status
 
 @dataclass(frozen=True)
 class LossPolicy:
-    fall_penalty: float = 2.0
+    fall_penalty: float
     diverged_loss: float | None = None
 
     def __post_init__(self) -> None:
+        if isinstance(self.fall_penalty, bool) or not isinstance(self.fall_penalty, (int, float)):
+            raise ConfigError("fall_penalty", f"must be a number, got {self.fall_penalty!r}")
         if not (np.isfinite(self.fall_penalty) and self.fall_penalty >= 0):
-            raise ConfigError("loss policy fall_penalty", f"must be finite and >= 0, got {self.fall_penalty!r}")
+            raise ConfigError("fall_penalty", f"must be finite and >= 0, got {self.fall_penalty!r}")
         if self.diverged_loss is not None and not np.isfinite(self.diverged_loss):
             raise ConfigError("loss policy diverged_loss", f"must be finite, got {self.diverged_loss!r}")
+
+    @classmethod
+    def for_scale(cls, fall_penalty: float | None, fitness_scale: float) -> "LossPolicy":
+        """The policy of a run: its ``fall_penalty``, or the oracle's ``fitness_scale`` when None."""
+        return cls(fitness_scale if fall_penalty is None else fall_penalty)
 
     @property
     def worst(self) -> float:

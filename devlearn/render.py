@@ -23,13 +23,16 @@ FORMATS = (".mp4", ".gif", ".png")
 
 @dataclass(frozen=True)
 class View:
-    """Frame size, rate and camera: a model camera by name, or a free camera following the CoM."""
+    """Frame size, rate and camera: a model camera by name, or a free camera following the CoM.
+
+    The free camera's ``distance`` (m) defaults to :func:`camera_distance` of the model, so that a
+    robot of any size fills the frame."""
 
     width: int = 640
     height: int = 480
     fps: int = 30
     camera: str | None = None
-    distance: float = 1.5
+    distance: float | None = None
     azimuth: float = 135.0
     elevation: float = -12.0
 
@@ -50,7 +53,12 @@ def frame_steps(n_steps: int, simulated: int, dt: float, fps: int, hold: float =
     return np.minimum(np.round(t / dt).astype(int), last)
 
 
-def _camera(model, data, view: View, root_body: int):
+def camera_distance(model) -> float:
+    """1.75 x the model's extent (``stat.extent``, half its bounding box): 1.5 m on Acroban."""
+    return 1.75 * float(model.stat.extent)
+
+
+def _camera(model, data, view: View, root_body: int, standing_height: float):
     import mujoco
 
     cam = mujoco.MjvCamera()
@@ -62,11 +70,13 @@ def _camera(model, data, view: View, root_body: int):
         cam.fixedcamid = model.camera(view.camera).id
         return cam, None
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.azimuth, cam.elevation = view.distance, view.azimuth, view.elevation
+    cam.distance = camera_distance(model) if view.distance is None else view.distance
+    cam.azimuth, cam.elevation = view.azimuth, view.elevation
+    floor = 2.0 / 3.0 * standing_height  # a fallen robot stays framed, not filmed from the floor
 
     def follow():
         cam.lookat[:] = data.subtree_com[root_body]
-        cam.lookat[2] = max(cam.lookat[2], 0.25)
+        cam.lookat[2] = max(cam.lookat[2], floor)
     return cam, follow
 
 
@@ -86,7 +96,7 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
     data = mujoco.MjData(model)
     root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
-    cam, follow = _camera(model, data, view, int(root))
+    cam, follow = _camera(model, data, view, int(root), oracle.compiled.standing_height)
     steps = frame_steps(len(qpos), int(record.sim_time / dt), dt, view.fps)
     if out.suffix.lower() == ".png":
         steps = np.array([min(int(round((time or 0.0) / dt)), len(qpos) - 1)])

@@ -26,7 +26,7 @@ from . import registry
 from .errors import ConfigError
 from .executors import make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState
-from .maturation import MotorSpace, get_case
+from .maturation import MotorSpace, check_mode, get_case
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import options_as_dict
@@ -53,7 +53,7 @@ class RunConfig:
     oracle_options: dict[str, Any] = field(default_factory=dict)
     optimizer_options: dict[str, Any] = field(default_factory=dict)
     schedule_options: dict[str, Any] = field(default_factory=dict)
-    fall_penalty: float = 2.0
+    fall_penalty: float | None = None  # None: the oracle's fitness_scale
     motor_space_mode: str = "scaled"
     run_key: tuple[int, ...] = ()
 
@@ -83,8 +83,8 @@ class Components:
     loss_policy: LossPolicy
 
 
-def build(config: RunConfig) -> Components:
-    """Build and validate every component of a run (raises ConfigError on bad input)."""
+def check_config(config: RunConfig) -> None:
+    """The checks of a config that build no component (a campaign runs them on every cell)."""
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {config.seed!r}")
     for name in ("iterations", "evaluations"):
@@ -93,6 +93,18 @@ def build(config: RunConfig) -> Components:
             raise ConfigError(name, f"must be an integer > 0, got {v!r}")
     if config.iterations is None and config.evaluations is None:
         raise ConfigError("budget", "needs iterations or evaluations")
+    get_case(config.case)
+    check_mode(config.motor_space_mode)
+    registry.oracles.get(config.oracle)
+    registry.optimizers.get(config.optimizer)
+    registry.schedules.get(config.schedule)
+    if config.fall_penalty is not None:
+        LossPolicy(config.fall_penalty)
+
+
+def build(config: RunConfig) -> Components:
+    """Build and validate every component of a run (raises ConfigError on bad input)."""
+    check_config(config)
     case = get_case(config.case)
     oracle = registry.oracles.get(config.oracle)(config.oracle_options)
     layout = oracle.layout
@@ -102,7 +114,7 @@ def build(config: RunConfig) -> Components:
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
     return Components(
         oracle, optimizer, schedule, motor_space,
-        Budget(config.iterations, config.evaluations), LossPolicy(config.fall_penalty),
+        Budget(config.iterations, config.evaluations), LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale),
     )
 
 
@@ -274,4 +286,4 @@ def best_of(path: str | Path) -> tuple[np.ndarray, dict]:
     return np.array(rec["params"], dtype=float), rec
 
 
-__all__ = ["RunConfig", "RunDirectory", "build", "run", "best_of"]
+__all__ = ["RunConfig", "RunDirectory", "build", "check_config", "run", "best_of"]

@@ -81,7 +81,7 @@ def test_falling_gait_is_detected_early_and_loses_to_standing(oracle):
     assert fall.status is Status.FELL and fall.fitness < 0  # backwards
     assert fall.sim_time < 1.5 and fall.metrics["time_to_fall"] == pytest.approx(fall.sim_time)
     assert fall.metrics["com_height"] < 0.6 * 0.385
-    loss = LossPolicy().losses([stand, fall])
+    loss = LossPolicy(2.0).losses([stand, fall])
     assert loss[1] > loss[0]
 
 

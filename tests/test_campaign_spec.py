@@ -96,7 +96,8 @@ def test_unknown_keys_are_one_line_errors_naming_field_and_accepted_keys(mutate,
     (lambda d: d["grid"].update(cases=["case9"]), ["unknown case 'case9'", "case1"]),
     (lambda d: d["grid"].update(seeds=0), ["seeds", ">= 1"]),
     (lambda d: d["grid"].update(seeds=[1, 1]), ["duplicate seeds"]),
-    (lambda d: d["grid"].update(iterations=0), ["iterations", ">= 1"]),
+    (lambda d: d["grid"].update(iterations=0), ["iterations", "> 0"]),
+    (lambda d: d["grid"].update(cases=["alpha=0.3,beta=9,D=4"]), ["beta", "pi/2"]),
     (lambda d: d["grid"].pop("iterations"), ["budget"]),
     (lambda d: d["grid"].update(oracle="nope"), ["unknown name 'nope'", "synthetic"]),
     (lambda d: d["grid"]["optimizers"].append({"name": "hill-climber"}), ["duplicate label 'hill-climber'"]),
@@ -182,3 +183,11 @@ def test_command_line_execution_overrides():
         workers=3, parallel_runs=2, chunks=6)
     with pytest.raises(ConfigError, match="execution workers"):
         execution_from_args(Execution(), args(workers=0))
+
+
+def test_a_campaign_accepts_every_case_a_run_accepts():
+    d = _copy(BASE)
+    d["grid"]["cases"] = ["case1", "alpha=0.3,beta=0.2,D=4", "alpha=0.05,beta=0.18,D=G+6"]
+    c = parse_campaign(d, source="f.toml")
+    assert {r.case for r in c.runs()} == set(d["grid"]["cases"])
+    c.validate()

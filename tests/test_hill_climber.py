@@ -11,7 +11,7 @@ from devlearn.evaluation import Evaluation
 
 def _feedback(x, fitness, status):
     evs = [Evaluation(f, s, 9.0 if s == "ok" else 1.0) for f, s in zip(fitness, status)]
-    return Feedback(x, np.array([e.fitness for e in evs]), tuple(e.status for e in evs), LossPolicy().losses(evs))
+    return Feedback(x, np.array([e.fitness for e in evs]), tuple(e.status for e in evs), LossPolicy(2.0).losses(evs))
 
 
 def test_initialisation_is_200_uniform_samples_in_the_psi0_box(acroban_layout, rng):
@@ -103,6 +103,6 @@ def test_box_containment_over_a_growing_run(acroban_layout):
         x = hc.ask(box)
         assert box.contains(x)
         evs = oracle.evaluate(x, [None] * len(x))
-        fb = Feedback(x, np.array([e.fitness for e in evs]), tuple(e.status for e in evs), LossPolicy().losses(evs))
+        fb = Feedback(x, np.array([e.fitness for e in evs]), tuple(e.status for e in evs), LossPolicy(2.0).losses(evs))
         hc.tell(fb)
     assert Status.OK in fb.status

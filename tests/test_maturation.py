@@ -36,7 +36,7 @@ def test_fraction_is_monotone_in_psi_and_clipped():
     psis = np.linspace(0, 20, 201)
     for case in ("case1", "case2", "case3", "case4"):
         c = CASES[case]
-        f = np.array([motor_space_fraction(p, c.alpha, c.beta, c.D, np.arange(1, 12)) for p in psis])
+        f = np.array([motor_space_fraction(p, c.alpha, c.beta, c.depth(11), np.arange(1, 12)) for p in psis])
         assert np.all(np.diff(f, axis=0) >= 0)
         assert f.min() >= 0 and f.max() <= 1
         assert np.all(f[-1] == 1.0)  # psi = 20 opens everything
@@ -121,3 +121,17 @@ def test_layout_validation(acroban_layout):
         acroban_layout.validate(x)
     with pytest.raises(ConfigError, match="period_range"):
         ParameterLayout(acroban_layout.joints, period_range=(0.0, 1.0))
+
+
+def test_case2_and_case3_open_every_group_of_any_table():
+    from devlearn.joints import JointSpec, JointTable
+
+    many = ParameterLayout(JointTable(tuple(JointSpec(f"j{i}", i, 0.0, -1.0, 1.0) for i in range(1, 25))))
+    for name in ("case2", "case3"):
+        assert np.all(MotorSpace(many, CASES[name]).fractions(0.0) > 0)  # 24 groups, beyond the paper's D = 17
+    assert CASES["case3"].depth(11) == 17  # Acroban's 11 groups: the paper's D
+    custom = get_case("alpha=0.05,beta=0.18,D=G+6")
+    assert custom.depth(24) == 30 and np.array_equal(MotorSpace(many, custom).box(1.0).up,
+                                                     MotorSpace(many, CASES["case3"]).box(1.0).up)
+    with pytest.raises(ConfigError, match="D"):
+        MotorSpace(many, get_case("alpha=0.05,beta=0.18,D=G-30")).fractions(0.0)

@@ -167,3 +167,79 @@ def test_a_candidate_that_cannot_be_built_is_an_error_not_a_crash(tmp_path):
     assert [r.status for r in recs] == [Status.OK, Status.ERROR, Status.OK]
     assert math.isnan(recs[1].fitness) and "period" in recs[1].metrics["error"]
     assert recs[0].fitness == recs[2].fitness
+
+
+def test_defaults_follow_the_robot_not_acroban(tmp_path):
+    from devlearn.render import camera_distance
+    from devlearn.run import RunConfig, build
+
+    path = write_robot(tmp_path)
+    oracle = make(path)
+    assert oracle.fitness_scale == pytest.approx(5 * oracle.compiled.standing_height)
+    assert 0.5 < oracle.fitness_scale < 2.0  # a 0.3 m robot: its own fall penalty, not Acroban's 2 m
+    comps = build(RunConfig(oracle="mjcf", oracle_options={"joints": str(path), "t_end": 0.2, "threads": 1},
+                            iterations=1, case="case3"))
+    assert comps.loss_policy.fall_penalty == comps.oracle.fitness_scale
+    assert camera_distance(oracle.model) < 1.0  # Acroban's 1.5 m would show a speck
+    periods = TABLE.replace("[model]", "[cpg]\nperiod_range = [0.3, 0.9]\n\n[model]")
+    short = make(write_robot(tmp_path, table=periods))
+    box = short.layout.reshape(whole_box(short).up)
+    assert short.layout.periods == (0.3, 0.9) and np.all(box[:, 0] == 0.9)
+    assert np.all(short.layout.reshape(short.layout.neutral())[:, 0] == 0.9)
+
+
+def whole_box(oracle):
+    """The box of the ungated case: every joint's whole range."""
+    from devlearn.maturation import CASES, MotorSpace
+
+    return MotorSpace(oracle.layout, CASES["none"]).box(0.0)
+
+
+def test_trolley_options_exist_only_for_a_robot_with_a_trolley(tmp_path):
+    with pytest.raises(ConfigError) as exc:
+        make(write_robot(tmp_path), trolley_speed=0.1)
+    msg = str(exc.value)
+    assert "trolley_speed" in msg and "unknown option" in msg and "t_end" in msg and "\n" not in msg
+    assert "trolley_speed" in registry.oracles.get("acroban").Options.__dataclass_fields__
+
+
+def _rewrite(path, old, new):
+    xml = path.parent / "stickbot.xml"
+    text = xml.read_text()
+    assert old in text
+    xml.write_text(text.replace(old, new))
+
+
+def test_actuators_that_are_not_position_servos_are_refused(tmp_path):
+    path = write_robot(tmp_path)
+    _rewrite(path, '<position joint="l_hip"/>', '<motor joint="l_hip"/>')
+    with pytest.raises(ConfigError) as exc:
+        make(path)
+    msg = str(exc.value)
+    assert "l_hip" in msg and "not a position servo" in msg and "\n" not in msg
+
+
+def test_a_ctrlrange_that_would_clip_the_range_is_refused(tmp_path):
+    path = write_robot(tmp_path)
+    _rewrite(path, '<position joint="l_knee"/>', '<position joint="l_knee" ctrlrange="0 0.4"/>')
+    with pytest.raises(ConfigError, match=r"ctrlrange \[0.0, 0.4\] would clip joint 'l_knee'"):
+        make(path)
+    path = write_robot(tmp_path)
+    _rewrite(path, '<position joint="l_knee"/>', '<position joint="l_knee" ctrlrange="-0.1 1.3"/>')
+    assert make(path).model.nu == 4  # a ctrlrange covering the joint's range is fine
+
+
+def test_a_degree_based_mjcf_works(tmp_path):
+    (tmp_path / "rad").mkdir()
+    radian = make(write_robot(tmp_path / "rad"))
+    path = write_robot(tmp_path)
+    _rewrite(path, '<compiler angle="radian"/>', '<compiler angle="degree"/>')
+    for rad in ("-1 1", "0 1.5"):
+        deg = " ".join(f"{math.degrees(float(v)):.12g}" for v in rad.split())
+        _rewrite(path, f'range="{rad}"', f'range="{deg}"')
+    degree = make(path)
+    assert np.allclose(degree.model.jnt_range, radian.model.jnt_range)
+    x = np.stack([radian.layout.neutral(), whole_box(radian).uniform(np.random.default_rng(1), 1)[0]])
+    a, b = (o.evaluate(x, evaluation_seeds(0, 0, 2)) for o in (radian, degree))
+    assert [r.status for r in a] == [r.status for r in b]
+    assert np.allclose([r.fitness for r in a], [r.fitness for r in b], atol=1e-9)

@@ -60,7 +60,7 @@ from typing import Any
 from .. import registry
 from ..errors import ConfigError
 from ..maturation import CASES
-from ..run import RunConfig, build
+from ..run import RunConfig, build, check_config
 
 DEFAULT_PROFILE = "paper"
 EXECUTORS = ("local", "dask")
@@ -165,7 +165,7 @@ class Campaign:
     seeds: tuple[int, ...]
     iterations: int | None
     evaluations: int | None
-    fall_penalty: float
+    fall_penalty: float | None  # None: the oracle's fitness_scale
     motor_space_mode: str
     optimizers: tuple[Component, ...]
     schedules: tuple[Component, ...]
@@ -314,24 +314,12 @@ def parse_campaign(
     cases = grid.get("cases", list(CASES))
     if not isinstance(cases, list) or not cases or not all(isinstance(c, str) for c in cases):
         raise ConfigError(f"{where} cases", f"must be a non-empty list of case names, got {cases!r}", sorted(CASES))
-    for c in cases:
-        if c not in CASES:
-            raise ConfigError(f"{where} cases", f"unknown case {c!r}", sorted(CASES))
     if len(set(cases)) != len(cases):
         raise ConfigError(f"{where} cases", f"duplicate cases in {cases}")
     seeds = _seeds(grid.get("seeds", 1), f"{where} seeds")
     iterations, evaluations = grid.get("iterations"), grid.get("evaluations")
-    if iterations is None and evaluations is None:
-        raise ConfigError(f"{where} iterations", "a budget is required: iterations and/or evaluations")
-    for name, v in (("iterations", iterations), ("evaluations", evaluations)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-            raise ConfigError(f"{where} {name}", f"must be an integer >= 1, got {v!r}")
-    fall_penalty = grid.get("fall_penalty", 2.0)
-    if isinstance(fall_penalty, bool) or not isinstance(fall_penalty, (int, float)):
-        raise ConfigError(f"{where} fall_penalty", f"must be a number, got {fall_penalty!r}")
+    fall_penalty = grid.get("fall_penalty")
     mode = grid.get("motor_space_mode", "scaled")
-    if mode not in ("scaled", "symmetric"):
-        raise ConfigError(f"{where} motor_space_mode", f"unknown mode {mode!r}", "scaled, symmetric")
     name = meta.get("name", Path(source).stem)
     description = meta.get("description", "")
     for k, v in (("name", name), ("description", description)):
@@ -341,13 +329,19 @@ def parse_campaign(
         exe = Execution(**execution)
     except TypeError as exc:
         raise ConfigError(f"{source}: [execution]", str(exc)) from None
-    return Campaign(
+    campaign = Campaign(
         name=name, description=description, profile=profile, oracle=oracle, oracle_options=oracle_options,
         cases=tuple(cases), seeds=seeds, iterations=iterations, evaluations=evaluations,
-        fall_penalty=float(fall_penalty), motor_space_mode=mode,
+        fall_penalty=fall_penalty, motor_space_mode=mode,
         optimizers=tuple(Component(**c) for c in optimizers), schedules=tuple(Component(**c) for c in schedules),
         execution=exe, source=source, profiles=names,
     )
+    for spec in campaign.runs():  # the run's own checks, on every cell: no copy of them here
+        try:
+            check_config(spec.config)
+        except ConfigError as exc:
+            raise ConfigError(f"{where} (run {spec.run_id})", str(exc)) from None
+    return campaign
 
 
 def load_campaign(

@@ -23,7 +23,8 @@ def add_parser(sub) -> None:
     p.add_argument("--evaluations", type=int, default=None, help="rollout budget (alternative or extra stop)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes evaluating each batch")
-    p.add_argument("--fall-penalty", type=float, default=2.0, help="loss of a fall = penalty - distance (m)")
+    p.add_argument("--fall-penalty", type=float, default=None,
+                   help="loss of a fall = penalty - distance (m); default: the oracle's fitness scale")
     p.add_argument("--out", required=True, help="run directory (new or empty, or existing with --resume)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -26,3 +26,8 @@ class AcrobanOracle(MujocoOracle):
 
     def _load_table(self, options: Any) -> JointTable:
         return acroban_joints()
+
+    @property
+    def fitness_scale(self) -> float:
+        """2 m: farther than a fall of the 0.7 m robot can add (the paper's best gait walks 0.3 m)."""
+        return 2.0

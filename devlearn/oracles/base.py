@@ -48,6 +48,12 @@ class Oracle(ABC):
     def layout(self) -> ParameterLayout:
         """The parameter layout (joints and fixed period/phase ranges) this oracle evaluates."""
 
+    @property
+    @abstractmethod
+    def fitness_scale(self) -> float:
+        """A distance (m) farther than any a fall can add to the fitness: the default fall penalty
+        of the loop's :class:`~devlearn.outcome.LossPolicy`, so that a fall never beats walking."""
+
     @abstractmethod
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         """Evaluate ``params`` (n, dim), one seed per row; return n records in order."""

@@ -171,7 +171,12 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     stepping = Stepping(model, n_steps, chunk, chunk * max(1, int(round(_WINDOW / (chunk * dt)))),
                         threads=options.threads or _default_threads(), keyframe=keyframe)
     task = WalkForward(probes, options.fall_fraction, end_step, n_steps - end_step)
-    return CompiledRobot(stepping, servo_ids, task, rig, times, hold, q_init, ramp)
+    data = mujoco.MjData(model)
+    if keyframe >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, keyframe)
+    mujoco.mj_forward(model, data)
+    height = float(data.sensordata[probes.com + 2])
+    return CompiledRobot(stepping, servo_ids, task, rig, times, hold, q_init, ramp, height)
 
 
 def _check_servos(model: mujoco.MjModel, table: JointTable, servo_ids: np.ndarray, where: str) -> None:

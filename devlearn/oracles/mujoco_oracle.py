@@ -88,6 +88,11 @@ class MujocoOracle(Oracle):
         return self._layout
 
     @property
+    def fitness_scale(self) -> float:
+        """Five standing CoM heights: a toppling body covers about its height, well under five."""
+        return 5.0 * self.compiled.standing_height
+
+    @property
     def compiled(self) -> CompiledRobot:
         """The compiled robot (model, stepping, task, trolley) of this process."""
         if self._compiled is None:

@@ -36,6 +36,7 @@ class CompiledRobot:
     hold: int  # physics steps each servo target is held
     q_init: np.ndarray  # (J,) initial angle of every table joint (qpos0 or the keyframe)
     ramp: np.ndarray  # (n_updates,) blend factor 0 -> 1 of the start ramp
+    standing_height: float  # m, of the whole-body CoM in the initial posture
 
     @property
     def model(self) -> mujoco.MjModel:

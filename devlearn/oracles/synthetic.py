@@ -86,6 +86,11 @@ class SyntheticOracle(Oracle):
     def layout(self) -> ParameterLayout:
         return self._layout
 
+    @property
+    def fitness_scale(self) -> float:
+        """Acroban's 2 m: the stand-in's distances and topples are Acroban's."""
+        return 2.0
+
     def normalised_keypoints(self, params: np.ndarray) -> np.ndarray:
         j = self._layout.joints
         theta = self._layout.reshape(params)[..., KEYPOINTS]  # (n, J, 7)

@@ -373,7 +373,7 @@ def _intro(doc: Document, data: CampaignData) -> None:
                                   for c in _ordered(grid["schedules"], rec.get("order", {}).get("schedules"))),
         f"cases: {', '.join(grid['cases'])}",
         f"seeds: {', '.join(str(s) for s in grid['seeds'])} (each case x optimizer cell draws independent streams)",
-        "budget per run: " + " or ".join(budget) + f"; fall penalty {grid['fall_penalty']} m; motor space mode "
+        "budget per run: " + " or ".join(budget) + f"; fall penalty {_fall_penalty(grid.get('fall_penalty'))}; motor space mode "
         f"`{grid['motor_space_mode']}`",
     ]))
 
@@ -434,3 +434,7 @@ def _provenance(doc: Document, data: CampaignData) -> pd.DataFrame:
 
 
 __all__ = ["DEFAULT_TARGETS", "ReportResult", "make_report"]
+
+
+def _fall_penalty(value: float | None) -> str:
+    return "the oracle's fitness scale" if value is None else f"{value} m"
