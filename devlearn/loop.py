@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -127,14 +127,14 @@ def evaluate_batch(
 
 @dataclass
 class LoopState:
-    """The loop's counters; with the optimizer and schedule objects it is a complete checkpoint."""
+    """The loop's counters and the run's best candidate that did not fall (its one notion of best);
+    with the optimizer and schedule objects it is a complete checkpoint."""
 
     next_iteration: int = 0
     evaluations: int = 0
     global_best_fitness: float = math.nan
     best_params: np.ndarray | None = None
     best_record: dict | None = None
-    history: list[dict] = field(default_factory=list)  # per-iteration summaries (small)
     wall_time: float = 0.0  # seconds spent in iterations, over every session of a resumed run
 
 
@@ -206,7 +206,6 @@ class DevelopmentalLoop:
             it, psi, psi_next, int(self.motor_space.released(psi).sum()), st.evaluations, x, results, loss,
             best, st.global_best_fitness, fall_rate,
         )
-        st.history.append({k: v for k, v in rec.to_json().items() if k != "candidates"})
         return rec
 
     def iterate(self) -> Iterator[IterationRecord]:

@@ -120,9 +120,3 @@ def options_as_dict(options: Any) -> dict[str, Any]:
         v = getattr(options, f.name)
         out[f.name] = list(v) if isinstance(v, tuple) else v
     return out
-
-
-def check(condition: bool, owner: str, field: str, problem: str, accepted: str | None = None) -> None:
-    """Raise a one-line ConfigError for option ``field`` of ``owner`` unless ``condition``."""
-    if not condition:
-        raise ConfigError(f"{owner} option {field!r}", problem, accepted)

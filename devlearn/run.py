@@ -269,21 +269,19 @@ def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str,
 
 
 def best_of(path: str | Path) -> tuple[np.ndarray, dict]:
-    """The best candidate of a run directory (``best.json``, or the log of an unfinished run)."""
+    """The best candidate of a run directory: ``best.json``, or the loop state checkpointed by an
+    unfinished run (the loop's best is the run's only notion of best)."""
     import json
 
     p = Path(path)
     if (p / "best.json").exists():
         d = json.loads((p / "best.json").read_text())
         return np.array(d["params"], dtype=float), d
-    best, rec = None, None
-    for row in JsonlLog(p / LOG).read():
-        for c in row["candidates"]:
-            if c["status"] == "ok" and (best is None or c["fitness"] > best):
-                best, rec = c["fitness"], c
-    if rec is None:
+    ck = RunDirectory(p).load_checkpoint()
+    state = None if ck is None else ck["state"]
+    if state is None or state.best_params is None or state.best_record is None:
         raise ConfigError("run directory", f"{p} holds no candidate that did not fall")
-    return np.array(rec["params"], dtype=float), rec
+    return state.best_params.copy(), {**state.best_record, "params": state.best_params.tolist()}
 
 
 __all__ = ["RunConfig", "RunDirectory", "build", "check_config", "run", "best_of"]

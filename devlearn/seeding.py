@@ -1,4 +1,4 @@
-"""One root ``numpy.random.SeedSequence`` per run; every stream derived from it by spawn key.
+"""One root seed per run (with its ``run_key``); every stream derived from it by spawn key.
 
 Streams are addressed, not counted: ``SeedSequence(entropy, spawn_key=(*run_key, stream, ...))``
 equals the corresponding ``spawn()`` child but needs no counter, so a resumed run or a worker
@@ -14,10 +14,6 @@ import numpy as np
 
 OPTIMIZER_STREAM = 0
 EVALUATION_STREAM = 1
-
-
-def root_sequence(seed: int, run_key: tuple[int, ...] = ()) -> np.random.SeedSequence:
-    return np.random.SeedSequence(seed, spawn_key=tuple(run_key))
 
 
 def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generator:

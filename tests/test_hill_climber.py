@@ -31,13 +31,13 @@ def test_keeps_best_that_did_not_fall(rng):
     hc = HillClimber(3, rng, {"initial_samples": 4, "batch_size": 10})
     x = hc.ask(box)
     hc.tell(_feedback(x, [0.1, 0.9, 0.5, 0.3], ["ok", "fell", "ok", "ok"]))
-    assert np.array_equal(hc.recommend(), x[2])  # 0.9 fell: discarded from selection
+    assert np.array_equal(hc.x_best, x[2])  # 0.9 fell: discarded from selection
     y = hc.ask(box)
     hc.tell(_feedback(y, [0.4] * 9 + [0.45], ["ok"] * 9 + ["fell"]))
-    assert np.array_equal(hc.recommend(), x[2])  # no iteration best beat 0.5
+    assert np.array_equal(hc.x_best, x[2])  # no iteration best beat 0.5
     z = hc.ask(box)
     hc.tell(_feedback(z, [0.6] + [0.0] * 9, ["ok"] * 10))
-    assert np.array_equal(hc.recommend(), z[0])
+    assert np.array_equal(hc.x_best, z[0])
 
 
 def test_60_40_split_and_15_percent_moves():
@@ -80,7 +80,7 @@ def test_all_fallen_initialisation_falls_back_to_best_loss(rng):
     hc = HillClimber(2, rng, {"initial_samples": 3})
     x = hc.ask(box)
     hc.tell(_feedback(x, [0.1, 0.3, 0.2], ["fell"] * 3))
-    assert np.array_equal(hc.recommend(), x[1])
+    assert np.array_equal(hc.x_best, x[1])
 
 
 def test_bad_options_name_the_field_and_accepted_values(rng):

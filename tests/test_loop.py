@@ -136,3 +136,16 @@ def test_run_directory_contents(tmp_path):
     assert best["status"] == "ok" and best["fitness"] == ev.loc[ev.status == "ok", "fitness"].max()
     summary = json.loads((rd.path / "summary.json").read_text())
     assert summary["fall_rate"] == pytest.approx((ev.status != "ok").mean())
+
+
+def test_an_unfinished_run_reports_the_loops_best(tmp_path, run_interrupted):
+    from devlearn.run import best_of
+
+    config = RunConfig(oracle="synthetic", case="case1", iterations=4, seed=5,
+                       optimizer_options={"initial_samples": 10, "batch_size": 5})
+    run_interrupted(config, tmp_path / "cut", at=2)
+    params, rec = best_of(tmp_path / "cut")
+    done = run(config, tmp_path / "cut", resume=True)
+    logged = [c for row in done.log.read() if row["iteration"] <= 2 for c in row["candidates"] if c["status"] == "ok"]
+    top = max(logged, key=lambda c: c["fitness"])
+    assert rec["fitness"] == top["fitness"] and np.array_equal(params, np.array(top["params"]))

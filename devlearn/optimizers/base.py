@@ -10,6 +10,9 @@ loop needs:
 3. the only randomness is the ``numpy.random.Generator`` the loop passes in; the whole optimizer
    (generator included) pickles, so a checkpointed run resumes to the identical next ask.
 
+The best point of a run is the loop's (:class:`~devlearn.loop.LoopState`, the best candidate
+that did not fall), the same for every optimizer; an optimizer keeps only the state its search needs.
+
 Subclasses set ``Options`` to a frozen dataclass of their options (validated strictly by
 :func:`devlearn.options.build_options`) and implement :meth:`_ask` and :meth:`_tell`.
 """
@@ -62,9 +65,6 @@ class Optimizer(ABC):
         self.dim = int(dim)
         self.rng = rng
         self.options = build_options(self.Options, options, owner=f"optimizer {self.name!r}")
-        self.best_x: np.ndarray | None = None
-        self.best_loss = np.inf
-        self.best_fitness = np.nan
         self._pending: np.ndarray | None = None
         self.n_asks = 0
 
@@ -93,20 +93,7 @@ class Optimizer(ABC):
         loss = np.asarray(feedback.loss, dtype=float)
         if not np.all(np.isfinite(loss)):
             raise ValueError("losses told to an optimizer must be finite (see LossPolicy)")
-        self._update_best(feedback)
         self._tell(feedback)
-
-    def _update_best(self, feedback: Feedback) -> None:
-        """Track the best candidate by loss (used by :meth:`recommend`)."""
-        k = int(np.argmin(feedback.loss))
-        if feedback.loss[k] < self.best_loss:
-            self.best_loss = float(feedback.loss[k])
-            self.best_x = feedback.candidates[k].copy()
-            self.best_fitness = float(feedback.fitness[k])
-
-    def recommend(self) -> np.ndarray | None:
-        """The optimizer's current best guess (by default the best candidate told so far)."""
-        return None if self.best_x is None else self.best_x.copy()
 
     @abstractmethod
     def _ask(self, box: Box) -> np.ndarray: ...

@@ -65,7 +65,7 @@ class HillClimber(Optimizer):
 
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options)
-        self.x_best: np.ndarray | None = None  # the paper's global best set (did not fall)
+        self.x_best: np.ndarray | None = None  # the search centre: the paper's global best set (did not fall)
         self.fit_best = -np.inf
         self.last_local = 0
 
@@ -90,6 +90,3 @@ class HillClimber(Optimizer):
         elif self.x_best is None and self.options.fallback_to_fallen:
             m = int(np.argmin(feedback.loss))
             self.x_best = feedback.candidates[m].copy()
-
-    def recommend(self) -> np.ndarray | None:
-        return None if self.x_best is None else self.x_best.copy()
