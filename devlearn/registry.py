@@ -17,11 +17,17 @@ import importlib.metadata
 import inspect
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast
 
 from .errors import ConfigError, PluginError
 
+if TYPE_CHECKING:
+    from .optimizers.base import Optimizer
+    from .oracles.base import Oracle
+    from .schedules.base import Schedule
+
 T = TypeVar("T")
+S = TypeVar("S")  # what a decorator registers: returned unchanged, with its own type
 
 
 @dataclass(frozen=True)
@@ -59,11 +65,12 @@ class Registry(Generic[T]):
         self._plugins_loaded = entry_point_group is None
 
     # -- registration -------------------------------------------------------------------------
-    def register(self, name: str, *, description: str | None = None) -> Callable[[T], T]:
-        """Decorator registering ``obj`` under ``name``; a duplicate name is an error."""
+    def register(self, name: str, *, description: str | None = None) -> Callable[[S], S]:
+        """Decorator registering ``obj`` under ``name``; a duplicate name is an error. The class
+        keeps its own type (a subclass of ``T``), not ``T``."""
 
-        def deco(obj: T) -> T:
-            self.add(name, obj, description=description)
+        def deco(obj: S) -> S:
+            self.add(name, cast(T, obj), description=description)
             return obj
 
         return deco
@@ -140,6 +147,6 @@ class Registry(Generic[T]):
         return [(p, d, n()) for p, (_, n, d) in sorted(self._prefixes.items())]
 
 
-optimizers: Registry[Any] = Registry("optimizer", "devlearn.optimizers", ("devlearn.optimizers",))
-schedules: Registry[Any] = Registry("schedule", "devlearn.schedules", ("devlearn.schedules",))
-oracles: Registry[Any] = Registry("oracle", "devlearn.oracles", ("devlearn.oracles",))
+optimizers: Registry[type[Optimizer]] = Registry("optimizer", "devlearn.optimizers", ("devlearn.optimizers",))
+schedules: Registry[type[Schedule]] = Registry("schedule", "devlearn.schedules", ("devlearn.schedules",))
+oracles: Registry[type[Oracle]] = Registry("oracle", "devlearn.oracles", ("devlearn.oracles",))

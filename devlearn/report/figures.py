@@ -9,7 +9,6 @@ from __future__ import annotations
 import io
 import math
 import textwrap
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -20,25 +19,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..storage import atomic_write_bytes  # noqa: E402
+from .analysis import Series  # noqa: E402
 
 STYLES = ("-", "--", "-.", ":")
 CASE_COLORS = {"case1": "tab:blue", "case2": "tab:red", "case3": "tab:green", "case4": "tab:orange", "none": "tab:gray"}
-
-
-@dataclass
-class Series:
-    panel: str
-    line: str
-    x: np.ndarray
-    median: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-    n: int
-    extra: dict = field(default_factory=dict)
-
-    def frame(self) -> pd.DataFrame:
-        return pd.DataFrame({"panel": self.panel, "line": self.line, "x": self.x, "median": self.median,
-                             "low": self.low, "high": self.high, "n": self.n})
 
 
 def colors_for(lines: list[str]) -> dict[str, str]:

@@ -1,0 +1,89 @@
+"""How a report writes numbers: one short string per value, and the shown (string) tables."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pandas as pd
+
+
+def metres(v: float | None) -> str:
+    if v is None or math.isnan(v):
+        return "—"
+    return "none stood" if v == -math.inf else f"{v:.3f}"
+
+
+def with_ci(med: float, lo: float, hi: float) -> str:
+    if math.isnan(lo):
+        return metres(med)
+    return f"{metres(med)} [{metres(lo)}, {metres(hi)}]"
+
+
+def percent(v: float) -> str:
+    return "—" if math.isnan(v) else f"{100 * v:.1f} %"
+
+
+def p_value(v: float) -> str:
+    if math.isnan(v):
+        return "—"
+    return "<0.001" if v < 1e-3 else f"{v:.3f}"
+
+
+def rollouts(v: float) -> str:
+    return "∞" if math.isinf(v) else "—" if math.isnan(v) else f"{v:.0f}"
+
+
+def centimetres(t: float) -> str:
+    return f"{100 * t:g} cm"
+
+
+def fall_penalty(value: float | None) -> str:
+    return "the oracle's fitness scale" if value is None else f"{value} m"
+
+
+def overview_table(summary: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "optimizer": summary["algorithm"], "case": summary["case"], "runs": summary["runs"].astype(str),
+        "final best (m), median [95 % CI]": [with_ci(a, b, c) for a, b, c in
+                                             zip(summary["best_median"], summary["best_ci_low"],
+                                                 summary["best_ci_high"])],
+        "fall rate": [percent(v) for v in summary["fall_rate_mean"]],
+        "psi reached": [f"{v:.2f}" for v in summary["psi_median"]],
+    })
+
+
+def case_table(s: pd.DataFrame, targets: Sequence[float]) -> pd.DataFrame:
+    """The summary rows of one case."""
+    return pd.DataFrame({
+        "optimizer": s["algorithm"], "runs": s["runs"].astype(str),
+        "final best (m), median [95 % CI]": [with_ci(a, b, c) for a, b, c in
+                                             zip(s["best_median"], s["best_ci_low"], s["best_ci_high"])],
+        "fall rate": [percent(v) for v in s["fall_rate_mean"]],
+        "psi reached": [f"{v:.2f}" for v in s["psi_median"]],
+        "released joints": [f"{v:g}" for v in s["released_median"]],
+        **{f"rollouts to {centimetres(t)}: ERT (hits)": [f"{rollouts(e)} ({k}/{n})" for e, k, n in
+                                                         zip(s[f"ert_{t:g}"], s[f"success_{t:g}"], s["runs"])]
+           for t in targets},
+    })
+
+
+def tests_table(t: pd.DataFrame, as_percent: bool = False) -> pd.DataFrame:
+    fmt = percent if as_percent else metres
+    return pd.DataFrame({
+        "A": t["A"], "B": t["B"], "n": [f"{a}/{b}" for a, b in zip(t["n_A"], t["n_B"])],
+        "median A": [fmt(v) for v in t["median_A"]], "median B": [fmt(v) for v in t["median_B"]],
+        "U": [("—" if math.isnan(v) else f"{v:g}") for v in t["U"]],
+        "p": [p_value(v) for v in t["p"]], "p (Holm)": [p_value(v) for v in t["p_holm"]],
+        "A12": [("—" if math.isnan(v) else f"{v:.2f}") for v in t["A12"]], "effect": t["effect"],
+        "significant": ["yes" if s else "no" for s in t["significant"]],
+    })
+
+
+def runs_shown(table: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "run": table["run_id"], "seed": table["seed"].astype(str), "config hash": table["config_hash"],
+        "best (m)": [metres(v) for v in table["best_fitness"]], "fall rate": [percent(v) for v in table["fall_rate"]],
+        "psi": [f"{v:.2f}" for v in table["psi_final"]], "rollouts": table["evaluations"].astype(str),
+        "wall (s)": [("—" if v is None or math.isnan(v) else f"{v:.1f}") for v in table["wall_time_s"]],
+    })

@@ -1,0 +1,181 @@
+"""The sections of a report: each adds its blocks to a :class:`~.document.Document`."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import formatting as fmt
+from .analysis import Curves, Series, power_limit
+from .data import CampaignData
+from .document import Bullets, Document, Figure, Heading, Paragraph, Table
+from .figures import panel_figure
+
+
+def _ordered(components: dict, order: list | None) -> list[dict]:
+    return [components[k] for k in (order or components)]
+
+
+def intro(doc: Document, data: CampaignData) -> None:
+    rec, grid = data.record, data.record["grid"]
+    n_done, n_all = len(data.runs), data.expected_runs
+    doc.add(Paragraph(f"{rec.get('description') or rec['name']}. Profile `{rec['profile']}` of "
+                      f"`{rec.get('source', '')}`; {n_done} of {n_all} runs complete"
+                      + ("" if n_done == n_all else " (the results below cover the completed runs only)") + "; "
+                      f"report written {time.strftime('%Y-%m-%d %H:%M:%S %Z')}."))
+    budget = []
+    if grid.get("iterations") is not None:
+        budget.append(f"{grid['iterations']} learning iterations after iteration 0")
+    if grid.get("evaluations") is not None:
+        budget.append(f"{grid['evaluations']} rollouts")
+    doc.add(Heading("Setup"), Bullets([
+        f"oracle: `{grid['oracle']}` with options {grid['oracle_options'] or '{}'}",
+        "optimizers: " + "; ".join(f"`{c['label']}` = {c['name']} {c['options'] or '{}'}"
+                                   for c in _ordered(grid["optimizers"], rec.get("order", {}).get("optimizers"))),
+        "schedules: " + "; ".join(f"`{c['label']}` = {c['name']} {c['options'] or '{}'}"
+                                  for c in _ordered(grid["schedules"], rec.get("order", {}).get("schedules"))),
+        f"cases: {', '.join(grid['cases'])}",
+        f"seeds: {', '.join(str(s) for s in grid['seeds'])} (each case x optimizer cell draws independent streams)",
+        "budget per run: " + " or ".join(budget) + f"; fall penalty {fmt.fall_penalty(grid.get('fall_penalty'))}; "
+        f"motor space mode `{grid['motor_space_mode']}`",
+    ]))
+
+
+def overview(doc: Document, summary: pd.DataFrame) -> None:
+    doc.add(Heading("Overview"),
+            Table(fmt.overview_table(summary),
+                  "Every optimizer x case: final best distance (median over seeds, bootstrap 95 % CI), share of "
+                  "rollouts that fell (mean over runs), psi at the end (median). Details per case below."))
+
+
+def figures(doc: Document, data: CampaignData, curves: Curves, figdir: Path, targets: Sequence[float],
+            smooth: int) -> dict[str, Path]:
+    """Draw every figure into ``figdir`` and add it; returns the files written."""
+    algs, cases = data.algorithms, data.cases
+    multi_alg = len(algs) > 1
+
+    def per_case(series: list[Series]) -> list[Series]:
+        return [s.swapped() for s in series] if multi_alg else series
+
+    by_alg = dict(panels=algs, lines=cases, legend_title="case")
+    by_case = dict(panels=cases, lines=algs, legend_title="optimizer") if multi_alg else by_alg
+    figs = [
+        ("best_vs_iteration", curves.best_vs_iteration, by_alg, dict(xlabel="iteration", ylabel="best distance (m)"),
+         "Best distance so far vs iteration: median and 95 % bootstrap band over seeds (the hill-climber "
+         "panel is the paper's Fig. 7)."),
+        ("best_vs_rollouts", per_case(curves.best_vs_rollouts), by_case,
+         dict(xlabel="rollouts", ylabel="best distance (m)"),
+         "Best distance so far vs rollouts (equal cost for every optimizer): median and 95 % bootstrap band."),
+        ("fall_rate", curves.fall_rate, by_alg,
+         dict(xlabel="iteration", ylabel="fall rate (%)", scale=100.0, ylim=(-2, 102)),
+         f"Share of each iteration's rollouts that fell (each run's moving average over {smooth} iterations; "
+         "median and 95 % bootstrap band over seeds)."),
+        ("psi", curves.psi, by_alg, dict(xlabel="iteration", ylabel="psi"),
+         "The maturational clock psi after each iteration: median and 95 % bootstrap band."),
+        ("released_joints", curves.released_joints, by_alg,
+         dict(xlabel="iteration", ylabel="released joints", step=True),
+         "Joints with a non-zero motor space at the clock of each iteration: median and 95 % bootstrap band."),
+        ("ecdf_targets", per_case(curves.ecdf_targets), by_case,
+         dict(xlabel="rollouts", ylabel="fraction of (run, target) pairs", logx=True, step=True,
+              ylim=(-0.02, 1.02), band=False),
+         "Runtime ECDF (COCO style): fraction of (run, target) pairs, targets "
+         + ", ".join(fmt.centimetres(t) for t in targets) + ", reached by a rollout that stayed up within a "
+         "number of rollouts; a run that never reaches a target is never counted."),
+    ]
+    files: dict[str, Path] = {}
+    doc.add(Heading("Learning curves"))
+    for name, series, layout, labels, caption in figs:
+        title = caption.split(":")[0].split(" (")[0]
+        path = panel_figure(series, figdir / f"{name}.png", title=title, **layout, **labels)  # type: ignore[arg-type]
+        files[f"figures/{name}.png"] = path
+        files[f"figures/{name}.csv"] = path.with_suffix(".csv")
+        if name in ("fall_rate", "ecdf_targets"):
+            doc.add(Heading("Falls and maturation" if name == "fall_rate" else "Rollouts to distance targets"))
+        doc.add(Figure(f"figures/{name}.png", caption))
+    return files
+
+
+def results_per_case(doc: Document, data: CampaignData, summary: pd.DataFrame, targets: Sequence[float]) -> None:
+    doc.add(Heading("Results per case"))
+    for case in data.cases:
+        doc.add(Heading(f"{case}", 3),
+                Table(fmt.case_table(summary[summary["case"] == case], targets),
+                      f"{case}: final best distance, fall rate (share of all rollouts, mean over runs), psi and "
+                      "released joints at the end (median), expected rollouts to each target (ERT) with the runs "
+                      "that reached it."))
+
+
+def power_note(t: pd.DataFrame, alpha: float) -> list[Paragraph]:
+    """A note when the sample sizes make significance impossible."""
+    limit = power_limit(t)
+    if limit is None or limit[1] < alpha:
+        return []
+    best, adjusted, n = limit
+    return [Paragraph(f"Power: with these numbers of runs the exact test's smallest two-sided p is {best:.3g}, "
+                      f"{adjusted:.3g} after Holm over {n} tests, so even complete separation of two groups "
+                      f"cannot be significant at {alpha} (p-values with ties come from the normal approximation); "
+                      "more seeds are needed.")]
+
+
+def case_comparisons(doc: Document, tests: Sequence[tuple[str, str, pd.DataFrame]], alpha: float) -> None:
+    """``tests``: (optimizer, metric, tests table) as :func:`.analysis.case_tests` makes them."""
+    doc.add(Heading("Comparisons between cases"))
+    for alg, metric, t in tests:
+        doc.add(Table(fmt.tests_table(t, as_percent=(metric == "fall rate")),
+                      f"{alg}, {metric}: pairwise two-sided Mann-Whitney U over seeds, Holm-adjusted within "
+                      f"this table; A12 = P(A > B)."), *power_note(t, alpha))
+
+
+def optimizer_comparisons(doc: Document, tests: Sequence[tuple[str, pd.DataFrame]], alpha: float) -> None:
+    doc.add(Heading("Comparisons between optimizers"))
+    for case, t in tests:
+        doc.add(Table(fmt.tests_table(t), f"{case}, final best distance: pairwise two-sided Mann-Whitney U over "
+                                          "seeds, Holm-adjusted within this table; A12 = P(A > B)."),
+                *power_note(t, alpha))
+
+
+def methods(doc: Document, smooth: int, n_resamples: int, seed: int, alpha: float) -> None:
+    doc.add(Heading("Methods"), Bullets([
+        "Best distance: the furthest distance of a rollout that did not fall, so far in the run (falling forward "
+        "never counts as progress). A run none of whose rollouts has stayed up yet ranks below every run that has "
+        "one (its value is -inf): a median or bound on such runs reads 'none stood' and is not drawn.",
+        f"Bands and intervals: percentile bootstrap of the median over runs, {n_resamples} resamples, "
+        f"generator seed {seed}; none with fewer than 2 runs.",
+        "Tests: two-sided Mann-Whitney U (scipy.stats.mannwhitneyu) on one value per run; p-values adjusted by "
+        f"Holm's method within each table; significant means adjusted p < {alpha}. Effect size: Vargha-Delaney "
+        "A12 = P(A > B) + P(A = B)/2 (0.5: no effect; |A12 - 0.5| >= 0.06 small, 0.14 medium, 0.21 large).",
+        "Rollouts to a target: up to and including the first rollout that stayed up and reached the target. "
+        "ERT (COCO's average running time) = rollouts spent by all runs until success or end of budget, divided "
+        "by the number of runs that succeeded (∞ if none did).",
+        f"Fall rate per iteration: each run's moving average over {smooth} iterations, then median over runs.",
+    ]))
+
+
+def provenance(doc: Document, data: CampaignData, runs: pd.DataFrame) -> None:
+    prov = [m.get("provenance", {}) for m in data.manifests.values()]
+
+    def values(get) -> str:
+        vals = sorted({str(get(p)) for p in prov})
+        return ", ".join(vals) if vals else "—"
+
+    libs = sorted({k for p in prov for k in p.get("libraries", {})})
+    lib_text = "; ".join(f"{k} {values(lambda p, k=k: p.get('libraries', {}).get(k))}" for k in libs)
+    wall = runs["wall_time_s"].to_numpy(dtype=float)
+    doc.add(Heading("Provenance"), Bullets([
+        f"devlearn: {values(lambda p: p.get('devlearn'))}; git commit: {values(lambda p: p.get('git_commit'))}",
+        f"python: {values(lambda p: p.get('python'))}",
+        f"MuJoCo: {values(lambda p: p.get('libraries', {}).get('mujoco'))}",
+        f"libraries: {lib_text}",
+        f"machine: {values(lambda p: p.get('machine', {}).get('platform'))} "
+        f"({values(lambda p: p.get('machine', {}).get('node'))})",
+        f"campaign grid hash: {data.record.get('grid_hash')}; campaign created {data.record.get('created')}",
+        f"run wall time (every session of each run): total {np.nansum(wall):.1f} s, "
+        f"median {np.nanmedian(wall):.2f} s",
+    ]))
+    doc.add(Heading("Appendix: runs"), Table(fmt.runs_shown(runs),
+                                             "Every completed run: seed, config hash (of its run manifest), final "
+                                             "best distance, fall rate, psi reached, rollouts, wall time."))
