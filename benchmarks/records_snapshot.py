@@ -26,35 +26,43 @@ from devlearn.seeding import evaluation_seeds
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _rows(records) -> list:
+    return [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in records]
+
+
+def _test_biped():
+    """The small biped of tests/test_mjcf_oracle.py (module loaded from its file)."""
+    spec = importlib.util.spec_from_file_location("test_mjcf_oracle", ROOT / "tests" / "test_mjcf_oracle.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def snapshot() -> dict:
     out = {}
-
     ac = registry.oracles.get("acroban")({"threads": 2})
     rng = np.random.default_rng(2024)
-    xs = []
-    for case, psi, n in (("case1", 0.0, 3), ("case2", 0.0, 4), ("case3", 1.0, 4), ("case3", 3.0, 3), ("case4", 2.0, 3), ("none", 0.0, 3)):
-        xs.append(MotorSpace(ac.layout, get_case(case)).box(psi).uniform(rng, n))
-    walk = np.array(json.loads((ROOT / "models/acroban/gaits/walk.json").read_text())["params"])
-    xs.append(walk[None])
-    X = np.vstack(xs)
-    bad = ac.layout.neutral().copy(); bad[0] = -1.0
-    X = np.vstack([X, bad[None]])
-    recs = ac.evaluate(X, evaluation_seeds(0, 0, len(X)))
-    out["acroban"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in recs]
-    for opts in ({"trolley_speed": 0.1, "settle_time": 0.0, "t_end": 3.0}, {"servo_rate": None, "t_end": 2.0, "grip_strength": 5.0, "support_limit": 0.05, "max_block": 3}):
+    cells = (("case1", 0.0, 3), ("case2", 0.0, 4), ("case3", 1.0, 4), ("case3", 3.0, 3), ("case4", 2.0, 3), ("none", 0.0, 3))
+    xs = [MotorSpace(ac.layout, get_case(case)).box(psi).uniform(rng, n) for case, psi, n in cells]
+    xs.append(np.array(json.loads((ROOT / "models/acroban/gaits/walk.json").read_text())["params"])[None])
+    bad = ac.layout.neutral().copy()
+    bad[0] = -1.0  # a negative period: an error record
+    X = np.vstack([*xs, bad[None]])
+    out["acroban"] = _rows(ac.evaluate(X, evaluation_seeds(0, 0, len(X))))
+    variants = ({"trolley_speed": 0.1, "settle_time": 0.0, "t_end": 3.0},
+                {"servo_rate": None, "t_end": 2.0, "grip_strength": 5.0, "support_limit": 0.05, "max_block": 3})
+    for opts in variants:
         o = registry.oracles.get("acroban")({"threads": 2, **opts})
-        r2 = o.evaluate(X[:8], evaluation_seeds(0, 0, 8))
-        out[json.dumps(opts)] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in r2]
-    # the stickbot of tests/test_mjcf_oracle.py (no trolley)
-    spec = importlib.util.spec_from_file_location("tm", ROOT / "tests/test_mjcf_oracle.py"); tm = importlib.util.module_from_spec(spec); spec.loader.exec_module(tm)
-    d = Path(tempfile.mkdtemp())
-    o = registry.oracles.get("mjcf")({"joints": str(tm.write_robot(d)), "t_end": 1.0, "threads": 1})
-    Xs = MotorSpace(o.layout, get_case("none")).box(0.0).uniform(np.random.default_rng(5), 8)
-    Xs = np.vstack([Xs, o.layout.neutral()[None], MotorSpace(o.layout, get_case("case1")).box(0.0).uniform(np.random.default_rng(6), 3)])
-    d2 = Path(tempfile.mkdtemp())
-    u = registry.oracles.get("mjcf")({"joints": str(tm.write_robot(d2, dt=0.02, integrator="Euler", kp=1e6, frc=1e6)), "t_end": 2.0, "threads": 1})
-    out["unstable"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in u.evaluate(Xs, evaluation_seeds(0, 0, len(Xs)))]
-    out["stickbot"] = [(r.fitness, r.status.value, r.sim_time, dict(r.metrics)) for r in o.evaluate(Xs, evaluation_seeds(0, 0, len(Xs)))]
+        out[json.dumps(opts)] = _rows(o.evaluate(X[:8], evaluation_seeds(0, 0, 8)))
+    tm = _test_biped()
+    o = registry.oracles.get("mjcf")({"joints": str(tm.write_robot(Path(tempfile.mkdtemp()))), "t_end": 1.0, "threads": 1})
+    Xs = np.vstack([MotorSpace(o.layout, get_case("none")).box(0.0).uniform(np.random.default_rng(5), 8),
+                    o.layout.neutral()[None],
+                    MotorSpace(o.layout, get_case("case1")).box(0.0).uniform(np.random.default_rng(6), 3)])
+    unstable = tm.write_robot(Path(tempfile.mkdtemp()), dt=0.02, integrator="Euler", kp=1e6, frc=1e6)
+    u = registry.oracles.get("mjcf")({"joints": str(unstable), "t_end": 2.0, "threads": 1})
+    out["unstable"] = _rows(u.evaluate(Xs, evaluation_seeds(0, 0, len(Xs))))
+    out["stickbot"] = _rows(o.evaluate(Xs, evaluation_seeds(0, 0, len(Xs))))
     for k, v in out.items():
         print(k, [s for _, s, _, _ in v])
     return out

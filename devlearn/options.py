@@ -17,7 +17,7 @@ from typing import Any, Literal, TypeVar, get_args, get_origin
 
 from .errors import ConfigError
 
-O = TypeVar("O")
+OptionsT = TypeVar("OptionsT")
 
 
 def parse_pairs(pairs: Sequence[str] | None, field: str) -> dict[str, str]:
@@ -53,9 +53,9 @@ def _convert(value: Any, tp: Any, field: str) -> Any:
         raise last
     if origin in (tuple, list):
         items = value.split(",") if isinstance(value, str) else list(value)
-        args = get_args(tp)
-        item_tp = args[0] if args else str
-        converted = [_convert(v.strip() if isinstance(v, str) else v, item_tp, field) for v in items]
+        item_args = get_args(tp)
+        item_tp = item_args[0] if item_args else str
+        converted: list[Any] = [_convert(v.strip() if isinstance(v, str) else v, item_tp, field) for v in items]
         return tuple(converted) if origin is tuple else converted
     if tp is bool:
         if isinstance(value, bool):
@@ -86,7 +86,7 @@ def _convert(value: Any, tp: Any, field: str) -> Any:
     return value
 
 
-def build_options(options_cls: type[O], raw: Mapping[str, Any] | O | None, *, owner: str) -> O:
+def build_options(options_cls: type[OptionsT], raw: Mapping[str, Any] | OptionsT | None, *, owner: str) -> OptionsT:
     """Build ``options_cls`` from ``raw``; ``owner`` names the component in error messages.
 
     ``raw`` may already be an instance (returned as is), ``None`` (all defaults) or a mapping.
@@ -97,7 +97,7 @@ def build_options(options_cls: type[O], raw: Mapping[str, Any] | O | None, *, ow
         return raw
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{owner} options", f"expected a mapping, got {type(raw).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(options_cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(options_cls) if f.init}  # type: ignore[arg-type]
     hints = typing.get_type_hints(options_cls)
     values: dict[str, Any] = {}
     for key, value in raw.items():

@@ -17,11 +17,13 @@ import importlib.metadata
 import inspect
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar, cast
 
 from .errors import ConfigError, PluginError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from .optimizers.base import Optimizer
     from .oracles.base import Oracle
     from .schedules.base import Schedule
@@ -93,7 +95,7 @@ class Registry(Generic[T]):
         for module in self._builtins:
             importlib.import_module(module)
         self._builtins = ()
-        if self._plugins_loaded:
+        if self._plugins_loaded or self.entry_point_group is None:
             return
         self._plugins_loaded = True
         for ep in importlib.metadata.entry_points(group=self.entry_point_group):
@@ -147,6 +149,12 @@ class Registry(Generic[T]):
         return [(p, d, n()) for p, (_, n, d) in sorted(self._prefixes.items())]
 
 
-optimizers: Registry[type[Optimizer]] = Registry("optimizer", "devlearn.optimizers", ("devlearn.optimizers",))
+class OptimizerFactory(Protocol):
+    """What the optimizer registry holds: an Optimizer class, or a factory such as ``ng:<Name>``'s."""
+
+    def __call__(self, dim: int, rng: np.random.Generator, options: Any = None) -> Optimizer: ...
+
+
+optimizers: Registry[OptimizerFactory] = Registry("optimizer", "devlearn.optimizers", ("devlearn.optimizers",))
 schedules: Registry[type[Schedule]] = Registry("schedule", "devlearn.schedules", ("devlearn.schedules",))
 oracles: Registry[type[Oracle]] = Registry("oracle", "devlearn.oracles", ("devlearn.oracles",))

@@ -98,7 +98,7 @@ def test_box_containment_over_a_growing_run(acroban_layout):
     oracle = SyntheticOracle()
     ms = MotorSpace(acroban_layout, CASES["case1"])
     hc = HillClimber(153, np.random.default_rng(1), {"initial_samples": 20, "batch_size": 10})
-    for k, psi in enumerate(np.linspace(0, 6, 15)):
+    for psi in np.linspace(0, 6, 15):
         box = ms.box(psi)
         x = hc.ask(box)
         assert box.contains(x)

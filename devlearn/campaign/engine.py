@@ -298,5 +298,5 @@ def _write_status(cd: CampaignDirectory, result: CampaignResult, lock: threading
         atomic_write_json(cd.path / STATUS_FILE, data)
 
 
-__all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "CampaignDirectory", "campaign_lock", "CampaignInterrupted", "CampaignResult", "diff", "open_executor",
-           "run_campaign"]
+__all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "CampaignDirectory", "campaign_lock", "CampaignInterrupted", "CampaignResult",
+           "diff", "open_executor", "run_campaign"]

@@ -32,6 +32,7 @@ class Oracle(ABC):
 
     Options: ClassVar[type]
     name: ClassVar[str] = "oracle"
+    options: Any  # an instance of options_class(); subclasses narrow the type
 
     def __init__(self, options: Any = None):
         cls = self.options_class()

@@ -10,6 +10,7 @@ MuJoCo's auto-reset so that a blow-up can never pass for a valid state.
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -75,7 +76,7 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
         spec.add_sensor(name=f"devlearn_{name}", type=stype, objtype=otype, objname=oname)
         return f"devlearn_{name}"
 
-    names: dict[str, object] = {"com": sensor("com", _S.mjSENS_SUBTREECOM, _O.mjOBJ_BODY, root)}
+    names: dict[str, Any] = {"com": sensor("com", _S.mjSENS_SUBTREECOM, _O.mjOBJ_BODY, root)}
     names["force"] = [sensor(f"frc_{a}", _S.mjSENS_ACTUATORFRC, _O.mjOBJ_ACTUATOR, a) for a in servo_names]
     names["vel"] = [sensor(f"vel_{a}", _S.mjSENS_ACTUATORVEL, _O.mjOBJ_ACTUATOR, a) for a in servo_names]
     for key, stype in (("torso_site", _S.mjSENS_GYRO), ("head_site", _S.mjSENS_FRAMEPOS)):
@@ -87,8 +88,9 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     trolley_act = None
     if trolley is not None:
         tw = f"{table.source} [trolley]"
-        acts = {a.name for a in spec.actuators}
-        _need(trolley["actuator"] in acts, tw, f"no actuator {trolley['actuator']!r} in the model", sorted(acts))
+        actuator_names = {a.name for a in spec.actuators}
+        _need(trolley["actuator"] in actuator_names, tw, f"no actuator {trolley['actuator']!r} in the model",
+              sorted(actuator_names))
         _need(trolley["front_site"] in sites, tw, f"no site {trolley['front_site']!r} in the model")
         _need(trolley["follow_body"] in bodies, tw, f"no body {trolley['follow_body']!r} in the model")
         names["front"] = sensor("front", _S.mjSENS_FRAMEPOS, _O.mjOBJ_SITE, trolley["front_site"])

@@ -46,7 +46,7 @@ _TROLLEY_KEYS = {"actuator", "front_site", "follow_body", "grip_sites"}
 class MujocoOracle(Oracle):
     """Base of the MuJoCo oracles: a joint table + its MJCF; subclasses say where the table is."""
 
-    Options: type[RolloutOptions] = RolloutOptions
+    Options = RolloutOptions
     name = "mujoco"
     options: RolloutOptions
 

@@ -74,7 +74,7 @@ class WalkForward:
             end = str(stepped.ends[i])
             status = Status.DIVERGED if end == DIVERGED else Status.FELL if end == FELL else Status.OK
             ns = int(scored[i])
-            metrics = {
+            metrics: dict[str, float | str] = {
                 "energy": float(acc["energy"][i]),
                 "torso_oscillation": float(np.sqrt(acc["gyro2"][i] / ns)) if pr.torso_gyro is not None
                 else float("nan"),

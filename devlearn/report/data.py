@@ -70,12 +70,12 @@ def load_campaign_data(path: str | Path) -> CampaignData:
         "case": {k: i for i, k in enumerate(case_order)},
     }
 
-    def order(df: pd.DataFrame) -> pd.DataFrame:
+    def in_order(df: pd.DataFrame) -> pd.DataFrame:
         cols = [c for c in ("optimizer", "schedule", "case", "seed", "iteration", "evaluation") if c in df.columns]
         return df.sort_values(cols, key=lambda s: s.map(key[s.name]) if s.name in key else s,
                               kind="stable").reset_index(drop=True)
 
-    runs, its, evs = order(runs), order(its), order(evs)
+    runs, its, evs = in_order(runs), in_order(its), in_order(evs)
     manifests, summaries = {}, {}
     for run_id in runs["run_id"]:
         rd = p / "runs" / run_id

@@ -81,14 +81,14 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
     return out
 
 
-def a12(x: Sequence[float], y: Sequence[float]) -> float:
+def a12(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
     """Vargha-Delaney A12: the probability that a value of ``x`` exceeds one of ``y`` (ties count half)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if len(x) == 0 or len(y) == 0:
+    a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if len(a) == 0 or len(b) == 0:
         return math.nan
-    gt = (x[:, None] > y[None, :]).sum()
-    eq = (x[:, None] == y[None, :]).sum()
-    return float((gt + 0.5 * eq) / (len(x) * len(y)))
+    gt = (a[:, None] > b[None, :]).sum()
+    eq = (a[:, None] == b[None, :]).sum()
+    return float((gt + 0.5 * eq) / (len(a) * len(b)))
 
 
 def a12_magnitude(a: float) -> str:
