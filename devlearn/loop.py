@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DevlearnError
+from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 from .executors import SerialExecutor
 from .maturation import MotorSpace
@@ -47,12 +47,12 @@ class Budget:
     evaluations: int | None = None
 
     def __post_init__(self) -> None:
+        for name in ("iterations", "evaluations"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v <= 0):
+                raise ConfigError(name, f"must be an integer > 0, got {v!r}")
         if self.iterations is None and self.evaluations is None:
-            raise ValueError("a budget needs iterations or evaluations")
-        if self.iterations is not None and self.iterations <= 0:
-            raise ValueError(f"iterations must be > 0, got {self.iterations}")
-        if self.evaluations is not None and self.evaluations <= 0:
-            raise ValueError(f"evaluations must be > 0, got {self.evaluations}")
+            raise ConfigError("budget", "needs iterations or evaluations")
 
     def exhausted(self, next_iteration: int, evaluations: int) -> bool:
         if self.iterations is not None and next_iteration > self.iterations:

@@ -4,7 +4,7 @@ The rollout is the oracle's own (:meth:`~devlearn.oracles.mujoco_oracle.MujocoOr
 recorded), so the video shows exactly what was evaluated: trolley feedback, hands letting go, the
 fall that ended it. Frames are drawn with ``mujoco.Renderer`` (offscreen: set ``MUJOCO_GL=egl``, or
 ``osmesa`` where EGL is missing, before mujoco is imported; the CLI defaults to EGL), shadows off
-for speed (about 11 ms per 480x360 frame against 60 ms with shadows), and encoded with imageio
+(they cost most of a frame's time), and encoded with imageio
 (``imageio-ffmpeg`` for MP4). The default camera follows the robot's centre of mass from the side.
 """
 

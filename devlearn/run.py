@@ -87,12 +87,7 @@ def check_config(config: RunConfig) -> None:
     """The checks of a config that build no component (a campaign runs them on every cell)."""
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {config.seed!r}")
-    for name in ("iterations", "evaluations"):
-        v = getattr(config, name)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v <= 0):
-            raise ConfigError(name, f"must be an integer > 0, got {v!r}")
-    if config.iterations is None and config.evaluations is None:
-        raise ConfigError("budget", "needs iterations or evaluations")
+    Budget(config.iterations, config.evaluations)
     get_case(config.case)
     check_mode(config.motor_space_mode)
     registry.oracles.get(config.oracle)

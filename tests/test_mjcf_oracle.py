@@ -243,3 +243,14 @@ def test_a_degree_based_mjcf_works(tmp_path):
     a, b = (o.evaluate(x, evaluation_seeds(0, 0, 2)) for o in (radian, degree))
     assert [r.status for r in a] == [r.status for r in b]
     assert np.allclose([r.fitness for r in a], [r.fitness for r in b], atol=1e-9)
+
+
+def test_the_synthetic_oracle_takes_another_joint_table(tmp_path):
+    path = write_robot(tmp_path)
+    oracle = registry.oracles.get("synthetic")({"joints": str(path)})
+    assert oracle.layout.dim == 9 * 4
+    rec = oracle.evaluate(oracle.layout.neutral()[None], evaluation_seeds(0, 0, 1))[0]
+    assert rec.status is Status.OK and rec.fitness == pytest.approx(0.0, abs=1e-12)
+    wide = whole_box(oracle).uniform(np.random.default_rng(0), 50)
+    recs = oracle.evaluate(wide, evaluation_seeds(0, 0, 50))
+    assert any(r.status is Status.FELL for r in recs) and all(math.isfinite(r.fitness) for r in recs)

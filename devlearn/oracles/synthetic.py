@@ -1,4 +1,4 @@
-"""A fast analytic oracle over Acroban's 153-parameter layout, with a fall region.
+"""A fast analytic oracle over a joint table's parameter layout (Acroban's by default), with a fall region.
 
 For tests, optimizer work and the loop -- no physics. Every joint ``j`` has an *ideal gait*: its 7
 keypoints, normalised to ``u = (theta - neutral) / (side of the range)`` in [-1, 1], should follow
@@ -12,14 +12,15 @@ trunk and left leg, 1/2 for the right leg). With ``e_j = mean_k (u_jk - u*_jk)^2
 * distance  ``d = max_distance * mean_j s_j tau_j``: every joint counts the same.
 
 Fall region: the instability ``I = sqrt(sum_j v_j e_j / sum_j v_j)`` (``v_j`` = release group, so
-tip joints destabilise most) exceeds ``fall_threshold``. In 153 dimensions ``I`` concentrates: for
-uniform samples in the whole space (case 2) it is about 0.62 +/- 0.03, so with the default threshold
-0.6 about three quarters of them fall -- the paper saw about 80 % falls without constraints -- while
-samples near the neutral posture (case 1 at psi = 0, I ~ 0.25) never fall. A fall happens at
+tip joints destabilise most) exceeds ``fall_threshold``. ``I`` concentrates in 153 dimensions, so the
+default threshold makes most of the whole space fall, as the paper saw without constraints, and
+nothing near the neutral posture (rates per case: ``benchmarks/results/synthetic_oracle.md``). A fall happens at
 ``t_fall = t_end * (fall_threshold / I)^8`` and the body topples by up to ``topple`` m forwards or
 backwards (the sign of the mean trunk pitch keypoint): *falling forward looks like progress*, as in
 the physics, so the loss policy is exercised. Optional Gaussian ``noise`` (m) is drawn from the
-candidate's seed. The function is deterministic given parameters and seed.
+candidate's seed. The function is deterministic given parameters and seed. Option ``joints`` names
+another joint table (TOML); legs are the joints named ``l_*`` and ``r_*``, the trunk pitch the
+other joints with ``pitch`` in their name.
 """
 
 from __future__ import annotations
@@ -27,11 +28,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..evaluation import Evaluation, Status
-from ..joints import acroban_joints
+from ..joints import JointTable, acroban_joints
 from ..maturation import ParameterLayout
 from ..primitives import KEYPOINTS, PERIOD, PHASE
 from ..registry import oracles
@@ -47,6 +49,7 @@ class SyntheticOptions:
     fall_threshold: float = 0.6
     topple: float = 0.2
     noise: float = 0.0
+    joints: str = ""  # a joint table (TOML); empty: Acroban's
 
     def __post_init__(self) -> None:
         for name in ("t_end", "max_distance", "sigma", "ideal_period", "fall_threshold"):
@@ -59,14 +62,15 @@ class SyntheticOptions:
 
 @oracles.register("synthetic")
 class SyntheticOracle(Oracle):
-    """Analytic stand-in for Acroban over the same 153 parameters, with a fall region (no physics)."""
+    """Analytic stand-in for Acroban (or another joint table's robot), with a fall region (no physics)."""
 
     Options = SyntheticOptions
     name = "synthetic"
 
     def __init__(self, options=None):
         super().__init__(options)
-        self._layout = ParameterLayout(acroban_joints())
+        table = JointTable.from_toml(Path(self.options.joints).expanduser()) if self.options.joints else acroban_joints()
+        self._layout = ParameterLayout(table)
         joints = self._layout.joints
         groups = joints.groups
         is_leg = np.array([n.startswith(("l_", "r_")) for n in joints.names])
@@ -118,7 +122,7 @@ class SyntheticOracle(Oracle):
         ) / 2
         d = float(o.max_distance * np.sum(self.weights * shape * timing))
         instability = float(np.sqrt(np.sum(self.instability_weights * e)))
-        lean = float(np.tanh(3.0 * np.mean(u[self.trunk_pitch, :])))
+        lean = float(np.tanh(3.0 * np.mean(u[self.trunk_pitch, :]))) if self.trunk_pitch.any() else 0.0
         energy = float(np.sum(np.var(u, axis=1) / p[:, PERIOD]))
         if o.noise > 0:
             d += float(np.random.default_rng(seed).normal(0.0, o.noise))
