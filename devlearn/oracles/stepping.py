@@ -90,8 +90,10 @@ class Window:
 class Hook:
     """Something that acts on the simulations between steps; one instance per simulated block.
 
-    Every method is optional. ``binds`` names the :class:`mujoco.batch.Batch` fields the hook
-    writes (bound before the first step, handed to :meth:`start`)."""
+    Every method is optional. Hooks are called in their order, so a later hook sees, and may
+    overwrite, the controls an earlier one wrote (a trolley being withdrawn can follow the drive).
+    ``binds`` names the :class:`mujoco.batch.Batch` fields the hook writes (bound before the first
+    step, handed to :meth:`start`)."""
 
     binds: tuple[str, ...] = ()
 

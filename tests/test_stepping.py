@@ -1,0 +1,47 @@
+"""The stepping layer on its own: hooks write controls, see windows and end simulations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from devlearn import registry
+from devlearn.oracles.stepping import Hook, Window, step_batch
+from test_mjcf_oracle import write_robot
+
+
+class Hold(Hook):
+    """Holds actuator ``a`` at ``angle`` whatever the targets (written after them, so it wins)."""
+
+    def __init__(self, a: int, angle: float):
+        self.a, self.angle = a, angle
+
+    def control(self, rows, ctrl, sensors):
+        ctrl[:, :, self.a] = self.angle
+
+
+class StopAt(Hook):
+    """Ends every simulation at step ``step`` with reason ``"stopped"``."""
+
+    def __init__(self, step: int):
+        self.step = step
+
+    def window(self, w: Window) -> None:
+        j = self.step - w.s0
+        if 0 <= j < w.k:
+            w.end(np.ones(len(w.rows), dtype=bool), np.full(len(w.rows), j), "stopped")
+
+
+def test_hooks_write_controls_and_end_simulations(tmp_path):
+    oracle = registry.oracles.get("mjcf")({"joints": str(write_robot(tmp_path)), "t_end": 0.5, "threads": 1})
+    robot = oracle.compiled
+    targets = oracle.targets(np.stack([oracle.layout.neutral()] * 2))
+    knee = int(robot.servo_actuators[2])
+    stepped = step_batch(robot.stepping, targets, robot.servo_actuators, [Hold(knee, 0.4), StopAt(120)],
+                         record_qpos=True)
+    assert list(stepped.ends) == ["stopped", "stopped"] and list(stepped.steps) == [121, 121]
+    assert stepped.qpos is not None
+    qknee = stepped.qpos[:, :, robot.model.jnt_qposadr[robot.model.actuator_trnid[knee, 0]]]
+    assert np.all(np.abs(qknee[:, 120] - 0.4) < 0.1)  # the held knee went to 0.4 rad, not the neutral 0
+    assert np.all(qknee[:, 121:] == qknee[:, 120:121])  # after the end the last simulated step repeats
+    free = step_batch(robot.stepping, targets, robot.servo_actuators, [])
+    assert list(free.ends) == ["ok", "ok"] and list(free.steps) == [robot.n_steps] * 2
