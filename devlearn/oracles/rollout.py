@@ -7,8 +7,8 @@ The pieces (dmpbbo's split of ``TaskSolver.perform_rollout`` from ``Task.evaluat
   with a ``[trolley]``;
 * :mod:`~devlearn.oracles.walk_forward` is the task: fall rule, settle check, fitness, metrics.
 
-Another task (reaching, standing, turning) is another module with a ``monitor`` hook and an
-``evaluations`` method; the stepping does not change.
+Another task (reaching, standing, turning) is another :class:`~devlearn.oracles.stepping.Task`: a
+module whose monitor hook ends and scores the simulations; the stepping does not change.
 """
 
 from __future__ import annotations
@@ -19,9 +19,8 @@ import mujoco
 import numpy as np
 
 from ..evaluation import Evaluation
-from .stepping import Hook, Stepping, step_batch
+from .stepping import Hook, Stepping, Task, step_batch
 from .trolley_hooks import TrolleyRig
-from .walk_forward import WalkForward
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,7 @@ class CompiledRobot:
 
     stepping: Stepping
     servo_actuators: np.ndarray  # actuator id of each servo, joints-table order
-    task: WalkForward
+    task: Task  # the walk-forward task (walk_forward.py) for every MuJoCo oracle today
     trolley: TrolleyRig | None
     times: np.ndarray  # (n_updates,) times of the servo target updates
     hold: int  # physics steps each servo target is held
@@ -56,5 +55,5 @@ class CompiledRobot:
         monitor = self.task.monitor(n)
         hooks: list[Hook] = [monitor, *(self.trolley.hooks(n) if self.trolley is not None else ())]
         stepped = step_batch(self.stepping, targets, self.servo_actuators, hooks, record_qpos)
-        records = self.task.evaluations(monitor, stepped, self.model.opt.timestep, hooks[1:])
+        records = monitor.evaluations(stepped, self.model.opt.timestep, hooks[1:])
         return records, stepped.qpos

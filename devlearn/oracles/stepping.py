@@ -15,12 +15,16 @@ non-finite sensor value, or an exception MuJoCo raised in a simulation ends it a
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
+
+from ..evaluation import Evaluation
 
 DIVERGED = "diverged"
 RAN_OUT = "ok"  # ran every step it was given
@@ -122,6 +126,23 @@ class Stepped:
     steps: np.ndarray  # (n,) physics steps simulated and kept
     errors: dict[int, str]  # message of each simulation MuJoCo raised in
     qpos: np.ndarray | None = None  # (n, n_steps, nq) when recorded; repeats the last step after an end
+
+
+class TaskMonitor(Hook, ABC):
+    """The hook of a task: it watches a block and turns what was stepped into one record each."""
+
+    @abstractmethod
+    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook]) -> list[Evaluation]:
+        """One record per simulation; ``hooks`` (the others) may add their metrics."""
+
+
+class Task(Protocol):
+    """What a rollout is scored by: how long it runs and the monitor of each block."""
+
+    @property
+    def n_steps(self) -> int: ...
+
+    def monitor(self, n: int) -> TaskMonitor: ...
 
 
 def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.ndarray,

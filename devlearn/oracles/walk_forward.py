@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..evaluation import Evaluation, Status
-from .stepping import DIVERGED, Hook, Stepped, Window
+from .stepping import DIVERGED, Hook, Stepped, TaskMonitor, Window
 
 FELL = "fell"
 
@@ -57,44 +57,8 @@ class WalkForward:
         """The per-block hook that applies the fall rule and integrates the metrics."""
         return WalkMonitor(self, n)
 
-    def evaluations(self, monitor: WalkMonitor, stepped: Stepped, dt: float,
-                    hooks: Sequence[Hook] = ()) -> list[Evaluation]:
-        """One record per simulation of the block."""
-        pr, mon = self.probes, monitor
-        n = len(stepped.ends)
-        steps = np.where(stepped.ends == "ok", self.end_step, stepped.steps)
-        com_end = mon.com_end.copy()
-        ran_out = stepped.ends == "ok"
-        com_end[ran_out] = mon.com_at_end[ran_out]
-        scored = np.maximum(np.minimum(steps, self.end_step), 1)
-        extra = [h.metrics(scored) for h in hooks]
-        acc = mon.acc
-        out = []
-        for i in range(n):
-            end = str(stepped.ends[i])
-            status = Status.DIVERGED if end == DIVERGED else Status.FELL if end == FELL else Status.OK
-            ns = int(scored[i])
-            metrics: dict[str, float | str] = {
-                "energy": float(acc["energy"][i]),
-                "torso_oscillation": float(np.sqrt(acc["gyro2"][i] / ns)) if pr.torso_gyro is not None
-                else float("nan"),
-                "head_oscillation": float(np.sqrt(max(acc["hy2"][i] / ns - (acc["hy"][i] / ns) ** 2, 0.0)
-                                                  + max(acc["hz2"][i] / ns - (acc["hz"][i] / ns) ** 2, 0.0)))
-                if pr.head_pos is not None else float("nan"),
-                "time_to_fall": float(steps[i] * dt) if status is Status.FELL else float("nan"),
-                "lateral": float(com_end[i, 1] - mon.com0[i, 1]),
-                "com_height": float(com_end[i, 2]),
-            }
-            for m in extra:
-                metrics.update({k: float(v[i]) for k, v in m.items()})
-            if i in stepped.errors:
-                metrics["error"] = stepped.errors[i]
-            fitness = float(com_end[i, 0] - mon.com0[i, 0]) if status is not Status.DIVERGED else math.nan
-            out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics))
-        return out
 
-
-class WalkMonitor(Hook):
+class WalkMonitor(TaskMonitor):
     """Ends a simulation at the first step its CoM is below the fall height; integrates the metrics
     over the steps up to the fall or ``t_end``; keeps the CoM at ``t_end`` and at the fall."""
 
@@ -129,6 +93,41 @@ class WalkMonitor(Hook):
         if self.task.settle_steps == 0:  # no settle time: the sensors of the state after the last step
             c = self.task.probes.com
             self.com_at_end[rows] = sensors[:, c:c + 3]
+
+    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
+        """One record per simulation of the block: fitness, status, time and metrics at the fall or t_end."""
+        pr, mon, end_step = self.task.probes, self, self.task.end_step
+        n = len(stepped.ends)
+        steps = np.where(stepped.ends == "ok", end_step, stepped.steps)
+        com_end = mon.com_end.copy()
+        ran_out = stepped.ends == "ok"
+        com_end[ran_out] = mon.com_at_end[ran_out]
+        scored = np.maximum(np.minimum(steps, end_step), 1)
+        extra = [h.metrics(scored) for h in hooks]
+        acc = mon.acc
+        out = []
+        for i in range(n):
+            end = str(stepped.ends[i])
+            status = Status.DIVERGED if end == DIVERGED else Status.FELL if end == FELL else Status.OK
+            ns = int(scored[i])
+            metrics: dict[str, float | str] = {
+                "energy": float(acc["energy"][i]),
+                "torso_oscillation": float(np.sqrt(acc["gyro2"][i] / ns)) if pr.torso_gyro is not None
+                else float("nan"),
+                "head_oscillation": float(np.sqrt(max(acc["hy2"][i] / ns - (acc["hy"][i] / ns) ** 2, 0.0)
+                                                  + max(acc["hz2"][i] / ns - (acc["hz"][i] / ns) ** 2, 0.0)))
+                if pr.head_pos is not None else float("nan"),
+                "time_to_fall": float(steps[i] * dt) if status is Status.FELL else float("nan"),
+                "lateral": float(com_end[i, 1] - mon.com0[i, 1]),
+                "com_height": float(com_end[i, 2]),
+            }
+            for m in extra:
+                metrics.update({k: float(v[i]) for k, v in m.items()})
+            if i in stepped.errors:
+                metrics["error"] = stepped.errors[i]
+            fitness = float(com_end[i, 0] - mon.com0[i, 0]) if status is not Status.DIVERGED else math.nan
+            out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics))
+        return out
 
     def _accumulate(self, rows: np.ndarray, rec: np.ndarray, valid: np.ndarray, dt: float) -> None:
         acc, pr = self.acc, self.task.probes
