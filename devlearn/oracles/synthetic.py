@@ -66,6 +66,7 @@ class SyntheticOracle(Oracle):
 
     Options = SyntheticOptions
     name = "synthetic"
+    options: SyntheticOptions
 
     def __init__(self, options=None):
         super().__init__(options)
