@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..evaluation import Evaluation, Status
-from .stepping import DIVERGED, Hook, Stepped, TaskMonitor, Window
+from .stepping import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
 
 FELL = "fell"
+_STATUS = {RAN_OUT: Status.OK, FELL: Status.FELL, DIVERGED: Status.DIVERGED}
 
 
 @dataclass(frozen=True)
@@ -96,19 +97,19 @@ class WalkMonitor(TaskMonitor):
 
     def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
         """One record per simulation of the block: fitness, status, time and metrics at the fall or t_end."""
-        pr, mon, end_step = self.task.probes, self, self.task.end_step
-        n = len(stepped.ends)
-        steps = np.where(stepped.ends == "ok", end_step, stepped.steps)
-        com_end = mon.com_end.copy()
-        ran_out = stepped.ends == "ok"
-        com_end[ran_out] = mon.com_at_end[ran_out]
+        pr, end_step, acc = self.task.probes, self.task.end_step, self.acc
+        unknown = set(stepped.ends) - set(_STATUS)
+        if unknown:
+            raise ValueError(f"the walk-forward task cannot score simulations ended for {sorted(unknown)}")
+        ran_out = stepped.ends == RAN_OUT
+        steps = np.where(ran_out, end_step, stepped.steps)  # up to t_end: the settle time is not scored
+        com_end = self.com_end.copy()
+        com_end[ran_out] = self.com_at_end[ran_out]
         scored = np.maximum(np.minimum(steps, end_step), 1)
         extra = [h.metrics(scored) for h in hooks]
-        acc = mon.acc
         out = []
-        for i in range(n):
-            end = str(stepped.ends[i])
-            status = Status.DIVERGED if end == DIVERGED else Status.FELL if end == FELL else Status.OK
+        for i in range(len(stepped.ends)):
+            status = _STATUS[str(stepped.ends[i])]
             ns = int(scored[i])
             metrics: dict[str, float | str] = {
                 "energy": float(acc["energy"][i]),
@@ -118,14 +119,14 @@ class WalkMonitor(TaskMonitor):
                                                   + max(acc["hz2"][i] / ns - (acc["hz"][i] / ns) ** 2, 0.0)))
                 if pr.head_pos is not None else float("nan"),
                 "time_to_fall": float(steps[i] * dt) if status is Status.FELL else float("nan"),
-                "lateral": float(com_end[i, 1] - mon.com0[i, 1]),
+                "lateral": float(com_end[i, 1] - self.com0[i, 1]),
                 "com_height": float(com_end[i, 2]),
             }
             for m in extra:
                 metrics.update({k: float(v[i]) for k, v in m.items()})
             if i in stepped.errors:
                 metrics["error"] = stepped.errors[i]
-            fitness = float(com_end[i, 0] - mon.com0[i, 0]) if status is not Status.DIVERGED else math.nan
+            fitness = float(com_end[i, 0] - self.com0[i, 0]) if status is not Status.DIVERGED else math.nan
             out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics))
         return out
 
