@@ -254,3 +254,11 @@ def test_the_synthetic_oracle_takes_another_joint_table(tmp_path):
     wide = whole_box(oracle).uniform(np.random.default_rng(0), 50)
     recs = oracle.evaluate(wide, evaluation_seeds(0, 0, 50))
     assert any(r.status is Status.FELL for r in recs) and all(math.isfinite(r.fitness) for r in recs)
+
+
+def test_importing_devlearn_does_not_import_mujoco():
+    import subprocess
+    import sys
+
+    code = "import sys, devlearn.registry as r; r.oracles.names(); r.optimizers.names(); print('mujoco' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"

@@ -20,7 +20,7 @@ from ..joints import JointTable
 from .rollout import CompiledRobot
 from .rollout_options import RolloutOptions, TrolleyRolloutOptions
 from .stepping import Stepping
-from .trolley_hooks import GripParams, TrolleyRig
+from .trolley_hooks import TrolleyRig
 from .walk_forward import WalkForward, WalkProbes
 
 _S = mujoco.mjtSensor
@@ -166,7 +166,7 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
         rig = TrolleyRig(
             actuator=model.actuator(trolley_act).id, front=adr(names["front"]), follow=adr(names["follow"]),
             grips=tuple(adr(n) for n in names.get("grips", ())), grip_equalities=tuple(grip_eqs),
-            drive=options.trolley_params(), release=GripParams(options.grip_strength, options.support_limit),
+            drive=options.trolley_params(), release=options.grip_params(),
             robot_weight=float(model.body_subtreemass[root_id] * np.linalg.norm(model.opt.gravity)),
             last_step=end_step,
         )

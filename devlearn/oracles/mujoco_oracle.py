@@ -24,9 +24,8 @@ import os
 from abc import abstractmethod
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 
 from ..errors import ConfigError
@@ -36,8 +35,12 @@ from ..maturation import ParameterLayout
 from ..primitives import cpg_targets
 from ..registry import oracles
 from .base import Oracle
-from .rollout import CompiledRobot
 from .rollout_options import MjcfOptions, MjcfTrolleyOptions, RolloutOptions
+
+if TYPE_CHECKING:  # mujoco is imported when a robot is compiled, not when devlearn is
+    import mujoco
+
+    from .rollout import CompiledRobot
 
 _MODEL_KEYS = {"name", "mjcf", "root", "torso_site", "head_site", "keyframe"}
 _TROLLEY_KEYS = {"actuator", "front_site", "follow_body", "grip_sites"}

@@ -30,9 +30,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from .trolley import TrolleyParams
+
+if TYPE_CHECKING:
+    from .trolley_hooks import GripParams
 
 _TROLLEY = TrolleyParams()
 
@@ -92,14 +95,18 @@ class TrolleyRolloutOptions(RolloutOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not self.grip_strength > 0:
-            raise ValueError(f"grip_strength must be > 0 (inf: the hands never let go), got {self.grip_strength}")
-        if not self.support_limit > 0:
-            raise ValueError(f"support_limit must be > 0 (inf: never let go), got {self.support_limit}")
-        self.trolley_params()
+        self.trolley_params()  # each hook checks its own options
+        self.grip_params()
 
     def trolley_params(self) -> TrolleyParams:
+        """The options of the trolley's drive hook."""
         return TrolleyParams(self.trolley_gain, self.trolley_speed, self.control_rate, self.trolley_max_speed)
+
+    def grip_params(self) -> GripParams:
+        """The options of the grips' release hook."""
+        from .trolley_hooks import GripParams  # with the hooks, which need mujoco
+
+        return GripParams(self.grip_strength, self.support_limit)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ that writes the same actuator or switches the same equalities.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,14 @@ class GripParams:
     strength: float = float("inf")  # N on one hand
     support_limit: float = float("inf")  # fraction of the weight the handle may bear, smoothed
     support_tau: float = 0.5  # s, time constant of that smoothing
+
+    def __post_init__(self) -> None:
+        if not self.strength > 0:
+            raise ValueError(f"grip_strength must be > 0 (inf: the hands never let go), got {self.strength}")
+        if not self.support_limit > 0:
+            raise ValueError(f"support_limit must be > 0 (inf: never let go), got {self.support_limit}")
+        if not (math.isfinite(self.support_tau) and self.support_tau > 0):
+            raise ValueError(f"support_tau must be finite and > 0, got {self.support_tau}")
 
 
 @dataclass(frozen=True)
