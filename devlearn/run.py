@@ -120,6 +120,7 @@ def resolved_options(comps: Components) -> dict[str, Any]:
         "optimizer": options_as_dict(comps.optimizer.options),
         "schedule": options_as_dict(comps.schedule.options),
         "case": dataclasses.asdict(comps.motor_space.case),
+        "loss_policy": dataclasses.asdict(comps.loss_policy),  # the fall penalty in effect (None: the oracle's)
     }
 
 

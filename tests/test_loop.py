@@ -127,6 +127,8 @@ def test_run_directory_contents(tmp_path):
     assert manifest["provenance"]["libraries"]["numpy"] == np.__version__
     assert manifest["resolved_options"]["schedule"]["gain"] == 1000.0  # defaults are recorded too
     assert manifest["resolved_options"]["optimizer"]["batch_size"] == 10
+    assert manifest["config"]["fall_penalty"] is None  # the oracle's, and the manifest says which:
+    assert manifest["resolved_options"]["loss_policy"]["fall_penalty"] == 2.0
     ev = pd.read_parquet(rd.path / "evaluations.parquet")
     assert len(ev) == 20 + 4 * 10 and len(ev["params"].iloc[0]) == 153
     assert set(ev["status"]) <= {s.value for s in Status}
