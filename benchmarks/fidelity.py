@@ -89,7 +89,7 @@ def com_trajectory(oracle, params: np.ndarray, every: float = 0.02) -> tuple[obj
     d = mujoco.MjData(m)
     root = m.body(oracle.table.extra["model"]["root"]).id
     stride = max(1, int(round(every / m.opt.timestep)))
-    end = oracle.compiled.plan.end_step or len(qpos)
+    end = oracle.compiled.task.end_step
     com = []
     for q in qpos[:end:stride]:
         d.qpos[:] = q
@@ -208,7 +208,7 @@ def main() -> None:
         smallest = min(min(q for q in row if np.isfinite(q)) for row in adj)
         say(f"smallest Holm-adjusted p over {len(flat)} tests: {smallest:.3f} "
             f"({'no significant change at 5 %' if smallest >= 0.05 else 'a SIGNIFICANT change at 5 %'})")
-        say(f"'same': share of gaits with the same status in both models (a per-gait view, not a test)")
+        say("'same': share of gaits with the same status in both models (a per-gait view, not a test)")
         say()
         say(f"CPU time of the {len(settings) * args.n} random rollouts: reference {cpu['reference']:.1f} s, "
             f"candidate {cpu['candidate']:.1f} s")

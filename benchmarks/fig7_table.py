@@ -50,6 +50,11 @@ def reached(its: pd.DataFrame, target: float) -> list[int]:
     return out
 
 
+def hits(first: list[int], runs: int) -> str:
+    """The median first iteration over the runs that reached a target, and how many did."""
+    return f"{int(np.median(first))} ({len(first)}/{runs})" if first else f"- (0/{runs})"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("campaign")
@@ -80,10 +85,9 @@ def main() -> None:
                     else f"{len(best) - len(stood)} of {len(best)} never stood") if len(stood) else "none stood"
         fall = float((e["status"] != "ok").mean())
         t10, t30 = reached(i, 0.10), reached(i, 0.30)
-        fmt = (lambda t: f"{int(np.median(t))} ({len(t)}/{len(r)})" if t else f"- (0/{len(r)})")
         p = PAPER.get(case, ("",) * 5)
         print(f"| {case} | {len(r)} | {best_txt} | {p[0]} | {fall:.1%} | {p[1]} | {np.median(r['psi_final']):.2f} | "
-              f"{p[2]} | {fmt(t10)} | {fmt(t30)} | {p[4]} |")
+              f"{p[2]} | {hits(t10, len(r))} | {hits(t30, len(r))} | {p[4]} |")
 
     print()
     print("| case | best run | status | distance (m) | trolley support (weight) | CoM height at the end (m) | "

@@ -54,14 +54,14 @@ PAPER_ROLLOUTS = 9200
 def stage_profile(oracle, x: np.ndarray) -> list[str]:
     """Share of a physics step in each MuJoCo stage, from the engine's own timers."""
     m = oracle.model
-    plan = oracle.compiled.plan
+    plan = oracle.compiled
     targets = oracle.targets(x[:2])
     d = mujoco.MjData(m)
     for i in range(len(targets)):
         mujoco.mj_resetData(m, d)
         for s in range(plan.n_steps):
             d.ctrl[plan.servo_actuators] = targets[i, s]
-            d.ctrl[plan.trolley_actuator] = oracle.options.trolley_speed
+            d.ctrl[plan.trolley.actuator] = oracle.options.trolley_speed
             mujoco.mj_step(m, d)
     T = mujoco.mjtTimer
     step = d.timer[int(T.mjTIMER_STEP)].duration
@@ -86,10 +86,10 @@ def cpu_best(fn, repeat: int) -> float:
 
 def bare_rollout(oracle, x: np.ndarray, nthread: int):
     """A callable stepping the oracle's model through its targets with ``mujoco.rollout``."""
-    m, plan = oracle.model, oracle.compiled.plan
+    m, plan = oracle.model, oracle.compiled
     ctrl = np.zeros((len(x), plan.n_steps, m.nu))
     ctrl[:, :, plan.servo_actuators] = oracle.targets(x)
-    ctrl[:, :, plan.trolley_actuator] = oracle.options.trolley_speed
+    ctrl[:, :, plan.trolley.actuator] = oracle.options.trolley_speed
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     d0 = mujoco.MjData(m)
     mujoco.mj_forward(m, d0)
@@ -136,7 +136,7 @@ def main() -> None:
     layout = MotorSpace(new.layout, get_case("case1"))
     x = layout.box(2.0).uniform(np.random.default_rng(0), args.n)
     seeds = evaluation_seeds(0, 0, args.n)
-    plan = new.compiled.plan
+    plan = new.compiled
     say(f"shipped model: timestep {new.model.opt.timestep * 1e3:g} ms, {plan.n_steps} steps per rollout "
         f"({new.options.t_end:g} s + {new.options.settle_time:g} s settle); {args.n} case-1 gaits at psi = 2; "
         f"{cpus} CPUs; best of {args.repeat}")

@@ -60,6 +60,7 @@ class JointTable:
     source: Path | None = None
     mjcf: Path | None = None
     extra: dict = field(default_factory=dict, compare=False)
+    period_range: tuple[float, float] = (0.5, 2.0)  # s, of the CPG: ``[cpg] period_range`` in the TOML
 
     def __post_init__(self) -> None:
         if not self.joints:
@@ -120,12 +121,14 @@ class JointTable:
         mjcf = model.get("mjcf")
         if mjcf is not None and (not isinstance(mjcf, str) or not mjcf):
             raise ConfigError(f"{path} [model] mjcf", f"must be a file name (a string), got {mjcf!r}")
+        lo, hi = _period_range(data.get("cpg", {}), f"{path} [cpg]")
         return cls(
             tuple(joints),
             name=str(model.get("name", path.parent.name)),
             source=path,
             mjcf=(path.parent / mjcf) if mjcf else None,
             extra={k: v for k, v in data.items() if k not in ("joint",)},
+            period_range=(float(lo), float(hi)),
         )
 
 
@@ -157,6 +160,20 @@ def _joint_row(row: dict, where: str) -> JointSpec:
         raise ConfigError(f"{where} ({name}) range", f"must be a list of two numbers [low, high], got {rng!r}")
     low, high = (_number(v, f"{where} ({name}) range") for v in rng)
     return JointSpec(name, group, _number(row["neutral"], f"{where} ({name}) neutral"), low, high)
+
+
+def _period_range(cpg: object, where: str) -> tuple[float, float]:
+    """The ``[cpg] period_range`` of a table (s), default 0.5-2 s; one line for a wrong type."""
+    if not isinstance(cpg, dict):
+        raise ConfigError(where, "must be a table ([cpg])")
+    unknown = sorted(set(cpg) - {"period_range"})
+    if unknown:
+        raise ConfigError(where, f"unknown keys {unknown}", ["period_range"])
+    value = cpg.get("period_range", (0.5, 2.0))
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise ConfigError(f"{where} period_range", f"must be [low, high] in seconds, got {value!r}")
+    return float(value[0]), float(value[1])
 
 
 def models_dir() -> Path:

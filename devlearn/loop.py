@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .errors import DevlearnError
+from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 from .executors import SerialExecutor
 from .maturation import MotorSpace
@@ -47,12 +47,12 @@ class Budget:
     evaluations: int | None = None
 
     def __post_init__(self) -> None:
+        for name in ("iterations", "evaluations"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v <= 0):
+                raise ConfigError(name, f"must be an integer > 0, got {v!r}")
         if self.iterations is None and self.evaluations is None:
-            raise ValueError("a budget needs iterations or evaluations")
-        if self.iterations is not None and self.iterations <= 0:
-            raise ValueError(f"iterations must be > 0, got {self.iterations}")
-        if self.evaluations is not None and self.evaluations <= 0:
-            raise ValueError(f"evaluations must be > 0, got {self.evaluations}")
+            raise ConfigError("budget", "needs iterations or evaluations")
 
     def exhausted(self, next_iteration: int, evaluations: int) -> bool:
         if self.iterations is not None and next_iteration > self.iterations:
@@ -130,14 +130,14 @@ def evaluate_batch(
 
 @dataclass
 class LoopState:
-    """The loop's counters; with the optimizer and schedule objects it is a complete checkpoint."""
+    """The loop's counters and the run's best candidate that did not fall (its one notion of best);
+    with the optimizer and schedule objects it is a complete checkpoint."""
 
     next_iteration: int = 0
     evaluations: int = 0
     global_best_fitness: float = math.nan
     best_params: np.ndarray | None = None
     best_record: dict | None = None
-    history: list[dict] = field(default_factory=list)  # per-iteration summaries (small)
     wall_time: float = 0.0  # seconds spent in iterations, over every session of a resumed run
 
 
@@ -167,13 +167,12 @@ class DevelopmentalLoop:
         self.motor_space = motor_space
         self.budget = budget
         self.seed = int(seed)
-        self.loss_policy = loss_policy or LossPolicy()
+        self.loss_policy = loss_policy or LossPolicy.for_scale(None, oracle.fitness_scale)
         self.executor = executor or SerialExecutor()
         self.workers = max(1, int(workers))
         self.run_key = tuple(run_key)
         self.state = state or LoopState()
-        scale = oracle.fitness_scale
-        self.fitness_scale = math.nan if scale is None else float(scale)
+        self.fitness_scale = float(oracle.fitness_scale)
 
     @property
     def done(self) -> bool:
@@ -212,7 +211,6 @@ class DevelopmentalLoop:
             it, psi, psi_next, int(self.motor_space.released(psi).sum()), st.evaluations, x, results, loss,
             best, st.global_best_fitness, fall_rate, self.schedule.note,
         )
-        st.history.append({k: v for k, v in rec.to_json().items() if k != "candidates"})
         return rec
 
     def iterate(self) -> Iterator[IterationRecord]:

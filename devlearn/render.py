@@ -1,10 +1,10 @@
 """Render a candidate's rollout offscreen (MP4, GIF or a PNG still) or replay it in MuJoCo's viewer.
 
-The rollout is the oracle's own (:func:`devlearn.oracles.rollout.simulate` with the positions
+The rollout is the oracle's own (:meth:`~devlearn.oracles.mujoco_oracle.MujocoOracle.replay`, the positions
 recorded), so the video shows exactly what was evaluated: trolley feedback, hands letting go, the
 fall that ended it. Frames are drawn with ``mujoco.Renderer`` (offscreen: set ``MUJOCO_GL=egl``, or
 ``osmesa`` where EGL is missing, before mujoco is imported; the CLI defaults to EGL), shadows off
-for speed (about 11 ms per 480x360 frame against 60 ms with shadows), and encoded with imageio
+(they cost most of a frame's time), and encoded with imageio
 (``imageio-ffmpeg`` for MP4). The default camera follows the robot's centre of mass from the side.
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError, DevlearnError
-from .evaluation import Evaluation, Status
+from .evaluation import Evaluation
 
 FORMATS = (".mp4", ".gif", ".png")
 MAX_SIZE = 4096  # pixels a side: larger offscreen buffers fail in the GL driver, not with a message
@@ -26,13 +26,16 @@ MAX_FPS = 240
 
 @dataclass(frozen=True)
 class View:
-    """Frame size, rate and camera: a model camera by name, or a free camera following the CoM."""
+    """Frame size, rate and camera: a model camera by name, or a free camera following the CoM.
+
+    The free camera's ``distance`` (m) defaults to :func:`camera_distance` of the model, so that a
+    robot of any size fills the frame."""
 
     width: int = 640
     height: int = 480
     fps: int = 30
     camera: str | None = None
-    distance: float = 1.5
+    distance: float | None = None
     azimuth: float = 135.0
     elevation: float = -12.0
 
@@ -46,16 +49,7 @@ class View:
 
 def replay(oracle, params: np.ndarray) -> tuple[Evaluation, np.ndarray]:
     """The oracle's rollout of one candidate: its record and the positions of every physics step."""
-    from .oracles.rollout import simulate
-
-    x = oracle.layout.validate(params, "--params")
-    if x.ndim != 1:
-        raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({oracle.layout.dim},)")
-    plan = oracle.compiled.plan
-    oc = simulate(plan, oracle.targets(x[None, :]), record_qpos=True)[0]
-    status = Status(oc.status)
-    fitness = math.nan if status is Status.DIVERGED else float(oc.com[0] - oc.com0[0])
-    return Evaluation(fitness, status, oc.steps * plan.model.opt.timestep, oc.metrics), oc.qpos
+    return oracle.replay(params)
 
 
 def frame_steps(n_steps: int, simulated: int, dt: float, fps: int, hold: float = 0.5) -> np.ndarray:
@@ -65,7 +59,12 @@ def frame_steps(n_steps: int, simulated: int, dt: float, fps: int, hold: float =
     return np.minimum(np.round(t / dt).astype(int), last)
 
 
-def _camera(model, data, view: View, root_body: int):
+def camera_distance(model) -> float:
+    """1.75 x the model's extent (``stat.extent``, half its bounding box): 1.5 m on Acroban."""
+    return 1.75 * float(model.stat.extent)
+
+
+def _camera(model, data, view: View, root_body: int, standing_height: float):
     import mujoco
 
     cam = mujoco.MjvCamera()
@@ -77,11 +76,13 @@ def _camera(model, data, view: View, root_body: int):
         cam.fixedcamid = model.camera(view.camera).id
         return cam, None
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.azimuth, cam.elevation = view.distance, view.azimuth, view.elevation
+    cam.distance = camera_distance(model) if view.distance is None else view.distance
+    cam.azimuth, cam.elevation = view.azimuth, view.elevation
+    floor = 2.0 / 3.0 * standing_height  # a fallen robot stays framed, not filmed from the floor
 
     def follow():
         cam.lookat[:] = data.subtree_com[root_body]
-        cam.lookat[2] = max(cam.lookat[2], 0.25)
+        cam.lookat[2] = max(cam.lookat[2], floor)
     return cam, follow
 
 
@@ -104,8 +105,8 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
     data = mujoco.MjData(model)
-    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.plan.servo_actuators[0], 0]]]
-    cam, follow = _camera(model, data, view, int(root))
+    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
+    cam, follow = _camera(model, data, view, int(root), oracle.compiled.standing_height)
     steps = frame_steps(len(qpos), int(record.sim_time / dt), dt, view.fps)
     if out.suffix.lower() == ".png":
         steps = np.array([min(int(round((time or 0.0) / dt)), len(qpos) - 1)])
@@ -182,8 +183,8 @@ def render_strip(oracle, params: np.ndarray, out: str | Path, frames: int = 8, v
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
     data = mujoco.MjData(model)
-    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.plan.servo_actuators[0], 0]]]
-    cam, follow = _camera(model, data, view, int(root))
+    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
+    cam, follow = _camera(model, data, view, int(root), oracle.compiled.standing_height)
     last = min(len(qpos) - 1, int(round(record.sim_time / dt)))
     steps = np.linspace(0, last, frames).round().astype(int)
     tiles = []
@@ -208,16 +209,13 @@ def render_strip(oracle, params: np.ndarray, out: str | Path, frames: int = 8, v
 
 def _label(frame: np.ndarray, text: str) -> np.ndarray:
     """``frame`` with ``text`` drawn in its top-left corner (matplotlib's text rendering)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     h, w = frame.shape[:2]
-    fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+    fig = Figure(figsize=(w / 100, h / 100), dpi=100)
+    canvas = FigureCanvasAgg(fig)
     fig.figimage(frame, 0, 0, origin="upper")
     fig.text(0.04, 0.93, text, fontsize=14, color="black", backgroundcolor=(1, 1, 1, 0.7))
-    fig.canvas.draw()
-    img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
-    plt.close(fig)
-    return img
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()

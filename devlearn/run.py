@@ -20,7 +20,7 @@ from . import registry
 from .errors import ConfigError
 from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState
-from .maturation import MotorSpace, get_case
+from .maturation import MotorSpace, check_mode, get_case
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import options_as_dict
@@ -45,7 +45,7 @@ class RunConfig:
     oracle_options: dict[str, Any] = field(default_factory=dict)
     optimizer_options: dict[str, Any] = field(default_factory=dict)
     schedule_options: dict[str, Any] = field(default_factory=dict)
-    fall_penalty: float = 2.0
+    fall_penalty: float | None = None  # None: the oracle's fitness_scale
     motor_space_mode: str = "scaled"
     run_key: tuple[int, ...] = ()
 
@@ -75,16 +75,23 @@ class Components:
     loss_policy: LossPolicy
 
 
-def build(config: RunConfig) -> Components:
-    """Build and validate every component of a run (raises ConfigError on bad input)."""
+def check_config(config: RunConfig) -> None:
+    """The checks of a config that build no component (a campaign runs them on every cell)."""
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {config.seed!r}")
-    for name in ("iterations", "evaluations"):
-        v = getattr(config, name)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v <= 0):
-            raise ConfigError(name, f"must be an integer > 0, got {v!r}")
-    if config.iterations is None and config.evaluations is None:
-        raise ConfigError("budget", "needs iterations or evaluations")
+    Budget(config.iterations, config.evaluations)
+    get_case(config.case)
+    check_mode(config.motor_space_mode)
+    registry.oracles.get(config.oracle)
+    registry.optimizers.get(config.optimizer)
+    registry.schedules.get(config.schedule)
+    if config.fall_penalty is not None:
+        LossPolicy(config.fall_penalty)
+
+
+def build(config: RunConfig) -> Components:
+    """Build and validate every component of a run (raises ConfigError on bad input)."""
+    check_config(config)
     case = get_case(config.case)
     oracle = registry.oracles.get(config.oracle)(config.oracle_options)
     layout = oracle.layout
@@ -99,7 +106,7 @@ def build(config: RunConfig) -> Components:
                               "rollouts, which is always evaluated whole", f"an integer >= {first}")
     return Components(
         oracle, optimizer, schedule, motor_space,
-        Budget(config.iterations, config.evaluations), LossPolicy(config.fall_penalty),
+        Budget(config.iterations, config.evaluations), LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale),
     )
 
 
@@ -110,6 +117,7 @@ def resolved_options(comps: Components) -> dict[str, Any]:
         "optimizer": options_as_dict(comps.optimizer.options),
         "schedule": options_as_dict(comps.schedule.options),
         "case": dataclasses.asdict(comps.motor_space.case),
+        "loss_policy": dataclasses.asdict(comps.loss_policy),  # the fall penalty in effect (None: the oracle's)
     }
 
 
@@ -203,4 +211,4 @@ def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str,
                 position=position, leave=leave)
 
 
-__all__ = ["RunConfig", "RunDirectory", "build", "run"]
+__all__ = ["RunConfig", "RunDirectory", "build", "check_config", "run"]

@@ -134,7 +134,8 @@ class RunDirectory:
         return read_json_object(self.path / SUMMARY, "rerun with --resume to rewrite it")
 
     def best(self) -> tuple[np.ndarray, dict]:
-        """The best candidate: ``best.json`` of a finished run, else the log's best that did not fall."""
+        """The best candidate: ``best.json`` of a finished run, else the best of the loop state its
+        checkpoint holds (the loop's best is the run's one notion of best)."""
         if (self.path / BEST).exists():
             d = read_json_object(self.path / BEST, "rerun with --resume to rewrite it")
             if not isinstance(d.get("params"), list):
@@ -143,14 +144,11 @@ class RunDirectory:
         if self.complete:
             reason = self.summary().get("best_note", "it records no best")
             raise ConfigError("run directory", f"{self.path} has no {BEST}: {reason}")
-        best, rec = None, None
-        for row in self.log_rows():
-            for c in row["candidates"]:
-                if c["status"] == "ok" and (best is None or c["fitness"] > best):
-                    best, rec = c["fitness"], c
-        if rec is None:
+        ck = self.load_checkpoint()
+        state = None if ck is None else ck.get("state")
+        if state is None or state.best_params is None or state.best_record is None:
             raise ConfigError("run directory", f"{self.path} holds no candidate that did not fall")
-        return np.array(rec["params"], dtype=float), rec
+        return state.best_params.copy(), {**state.best_record, "params": state.best_params.tolist()}
 
     def unreadable_results(self) -> list[str]:
         """The result files of a finished run that do not read back whole (resuming rewrites them)."""
@@ -320,7 +318,8 @@ class RunDirectory:
         prefix = data[:size]
         digest = hashlib.sha256(prefix)
         hashed = ck is not None and "log_sha256" in ck
-        if len(data) < size or prefix.count(b"\n") != lines or (hashed and digest.hexdigest() != ck["log_sha256"]):
+        if len(data) < size or prefix.count(b"\n") != lines or (ck is not None and hashed
+                                                                and digest.hexdigest() != ck["log_sha256"]):
             self._raise_first_damage(prefix, lines)
         if not hashed:  # an older checkpoint: at least every covered line must be its iteration's record
             for k, line in enumerate(prefix.splitlines(keepends=True)):

@@ -40,8 +40,8 @@ def test_run_end_to_end_and_resume_of_a_complete_run(tmp_path, capsys):
 
 
 def test_resume_with_a_changed_config_is_refused(tmp_path, capsys):
-    base = ["run", "--oracle", "synthetic", "--iterations", "3", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
-            "--no-progress"]
+    base = ["run", "--oracle", "synthetic", "--iterations", "3", "--optimizer-opt", "initial_samples=10",
+            "--out", str(tmp_path / "r"), "--no-progress"]
     assert _run(base, capsys)[0] == 0
     code, _, err = _run(base[:4] + ["4"] + base[5:] + ["--resume"], capsys)
     assert code == 2 and "iterations: 3 -> 4" in err
@@ -51,8 +51,8 @@ def test_evaluate_neutral_and_saved_params(tmp_path, capsys):
     code, out, _ = _run(["evaluate", "--oracle", "synthetic", "--neutral"], capsys)
     rec = json.loads(out)
     assert code == 0 and rec["status"] == "ok" and rec["fitness"] == 0.0 and rec["sim_time"] == 9.0
-    _run(["run", "--oracle", "synthetic", "--iterations", "2", "--optimizer-opt", "initial_samples=10", "--out", str(tmp_path / "r"),
-          "--no-progress"], capsys)
+    _run(["run", "--oracle", "synthetic", "--iterations", "2", "--optimizer-opt", "initial_samples=10",
+          "--out", str(tmp_path / "r"), "--no-progress"], capsys)
     code, out, _ = _run(["evaluate", "--oracle", "synthetic", "--params", str(tmp_path / "r")], capsys)
     best = json.loads((tmp_path / "r" / "best.json").read_text())
     assert code == 0 and json.loads(out)["fitness"] == best["fitness"]

@@ -88,8 +88,10 @@ def test_a_corrupt_middle_line_is_refused_and_nothing_changes(cut, capsys):
     line = one_line(err)
     assert code == 1 and "log.jsonl" in line and "line 2" in line and "--out" in line
     assert files(cut) == before
-    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
-    assert code == 1 and "line 2" in one_line(err)
+    # the best of an unfinished run is read from its hash-checked checkpoint, not from the damaged log
+    code, out, _ = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
+    assert code == 0 and '"status"' in out
+    assert files(cut) == before
 
 
 def test_a_valid_but_edited_line_is_refused(cut, capsys):

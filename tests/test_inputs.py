@@ -92,7 +92,7 @@ def test_every_command_defaults_to_acroban_and_shows_defaults_and_an_example(cap
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     text = "".join(capsys.readouterr().out.split())  # argparse wraps lines, even inside a default
-    assert "(default:acroban)" in text and "(default:hill-climber)" in text and "(default:2.0)" in text
+    assert "(default:acroban)" in text and "(default:hill-climber)" in text and "5fitnessscales" in text
 
 
 def test_evaluate_rejects_a_negative_seed(capsys):

@@ -127,6 +127,8 @@ def test_run_directory_contents(tmp_path):
     assert manifest["provenance"]["libraries"]["numpy"] == np.__version__
     assert manifest["resolved_options"]["schedule"]["gain"] == 5.3  # defaults are recorded too
     assert manifest["resolved_options"]["optimizer"]["batch_size"] == 10
+    assert manifest["config"]["fall_penalty"] is None  # the oracle's, and the manifest says which:
+    assert manifest["resolved_options"]["loss_policy"]["fall_penalty"] == pytest.approx(5 * 0.381)
     ev = pd.read_parquet(rd.path / "evaluations.parquet")
     assert len(ev) == 20 + 4 * 10 and len(ev["params"].iloc[0]) == 153
     assert set(ev["status"]) <= {s.value for s in Status}
@@ -155,3 +157,16 @@ def test_the_loop_hands_the_oracles_fitness_scale_to_the_schedule():
     loop.schedule._dpsi = lambda summary: seen.append(summary.fitness_scale) or 0.0
     loop.run()
     assert seen and all(v == SyntheticOracle().fitness_scale for v in seen)
+
+
+def test_an_unfinished_run_reports_the_loops_best(tmp_path, run_interrupted):
+    from devlearn.rundir import RunDirectory
+
+    config = RunConfig(oracle="synthetic", case="case1", iterations=4, seed=5,
+                       optimizer_options={"initial_samples": 10, "batch_size": 5})
+    run_interrupted(config, tmp_path / "cut", at=2)
+    params, rec = RunDirectory(tmp_path / "cut").best()
+    done = run(config, tmp_path / "cut", resume=True)
+    logged = [c for row in done.log.read() if row["iteration"] <= 2 for c in row["candidates"] if c["status"] == "ok"]
+    top = max(logged, key=lambda c: c["fitness"])
+    assert rec["fitness"] == top["fitness"] and np.array_equal(params, np.array(top["params"]))

@@ -52,7 +52,8 @@ def offscreen_backend(find_library=None) -> str:
             raise ConfigError("MUJOCO_GL", f"unknown backend {chosen!r}", GL_BACKENDS)
         lib = _GL_LIBRARY.get(chosen)
         if lib is not None and not find_library(lib):
-            hint = "apt-get install libosmesa6, or MUJOCO_GL=egl" if chosen == "osmesa" else "install libEGL (Mesa), or MUJOCO_GL=osmesa"
+            hint = ("apt-get install libosmesa6, or MUJOCO_GL=egl" if chosen == "osmesa"
+                    else "install libEGL (Mesa), or MUJOCO_GL=osmesa")
             raise ConfigError("MUJOCO_GL", f"{chosen} needs the {lib} library, which is not installed", hint)
         return chosen
     if find_library("EGL"):

@@ -38,7 +38,8 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="processes evaluating each batch, at most the CPU count (default: one per CPU, the fastest "
                         "layout measured by benchmarks/rollout_speed.py; 1 evaluates in this process)")
-    p.add_argument("--fall-penalty", type=float, default=2.0, help="loss of a fall = penalty - distance (m)")
+    p.add_argument("--fall-penalty", type=float, default=None,
+                   help="loss of a fall = penalty - distance (default: 5 fitness scales of the oracle; 1.9 m on Acroban)")
     p.add_argument("--out", required=True, help="run directory (new or empty, or existing with --resume)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

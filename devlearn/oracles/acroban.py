@@ -2,25 +2,21 @@
 
 One configuration of :class:`~devlearn.oracles.mujoco_oracle.MujocoOracle`: the MJCF
 ``models/acroban/acroban.xml`` and its joint table ``models/acroban/joints.toml`` (17 actuated
-joints in release order, 8 groups; passive arms holding the motorised trolley). Options are those
-of every MuJoCo oracle (:class:`~devlearn.oracles.mujoco_oracle.RolloutOptions`) and
-``release_order``: ``"paper"`` (``joints.toml``, the order that agrees with the paper's text) or
-``"eleven-groups"`` (``joints-eleven-groups.toml``, devlearn's earlier order); the tables say why.
+joints in release order, 8 groups; passive arms holding the motorised trolley). Its options
+(:class:`~devlearn.oracles.rollout_options.AcrobanOptions`) are the rollout's and the trolley's,
+with Acroban's defaults, and ``release_order``: ``"paper"`` (``joints.toml``, the order that agrees
+with the paper's text) or ``"eleven-groups"`` (``joints-eleven-groups.toml``, devlearn's earlier
+order); the tables say why. Its fitness scale is the standing CoM height, as for any MuJoCo robot.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from typing import Any
 
 from ..joints import JointTable, acroban_joints
 from ..registry import oracles
-from .mujoco_oracle import MujocoOracle, RolloutOptions
-
-
-@dataclass(frozen=True)
-class AcrobanOptions(RolloutOptions):
-    release_order: Literal["paper", "eleven-groups"] = "paper"
+from .mujoco_oracle import MujocoOracle
+from .rollout_options import AcrobanOptions
 
 
 @oracles.register("acroban")
@@ -30,5 +26,7 @@ class AcrobanOracle(MujocoOracle):
     Options = AcrobanOptions
     name = "acroban"
 
-    def _load_table(self) -> JointTable:
-        return acroban_joints(self.options.release_order)
+    def _load_table(self, options: Any) -> JointTable:
+        # read before the options are built (the table decides which exist): from the raw options
+        raw = options if isinstance(options, dict) else vars(options) if options is not None else {}
+        return acroban_joints(raw.get("release_order", "paper"))

@@ -15,6 +15,7 @@ by the loop from (iteration, index), see :mod:`devlearn.seeding`) to ``n``
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import Any, ClassVar
@@ -31,30 +32,31 @@ class Oracle(ABC):
 
     Options: ClassVar[type]
     name: ClassVar[str] = "oracle"
+    options: Any  # an instance of options_class(); subclasses narrow the type
 
     def __init__(self, options: Any = None):
-        self.options = build_options(self.Options, options, owner=f"oracle {self.name!r}")
+        cls = self.options_class()
+        if dataclasses.is_dataclass(options) and not isinstance(options, cls):
+            options = options_as_dict(options)  # an instance of a sibling class: rebuilt, checked again
+        self.options = build_options(cls, options, owner=f"oracle {self.name!r}")
+
+    def options_class(self) -> type:
+        """The class of this oracle's options (``Options``; an oracle may pick it from its robot)."""
+        return self.Options
 
     @property
     @abstractmethod
     def layout(self) -> ParameterLayout:
         """The parameter layout (joints and fixed period/phase ranges) this oracle evaluates."""
 
+    @property
+    @abstractmethod
+    def fitness_scale(self) -> float:
+        """One characteristic unit of this oracle's fitness: rules that must not depend on the unit
+        read fitness in it -- the gradient clock's progress, the default fall penalty
+        (:data:`~devlearn.outcome.FALL_PENALTY_SCALES` of them). A walking oracle declares the
+        robot's standing CoM height, so distances are read in body sizes."""
+
     @abstractmethod
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         """Evaluate ``params`` (n, dim), one seed per row; return n records in order."""
-
-    @property
-    def fitness_scale(self) -> float | None:
-        """One characteristic unit of this oracle's fitness (None: not declared).
-
-        Rules that must not depend on the fitness unit -- the gradient clock -- measure progress
-        in it; a walking oracle declares a body length, so distances are read in body sizes."""
-        return None
-
-    def describe(self) -> dict[str, Any]:
-        """Options and provenance for the run manifest."""
-        return {"name": self.name, "options": options_as_dict(self.options)}
-
-    def close(self) -> None:
-        """Release resources held by this process (default: nothing)."""
