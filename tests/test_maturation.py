@@ -66,8 +66,8 @@ def test_case1_at_psi_4_where_the_paper_ended_has_every_joint_open():
 def test_the_eleven_group_order_is_the_named_variant_the_paper_contradicts():
     table, f = _fractions("case1", order="eleven-groups")
     assert table.n_groups == 11 and [n for n in table.names if f[n] > 0] == ["pelvis_pitch"]
-    _, f2 = _fractions("case2", order="eleven-groups")
-    assert min(f2.values()) == pytest.approx(0.74, abs=0.01)
+    table4, f4 = _fractions("case4", order="eleven-groups")
+    assert not any(f4[n] > 0 for n in table4.names if n[:2] in ("l_", "r_"))  # no leg joint, against the text
     assert set(acroban_joints("eleven-groups").names) == set(acroban_joints().names)
 
 
