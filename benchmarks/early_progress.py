@@ -39,6 +39,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from _report import Report  # benchmarks/ is the script's directory
 from devlearn import registry
 from devlearn.joints import acroban_joints
 from devlearn.maturation import MotorSpace, get_case
@@ -173,11 +174,8 @@ def main() -> None:
     unknown = [v for v in names if v not in VARIANTS]
     if unknown:
         sys.exit(f"early_progress.py: unknown variants {unknown}; accepted: {', '.join(VARIANTS)}")
-    lines: list[str] = []
-
-    def say(s: str = "") -> None:
-        print(s, flush=True)
-        lines.append(s)
+    report = Report("early_progress.py")
+    say = report.say
 
     summary = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -199,9 +197,7 @@ def main() -> None:
         for name, stand, rows in summary:
             cells = "  ".join(f"{r[5] * 100:5.1f}({r[2]:.0%})" for r in rows)
             say(f"  {name:15s} {stand * 100:6.2f}  {cells}")
-    if args.out:
-        Path(args.out).write_text("\n".join([f"$ python benchmarks/early_progress.py {' '.join(sys.argv[1:])}", ""]
-                                            + lines) + "\n")
+    report.save(args.out)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 from scipy import stats
 
+from _report import Report  # benchmarks/ is the script's directory
 from devlearn import registry
 from devlearn.joints import acroban_joints
 from devlearn.maturation import MotorSpace, get_case
@@ -120,11 +121,8 @@ def main() -> None:
     ap.add_argument("--json", help="write every record (both models) here")
     args = ap.parse_args()
 
-    lines: list[str] = []
-
-    def say(s: str = "") -> None:
-        print(s, flush=True)
-        lines.append(s)
+    report = Report("fidelity.py")
+    say = report.say
 
     with tempfile.TemporaryDirectory() as tmp:
         ref = build_oracle(Path(args.reference), parse_settings(args.reference_settings), Path(tmp), "reference",
@@ -214,8 +212,7 @@ def main() -> None:
             f"candidate {cpu['candidate']:.1f} s")
         say(f"cost_ratio={cpu['reference'] / cpu['candidate']:.2f}")
 
-    if args.out:
-        Path(args.out).write_text("\n".join([f"$ python benchmarks/fidelity.py {' '.join(sys.argv[1:])}", ""] + lines) + "\n")
+    report.save(args.out)
     if args.json:
         Path(args.json).write_text(json.dumps(records))
 

@@ -40,6 +40,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mjrollout
 
+from _report import Report  # benchmarks/ is the script's directory
 from devlearn import registry
 from devlearn.executors import SerialExecutor, make_executor
 from devlearn.loop import evaluate_batch
@@ -125,11 +126,8 @@ def main() -> None:
     ap.add_argument("--quickstart-iterations", type=int, default=30)
     ap.add_argument("--out", help="also write the report here")
     args = ap.parse_args()
-    lines: list[str] = []
-
-    def say(s: str = "") -> None:
-        print(s, flush=True)
-        lines.append(s)
+    report = Report("rollout_speed.py")
+    say = report.say
 
     cpus = os.cpu_count() or 1
     new = registry.oracles.get("acroban")({"threads": 1})
@@ -209,9 +207,7 @@ def main() -> None:
         say(f"6. README quick start ({args.quickstart_iterations} iterations): default {td:.1f} s, "
             f"one CPU {t1:.1f} s -> {t1 / td:.2f}x (target >= 1.85)")
     say(f"ratio={t_new / t_bare:.3f}")
-    if args.out:
-        Path(args.out).write_text("\n".join([f"$ python benchmarks/rollout_speed.py {' '.join(sys.argv[1:])}", ""]
-                                            + lines) + "\n")
+    report.save(args.out)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ fall that ended it. Frames are drawn with ``mujoco.Renderer`` (offscreen: set ``
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -86,10 +87,37 @@ def _camera(model, data, view: View, root_body: int, standing_height: float):
     return cam, follow
 
 
+def frames(oracle, qpos: np.ndarray, steps: np.ndarray, view: View) -> Generator[tuple[int, np.ndarray, float], None, None]:
+    """Draw the recorded positions ``qpos`` at ``steps``: yields (step, RGB frame, CoM x in m)."""
+    import mujoco
+
+    model = oracle.model
+    model.vis.quality.shadowsize = 0
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
+    data = mujoco.MjData(model)
+    root = int(model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]])
+    cam, follow = _camera(model, data, view, root, oracle.compiled.standing_height)
+    try:
+        renderer = mujoco.Renderer(model, view.height, view.width)
+    except Exception as exc:  # noqa: BLE001 - no GL context: the backend's library or driver is missing
+        raise DevlearnError(f"offscreen rendering could not start ({type(exc).__name__}: {exc}); "
+                            "try MUJOCO_GL=egl or MUJOCO_GL=osmesa") from None
+    try:
+        for s in steps:
+            data.qpos[:] = qpos[s]
+            mujoco.mj_forward(model, data)
+            if follow is not None:
+                follow()
+            renderer.update_scene(data, cam)
+            yield int(s), renderer.render(), float(data.subtree_com[root, 0])
+    finally:
+        renderer.close()
+
+
 def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), time: float | None = None) -> Evaluation:
     """Write ``out`` (.mp4, .gif, or .png: one still at ``time`` s) of the candidate's rollout."""
     import imageio.v2 as imageio
-    import mujoco
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
@@ -97,44 +125,25 @@ def render(oracle, params: np.ndarray, out: str | Path, view: View = View(), tim
     if time is not None and not (math.isfinite(time) and time >= 0):
         raise ConfigError("--time", f"must be a time >= 0 s within the rollout, got {time}")
     record, qpos = replay(oracle, params)
-    model = oracle.model
-    dt = model.opt.timestep
+    dt = oracle.model.opt.timestep
     if time is not None and time > (len(qpos) - 1) * dt:
         raise ConfigError("--time", f"{time:g} s is after the rollout's end", f"0 to {(len(qpos) - 1) * dt:g} s")
-    model.vis.quality.shadowsize = 0
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
-    data = mujoco.MjData(model)
-    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
-    cam, follow = _camera(model, data, view, int(root), oracle.compiled.standing_height)
     steps = frame_steps(len(qpos), int(record.sim_time / dt), dt, view.fps)
     if out.suffix.lower() == ".png":
         steps = np.array([min(int(round((time or 0.0) / dt)), len(qpos) - 1)])
     out.parent.mkdir(parents=True, exist_ok=True)
+    drawn = frames(oracle, qpos, steps, view)
+    if out.suffix.lower() == ".png":
+        imageio.imwrite(out, next(drawn)[1])
+        drawn.close()
+        return record
+    writer = (imageio.get_writer(out, fps=view.fps, codec="libx264", quality=7, macro_block_size=8)
+              if out.suffix.lower() == ".mp4" else imageio.get_writer(out, mode="I", duration=1000 / view.fps, loop=0))
     try:
-        renderer = mujoco.Renderer(model, view.height, view.width)
-    except Exception as exc:  # noqa: BLE001 - no GL context: the backend's library or driver is missing
-        raise DevlearnError(f"offscreen rendering could not start ({type(exc).__name__}: {exc}); "
-                            "try MUJOCO_GL=egl or MUJOCO_GL=osmesa") from None
-    try:
-        writer = None if out.suffix.lower() == ".png" else (
-            imageio.get_writer(out, fps=view.fps, codec="libx264", quality=7, macro_block_size=8)
-            if out.suffix.lower() == ".mp4" else imageio.get_writer(out, mode="I", duration=1000 / view.fps, loop=0))
-        for s in steps:
-            data.qpos[:] = qpos[s]
-            mujoco.mj_forward(model, data)
-            if follow is not None:
-                follow()
-            renderer.update_scene(data, cam)
-            frame = renderer.render()
-            if writer is None:
-                imageio.imwrite(out, frame)
-            else:
-                writer.append_data(frame)
-        if writer is not None:
-            writer.close()
+        for _, frame, _ in drawn:
+            writer.append_data(frame)
     finally:
-        renderer.close()
+        writer.close()
     return record
 
 
@@ -164,44 +173,24 @@ def view_interactive(oracle, params: np.ndarray, speed: float = 1.0) -> Evaluati
     return record
 
 
-def render_strip(oracle, params: np.ndarray, out: str | Path, frames: int = 8, view: View = View(320, 360)) -> Evaluation:
-    """Write ``out`` (.png): ``frames`` stills of the rollout at even times from 0 to its end (the
+def render_strip(oracle, params: np.ndarray, out: str | Path, frames_: int = 8, view: View = View(320, 360)) -> Evaluation:
+    """Write ``out`` (.png): ``frames_`` stills of the rollout at even times from 0 to its end (the
     fall, when it fell), side by side, each labelled with its time and how far the CoM has moved
     forwards -- a gait read at a glance."""
     import imageio.v2 as imageio
-    import mujoco
 
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise ConfigError("--out", f"a strip is a .png, got {out.suffix!r}", [".png"])
-    if frames < 1:
-        raise ConfigError("--strip", f"needs at least one frame, got {frames}")
+    if frames_ < 1:
+        raise ConfigError("--strip", f"needs at least one frame, got {frames_}")
     record, qpos = replay(oracle, params)
-    model = oracle.model
-    dt = model.opt.timestep
-    model.vis.quality.shadowsize = 0
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, view.width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
-    data = mujoco.MjData(model)
-    root = model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]]
-    cam, follow = _camera(model, data, view, int(root), oracle.compiled.standing_height)
+    dt = oracle.model.opt.timestep
     last = min(len(qpos) - 1, int(round(record.sim_time / dt)))
-    steps = np.linspace(0, last, frames).round().astype(int)
-    tiles = []
-    x0 = None
-    renderer = mujoco.Renderer(model, view.height, view.width)
-    try:
-        for s in steps:
-            data.qpos[:] = qpos[s]
-            mujoco.mj_forward(model, data)
-            x = float(data.subtree_com[root, 0])
-            x0 = x if x0 is None else x0
-            if follow is not None:
-                follow()
-            renderer.update_scene(data, cam)
-            tiles.append(_label(renderer.render().copy(), f"{s * dt:.1f} s  {100 * (x - x0):+.0f} cm"))
-    finally:
-        renderer.close()
+    tiles, x0 = [], None
+    for s, frame, x in frames(oracle, qpos, np.linspace(0, last, frames_).round().astype(int), view):
+        x0 = x if x0 is None else x0
+        tiles.append(_label(frame.copy(), f"{s * dt:.1f} s  {100 * (x - x0):+.0f} cm"))
     out.parent.mkdir(parents=True, exist_ok=True)
     imageio.imwrite(out, np.concatenate(tiles, axis=1))
     return record

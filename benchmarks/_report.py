@@ -1,0 +1,23 @@
+"""The report of a benchmark script: lines printed as they come, and the same lines saved to a file
+under the command that made them, so a committed result says how to rerun it."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+class Report:
+    def __init__(self, script: str):
+        self.script = script
+        self.lines: list[str] = []
+
+    def say(self, line: str = "") -> None:
+        print(line, flush=True)
+        self.lines.append(line)
+
+    def save(self, out: str | None) -> None:
+        """Write the lines to ``out`` (nothing when None), headed by the command line."""
+        if out:
+            command = f"$ python benchmarks/{self.script} {' '.join(sys.argv[1:])}".rstrip()
+            Path(out).write_text("\n".join([command, "", *self.lines]) + "\n")
