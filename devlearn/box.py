@@ -1,34 +1,73 @@
-"""The search box [low, up] handed to an optimizer at every ask.
+"""The search box [low, up] handed to an optimizer at every ask, with its neutral point.
 
 The box grows during a run as the maturational clock advances; a dimension whose bounds are equal
-is frozen at that value. Optimizers must return candidates inside the box.
+is frozen at that value. Optimizers must return candidates inside the box. ``neutral`` is the point
+a search starts from (the robot's neutral posture; by default the centre): frozen coordinates hold
+it, so it is the one point every box of a run shares.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 
-@dataclass(frozen=True, eq=False)
-class Box:
-    """Per-parameter bounds; ``low == up`` freezes a parameter."""
+def _as_bounds(low: Any, up: Any, dim: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """``low`` and ``up`` as 1-D float arrays; a scalar broadcasts to the other's shape or ``dim``."""
+    lo = np.asarray(low, dtype=float)
+    hi = np.asarray(up, dtype=float)
+    if dim is not None:
+        if isinstance(dim, bool) or int(dim) != dim or dim < 1:
+            raise ValueError(f"box dim must be an integer >= 1, got {dim!r}")
+        shape: tuple[int, ...] = (int(dim),)
+    elif lo.ndim == 1 or hi.ndim == 1:
+        shape = lo.shape if lo.ndim == 1 else hi.shape
+    else:
+        raise ValueError("scalar box bounds need a dim: Box(-5.0, 5.0, dim=20)")
+    try:
+        lo, hi = np.broadcast_to(lo, shape).copy(), np.broadcast_to(hi, shape).copy()
+    except ValueError:
+        raise ValueError(f"box bounds must be 1-D of equal shape (or scalars), got {lo.shape} and {hi.shape}"
+                         + (f" for dim {dim}" if dim is not None else "")) from None
+    return lo, hi
 
+
+class Box:
+    """Per-parameter bounds (scalars broadcast to ``dim``); ``low == up`` freezes a parameter.
+
+    ``Box(low, up)`` with arrays, or ``Box(-5.0, 5.0, dim=20)``. ``neutral`` (inside the box; default
+    the centre) is where optimizers with a start point begin (:meth:`Optimizer.start_point`).
+    Immutable and hashable: optimizers compare boxes to see the box grow.
+    """
+
+    __slots__ = ("low", "up", "neutral")
     low: np.ndarray
     up: np.ndarray
+    neutral: np.ndarray
 
-    def __post_init__(self) -> None:
-        low = np.array(self.low, dtype=float)
-        up = np.array(self.up, dtype=float)
-        if low.shape != up.shape or low.ndim != 1:
-            raise ValueError(f"box bounds must be 1-D of equal shape, got {low.shape} and {up.shape}")
-        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(up))) or np.any(low > up):
+    def __init__(self, low: Any, up: Any, dim: int | None = None, neutral: Any = None):
+        lo, hi = _as_bounds(low, up, dim)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
             raise ValueError("box bounds must be finite with low <= up")
-        low.flags.writeable = False
-        up.flags.writeable = False
-        object.__setattr__(self, "low", low)
-        object.__setattr__(self, "up", up)
+        if neutral is None:
+            mid = 0.5 * (lo + hi)
+        else:
+            mid = np.array(np.broadcast_to(np.asarray(neutral, dtype=float), lo.shape))
+            if not (np.all(mid >= lo) and np.all(mid <= hi)):
+                raise ValueError("the box's neutral point must lie inside it")
+        for name, arr in (("low", lo), ("up", hi), ("neutral", mid)):
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Box is immutable")
+
+    def __reduce__(self):
+        return (Box, (np.array(self.low), np.array(self.up), None, np.array(self.neutral)))
+
+    def __repr__(self) -> str:
+        return f"Box(low={self.low!r}, up={self.up!r})"
 
     @property
     def dim(self) -> int:
@@ -47,6 +86,15 @@ class Box:
         """Mask of the parameters that are not frozen."""
         return self.up > self.low
 
+    def tolerance(self, rtol: float = 1e-12) -> np.ndarray:
+        """Per-parameter round-off allowance ``rtol * max(1, |low|, |up|)``."""
+        return rtol * np.maximum(1.0, np.maximum(np.abs(self.low), np.abs(self.up)))
+
+    def excess(self, x: np.ndarray) -> np.ndarray:
+        """How far each row of ``x`` lies outside the box, per parameter (0 inside)."""
+        x = np.asarray(x, dtype=float)
+        return np.maximum(np.maximum(self.low - x, x - self.up), 0.0)
+
     def clip(self, x: np.ndarray) -> np.ndarray:
         return np.clip(x, self.low, self.up)
 
@@ -62,7 +110,8 @@ class Box:
         return bool(np.all(self.low <= other.low) and np.all(self.up >= other.up))
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Box) and np.array_equal(self.low, other.low) and np.array_equal(self.up, other.up)
+        return (isinstance(other, Box) and np.array_equal(self.low, other.low) and np.array_equal(self.up, other.up)
+                and np.array_equal(self.neutral, other.neutral))
 
     def __hash__(self) -> int:
-        return hash((self.low.tobytes(), self.up.tobytes()))
+        return hash((self.low.tobytes(), self.up.tobytes(), self.neutral.tobytes()))

@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from .box import Box
+
+if TYPE_CHECKING:
+    from .coordinates import CoordinateLayout
 from .errors import ConfigError
 from .joints import JointTable
 from .primitives import KEYPOINTS, PARAMS_PER_JOINT, PERIOD, PHASE
@@ -158,6 +161,18 @@ class ParameterLayout:
         p[:, PHASE] = float(np.clip(0.0, *self.phase_range))
         return p.reshape(-1)
 
+    def box(self, lo_j: np.ndarray, hi_j: np.ndarray) -> Box:
+        """The parameter box of per-joint angle intervals: keypoints gated, period and phase fixed."""
+        J = self.n_joints
+        low = np.empty((J, PARAMS_PER_JOINT))
+        up = np.empty((J, PARAMS_PER_JOINT))
+        low[:, PERIOD], up[:, PERIOD] = self.period_range
+        low[:, PHASE], up[:, PHASE] = self.phase_range
+        low[:, KEYPOINTS] = lo_j[:, None]
+        up[:, KEYPOINTS] = hi_j[:, None]
+        low, up = low.reshape(-1), up.reshape(-1)
+        return Box(low, up, neutral=np.clip(self.neutral(), low, up))
+
     def validate(self, x: np.ndarray, field: str = "parameters") -> np.ndarray:
         """Check shape and finiteness of one vector (dim,) or a batch (n, dim); return float array."""
         arr = np.asarray(x, dtype=float)
@@ -172,7 +187,7 @@ class ParameterLayout:
 class MotorSpace:
     """Turns the maturational clock psi into the per-parameter box of a maturation case."""
 
-    layout: ParameterLayout
+    layout: "ParameterLayout | CoordinateLayout"
     case: MaturationCase
     mode: Literal["scaled", "symmetric"] = "scaled"
 
@@ -198,16 +213,9 @@ class MotorSpace:
         return np.maximum(n - half, lo), np.minimum(n + half, hi)
 
     def box(self, psi: float) -> Box:
-        """The box [Gamma_low, Gamma_up] of every parameter at ``psi``."""
-        lo_j, hi_j = self.joint_intervals(psi)
-        J = self.layout.n_joints
-        low = np.empty((J, PARAMS_PER_JOINT))
-        up = np.empty((J, PARAMS_PER_JOINT))
-        low[:, PERIOD], up[:, PERIOD] = self.layout.period_range
-        low[:, PHASE], up[:, PHASE] = self.layout.phase_range
-        low[:, KEYPOINTS] = lo_j[:, None]
-        up[:, KEYPOINTS] = hi_j[:, None]
-        return Box(low.reshape(-1), up.reshape(-1))
+        """The box [Gamma_low, Gamma_up] of every parameter at ``psi`` (the layout maps the joints'
+        intervals onto its parameters), with the layout's neutral point."""
+        return self.layout.box(*self.joint_intervals(psi))
 
     def full_box(self) -> Box:
         """The box with every joint's whole range (the ``none`` case)."""

@@ -5,9 +5,8 @@ half of the domain (as in BBOB): an optimizer that starts at the centre of the b
 it. Every function has minimum 0 at ``x*``.
 
 :func:`minimize` runs a registered optimizer exactly as the developmental loop does -- ``ask(box)``,
-evaluate, ``tell(Feedback)`` -- for an exact rollout budget: of the batch that crosses the budget
-only the candidates within it count. The box is either the whole domain or, with
-:func:`growing_box`, one that grows like a maturational schedule (parameters released in groups,
+evaluate, ``tell(Feedback)`` -- for an exact budget (the last ask asks only the evaluations left).
+The box is either the whole domain or, with :func:`growing_box`, one that grows like a maturational schedule (parameters released in groups,
 each widening from 10 % to the whole domain); the optimum lies in the final box only.
 """
 
@@ -19,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .box import Box
-from .evaluation import Status
-from .optimizers.base import Feedback, Optimizer
+from .minimize import MinimizeResult, run_optimizer
+from .optimizers.base import Optimizer
 
 
 def sphere(x: np.ndarray) -> np.ndarray:
@@ -100,14 +99,6 @@ def growing_box(fn: TestFunction, groups: int = 5, released_by: float = 0.5, gro
     return box_at
 
 
-@dataclass
-class MinimizeResult:
-    best_loss: float
-    evaluations: int
-    asks: int
-    trace: list[tuple[int, float]]  # (evaluations, best loss so far) after each ask
-
-
 def minimize(
     fn: Callable[[np.ndarray], np.ndarray],
     optimizer: Optimizer,
@@ -115,25 +106,30 @@ def minimize(
     box: Box | Callable[[float], Box],
     check: Callable[[np.ndarray, Box], None] | None = None,
 ) -> MinimizeResult:
-    """Run ``optimizer`` on ``fn`` for exactly ``budget`` evaluations through ask/tell.
+    """Run ``optimizer`` on the batch function ``fn`` for exactly ``budget`` evaluations through
+    ask/tell (:func:`devlearn.minimize.run_optimizer`); ``check(x, box)`` sees every batch."""
+    return run_optimizer(fn, optimizer, budget, box, check)
 
-    ``box`` is a fixed :class:`Box` or a schedule ``t -> Box``; ``check(x, box)``, if given, sees
-    every batch (tests assert the box contract there).
-    """
-    box_at = box if callable(box) else (lambda t, b=box: b)
-    evals, best, trace, asks = 0, np.inf, [], 0
+
+def nevergrad_alone(fn: TestFunction, method: str, budget: int, seed: int, num_workers: int = 30) -> float:
+    """Best loss of nevergrad's own ``method`` on ``fn``'s box, as a nevergrad user runs it: a bounded
+    ``ng.p.Array(lower=, upper=)``, ``num_workers`` asks then their tells, for exactly ``budget``
+    evaluations (the reference :mod:`devlearn.optimizers.nevergrad_adapter` is measured against)."""
+    from .optimizers.nevergrad_adapter import _nevergrad
+
+    ng = _nevergrad()
+    state = np.random.get_state()  # building a bounded Array draws a throw-away seed from np.random
+    try:
+        param = ng.p.Array(shape=(fn.dim,), lower=fn.low, upper=fn.up)
+    finally:
+        np.random.set_state(state)
+    param.random_state = np.random.RandomState(seed)
+    opt = ng.optimizers.registry[method](param, budget=budget, num_workers=num_workers)
+    best, evals = np.inf, 0
     while evals < budget:
-        b = box_at(evals / budget)
-        x = optimizer.ask(b)
-        asks += 1
-        if check is not None:
-            check(x, b)
-        loss = np.asarray(fn(x), dtype=float)
-        used = min(len(x), budget - evals)
-        best = min(best, float(loss[:used].min()))
-        evals += used
-        trace.append((evals, best))
-        if evals >= budget:
-            break
-        optimizer.tell(Feedback(x, -loss, tuple([Status.OK] * len(x)), loss))
-    return MinimizeResult(best, evals, asks, trace)
+        cands = [opt.ask() for _ in range(min(num_workers, budget - evals))]
+        loss = fn(np.array([c.value for c in cands]))
+        for c, v in zip(cands, loss):
+            opt.tell(c, float(v))
+        best, evals = min(best, float(loss.min())), evals + len(cands)
+    return best

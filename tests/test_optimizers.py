@@ -175,7 +175,7 @@ def test_importing_nevergrad_through_devlearn_leaves_numpy_global_rng_alone():
 # -- options -------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "name,typo,accepted",
-    [("cma", "popsiz", "popsize"), ("pso", "batchsize", "batch_size"), ("ng:DE", "bound_penalti", "bound_penalty"),
+    [("cma", "popsiz", "popsize"), ("pso", "batchsize", "batch_size"), ("ng:DE", "batch_sise", "batch_size"),
      ("pi2", "elitness", "eliteness"), ("pgpe", "lr_mu", "lr_mean")],
 )
 def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, typo, accepted):
@@ -189,7 +189,7 @@ def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, 
     "name,options,problem",
     [("cma", {"sigma0": "0"}, "sigma0"), ("pi2", {"learning_rate": "1.5"}, "learning_rate"),
      ("pi2", {"covariance": "full"}, "covariance"), ("pgpe", {"normalization": "rank"}, "normalization"),
-     ("pso", {"bound_penalty": "0"}, "bound_penalty")],
+     ("pso", {"batch_size": "0"}, "batch_size"), ("cma", {"restarts": "lpop"}, "restarts")],
 )
 def test_bad_option_values_are_one_line_errors(name, options, problem):
     with pytest.raises(ConfigError) as err:
@@ -271,16 +271,18 @@ def test_gaussian_optimizers_restart_a_released_parameter_at_sigma0(name):
     assert np.all(std <= np.r_[2.0, 0.8, 1.0] / 3 + 1e-12)
 
 
-def test_nevergrad_penalises_the_projected_distance():
-    opt = make("pso", 2, 0, {"batch_size": 40, "bound_penalty": 5.0})
-    box = Box(np.r_[-1.0, 0.0], np.r_[1.0, 0.0])
-    x = opt.ask(box)
-    moved = opt._moved.copy()
-    assert moved.max() > 0  # nevergrad's swarm starts partly outside the first box
-    told = []
-    opt.ng_optimizer.tell = lambda cand, loss: told.append(loss)
-    opt.tell(Feedback(x, np.zeros(40), tuple([Status.OK] * 40), np.zeros(40)))
-    assert np.allclose(told, 5.0 * moved)
+def test_nevergrad_searches_its_own_unit_cube_mapped_onto_the_growing_box():
+    opt = make("pso", 3, 0, {"batch_size": 40})
+    small = Box(np.r_[-1.0, 0.0, 2.0], np.r_[1.0, 0.0, 4.0])
+    x = opt.ask(small)
+    u = np.array([c.value for c in opt._asked])
+    assert np.all((u >= 0) & (u <= 1)) and np.allclose(x, small.low + u * small.width)
+    assert np.all(x[:, 1] == 0.0)  # frozen: held whatever nevergrad proposes
+    opt.tell(Feedback.from_loss(x, np.zeros(40)))
+    big = Box(np.r_[-2.0, -1.0, 0.0], np.r_[2.0, 1.0, 4.0])
+    x = opt.ask(big)  # the same optimizer (nothing rebuilt), its cube mapped onto the new box
+    u = np.array([c.value for c in opt._asked])
+    assert np.allclose(x, big.low + u * big.width) and np.ptp(x[:, 1]) > 0.5
 
 
 @pytest.mark.parametrize("name,widen", [("cma", "keep"), ("cma", "scale"), ("pi2", "keep"), ("pi2", "scale"),

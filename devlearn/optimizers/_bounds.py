@@ -3,12 +3,12 @@
 The box ``[low, up]`` handed to every ask only grows as the maturational clock advances; a
 parameter with ``low == up`` is *frozen* (its joint is not released yet). The Gaussian adapters
 (``cma``, ``pi2``, ``pgpe``) apply the same three rules, so that the comparison between optimizers
-is about the optimizers; nevergrad's optimizers keep their own state in fixed coordinates
-(:class:`FixedScaleProjection`) and follow rule 1:
+is about the optimizers; nevergrad's optimizers search their own bounded unit cube mapped onto the
+current box (:mod:`devlearn.optimizers.nevergrad_adapter`) and follow rule 1:
 
 1. **Inside the box.** Every candidate an optimizer returns lies in the current box (pycma: its
    ``BoundTransform`` on the free parameters; the Gaussian optimizers: clipping; nevergrad:
-   projection, see :class:`FixedScaleProjection`).
+   its own bounds on the unit cube, mapped onto the box).
 2. **Released parameters start afresh.** A parameter whose width leaves zero (its joint is
    released) starts with a search standard deviation ``sigma0 * width``, exactly like a parameter
    free from the start: a step size that has shrunk while the joint was frozen would leave the new
@@ -78,30 +78,3 @@ def follow_box(
         std = std * widening(previous, box)
     std = np.where(released(previous, box), sigma0 * box.width, std)
     return std_limits(std, box, min_std, max_std)
-
-
-class FixedScaleProjection:
-    """An optimizer-space coordinate ``z = (x - center) / scale`` fixed at the first box, the
-    projection of any ``z`` into the current box, and the distance it was moved.
-
-    nevergrad freezes its parametrization (bounds included) once an optimizer is built, so the
-    nevergrad adapter lets the optimizer search an *unbounded* space in these coordinates. Because
-    the map from ``z`` to parameters never changes, the optimizer's state (a swarm, a population, a
-    covariance) keeps its meaning while the box grows. ``scale`` is half the width of the first box
-    (so the first box is ``[-1, 1]`` in every free coordinate) and ``frozen_scale`` for parameters
-    frozen in the first box (by default the mean half-width of its free ones).
-    """
-
-    def __init__(self, box: Box, frozen_scale: float | None = None):
-        half = 0.5 * box.width
-        free = half > 0
-        if frozen_scale is None:
-            frozen_scale = float(np.mean(half[free])) if free.any() else 1.0
-        self.center = box.center.copy()
-        self.scale = np.where(free, half, frozen_scale)
-
-    def to_params(self, z: np.ndarray, box: Box) -> tuple[np.ndarray, np.ndarray]:
-        """The projection of ``z`` into ``box`` and the Euclidean distance (in ``z`` units) moved."""
-        raw = self.center + self.scale * np.asarray(z, dtype=float)
-        x = box.clip(raw)
-        return x, np.linalg.norm((raw - x) / self.scale, axis=-1)

@@ -11,11 +11,23 @@ loop needs:
    (generator included) pickles, so a checkpointed run resumes to the identical next ask.
 
 Subclasses set ``Options`` to a frozen dataclass of their options (validated strictly by
-:func:`devlearn.options.build_options`) and implement :meth:`_ask` and :meth:`_tell`.
+:func:`devlearn.options.build_options`) and implement :meth:`_ask` and :meth:`_tell`. An ``_ask``
+that accepts ``n`` (``_ask(box, n=None)``) supports :meth:`Optimizer.ask`'s exact batch sizes, so a
+budget can be met exactly; every built-in optimizer does.
+
+Two rules live here, once for every optimizer:
+
+* **Start point.** :meth:`Optimizer.start_point` is where an optimizer with a start point begins:
+  the option ``x0`` when the optimizer has one and it is set, else the box's neutral point (the
+  robot's neutral posture; a frozen parameter can only be there).
+* **Inside the box.** A candidate beyond the box by more than round-off (``1e-12`` relative,
+  :meth:`Box.tolerance`) raises :class:`OutOfBox`; round-off is clipped. Clipping more would hide a
+  broken optimizer from the loop's own check.
 """
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -23,8 +35,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..box import Box
+from ..errors import ConfigError
 from ..evaluation import Status
 from ..options import build_options
+
+
+class OutOfBox(RuntimeError):
+    """An optimizer returned a candidate outside the box by more than round-off."""
 
 
 @dataclass(frozen=True)
@@ -34,12 +51,28 @@ class NoOptions:
 
 @dataclass(frozen=True, eq=False)
 class Feedback:
-    """What the loop tells an optimizer about the batch it asked for."""
+    """What the loop tells an optimizer about the batch it asked for.
+
+    ``score`` is the oracle's raw number, higher is better (for a robot the distance walked, m;
+    NaN when there is none); ``loss`` the finite number to minimise (the loop's loss policy).
+    :meth:`from_loss` builds the feedback of a plain function: every status ``ok``, score ``-loss``.
+    """
 
     candidates: np.ndarray  # (n, dim), as returned by ask
-    fitness: np.ndarray  # (n,) distance travelled (m); NaN when diverged or error
+    score: np.ndarray  # (n,) raw score, higher is better; NaN when diverged or error
     status: tuple[Status, ...]
     loss: np.ndarray  # (n,) finite, lower is better, from the loop's LossPolicy
+
+    @classmethod
+    def from_loss(cls, candidates: np.ndarray, loss: np.ndarray) -> "Feedback":
+        """The feedback of losses alone (a black-box function: every evaluation ``ok``)."""
+        loss = np.asarray(loss, dtype=float)
+        return cls(np.asarray(candidates, dtype=float), -loss, tuple([Status.OK] * len(loss)), loss)
+
+    @property
+    def fitness(self) -> np.ndarray:
+        """The robot's name for :attr:`score` (distance travelled, m)."""
+        return self.score
 
     @property
     def feasible(self) -> np.ndarray:
@@ -68,17 +101,33 @@ class Optimizer(ABC):
         self._pending: np.ndarray | None = None
         self.n_asks = 0
 
-    def ask(self, box: Box) -> np.ndarray:
-        """Return the next batch of candidates, shape (n, dim), every one inside ``box``."""
+    def ask(self, box: Box, n: int | None = None) -> np.ndarray:
+        """Return the next batch of candidates, shape (n, dim), every one inside ``box``.
+
+        ``n=None`` asks the optimizer's own batch (its ``batch_size``, ``popsize``...); an integer
+        asks exactly ``n`` candidates, so that a budget is met exactly."""
         if box.dim != self.dim:
             raise ValueError(f"box has {box.dim} dimensions, optimizer {self.dim}")
         if self._pending is not None:
             raise RuntimeError("ask called twice without tell")
-        x = np.asarray(self._ask(box), dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.dim or x.shape[0] < 1:
-            raise RuntimeError(f"{self.name} returned a batch of shape {x.shape}")
-        # Guard against floating-point round-off only; optimizers must already respect the box.
-        x = box.clip(x)
+        if n is None:
+            raw = self._ask(box)
+        else:
+            if isinstance(n, bool) or int(n) != n or n < 1:
+                raise ValueError(f"ask needs n >= 1 candidates, got {n!r}")
+            if "n" not in inspect.signature(self._ask).parameters:
+                raise ConfigError(f"optimizer {self.name!r}", "asks its own batch size only (its _ask takes no n)")
+            raw = self._ask(box, n=int(n))
+        x = np.asarray(raw, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim or x.shape[0] < 1 or (n is not None and x.shape[0] != n):
+            raise RuntimeError(f"{self.name} returned a batch of shape {x.shape}"
+                               + (f" for n={n}" if n is not None else ""))
+        over = box.excess(x) - box.tolerance()
+        if np.any(over > 0) or not np.all(np.isfinite(x)):
+            i, j = np.unravel_index(int(np.nanargmax(np.where(np.isfinite(x), over, np.inf))), x.shape)
+            raise OutOfBox(f"optimizer {self.name!r} asked candidate {i} outside the box: parameter {j} = "
+                           f"{x[i, j]!r} not in [{box.low[j]!r}, {box.up[j]!r}]")
+        x = box.clip(x)  # round-off only
         self._pending = x
         self.n_asks += 1
         return x.copy()
@@ -102,14 +151,35 @@ class Optimizer(ABC):
         if feedback.loss[k] < self.best_loss:
             self.best_loss = float(feedback.loss[k])
             self.best_x = feedback.candidates[k].copy()
-            self.best_fitness = float(feedback.fitness[k])
+            self.best_fitness = float(feedback.score[k])
+
+    def next_batch_size(self) -> int | None:
+        """How many candidates the next ``ask(box)`` returns (None: unknown), so that a caller with a
+        budget can ask exactly what is left instead."""
+        return None
+
+    def start_point(self, box: Box) -> np.ndarray:
+        """Where a search with a start point begins in ``box``: option ``x0`` if set, else
+        ``box.neutral`` (see the module docstring). An ``x0`` outside the box is an error."""
+        x0 = getattr(self.options, "x0", None)
+        if x0 is None:
+            return np.array(box.neutral, dtype=float)
+        x = np.asarray(x0, dtype=float).reshape(-1)
+        if x.size == 1:
+            x = np.full(self.dim, float(x[0]))
+        if x.size != self.dim:
+            raise ConfigError(f"optimizer {self.name!r} option 'x0'", f"has {x.size} values, needs {self.dim}")
+        if np.any(box.excess(x) > box.tolerance()):
+            raise ConfigError(f"optimizer {self.name!r} option 'x0'", "lies outside the box")
+        return box.clip(x)
 
     def recommend(self) -> np.ndarray | None:
         """The optimizer's current best guess (by default the best candidate told so far)."""
         return None if self.best_x is None else self.best_x.copy()
 
     @abstractmethod
-    def _ask(self, box: Box) -> np.ndarray: ...
+    def _ask(self, box: Box) -> np.ndarray:
+        """The next batch; implementations may take ``n: int | None = None`` (see :meth:`ask`)."""
 
     @abstractmethod
     def _tell(self, feedback: Feedback) -> None: ...

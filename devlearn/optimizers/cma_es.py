@@ -28,9 +28,24 @@ When the box changes (checked at every ask)
 Randomness
     pycma's ``randn`` option is a :class:`~devlearn.optimizers._rng.GeneratorRandn` on the loop's
     generator and ``seed=nan``: pycma never touches ``np.random``. The whole strategy pickles.
-Stopping
-    pycma's termination criteria are not consulted: the loop's rollout budget is the only stop (no
-    restarts).
+Start point
+    The first mean is :meth:`~devlearn.optimizers.base.Optimizer.start_point`: option ``x0``, else
+    the box's neutral point (the neutral posture), also for a restart.
+Batches
+    A pycma generation may be assembled from several asks: ``ask(box)`` hands out the rest of the
+    current population, ``ask(box, n)`` exactly ``n`` candidates of the current distribution, and
+    pycma is told once ``popsize`` candidates (or more) have been told back. So a budget can be met
+    exactly without discarding a generation.
+Stopping and restarts
+    With ``restarts="none"`` (default) pycma's termination criteria are not consulted: the loop's
+    rollout budget is the only stop. ``"ipop"`` and ``"bipop"`` restart when ``es.stop()`` (pycma's
+    own criteria) fires at the start of a generation, following ``cma.fmin``'s schedule (pycma has
+    restarts only in ``fmin``, which drives the objective itself): IPOP multiplies the population
+    by ``incpopsize`` at each restart (Auger & Hansen 2005); BIPOP interleaves such large runs with
+    small-population local runs (``sigma0 * 0.01**U``, popsize ``popsize0 * mult**(U**2)``, at most
+    half the large runs' evaluations in iterations) whenever the small runs have spent fewer
+    evaluations than the large ones (Hansen 2009). ``U`` is drawn from the loop's generator; at most
+    ``max_restarts`` restarts, then the last run goes on.
 """
 
 from __future__ import annotations
@@ -62,6 +77,8 @@ class CMAOptions:
     rate (~2/dim^2) leaves the covariance almost unchanged within a budget of ~10^4 rollouts while
     each update costs O(dim^3). ``active``: pycma's active covariance update (``CMA_active``).
     ``widen``: how the standard deviations follow a widening box (:mod:`devlearn.optimizers._bounds`).
+    ``x0``: the initial mean (None: the box's neutral point). ``restarts``: ``none``, ``ipop`` or
+    ``bipop`` (module docstring), with ``incpopsize`` and ``max_restarts`` as in ``cma.fmin``.
     """
 
     popsize: int | None = None
@@ -70,10 +87,20 @@ class CMAOptions:
     diagonal: bool | None = None
     active: bool = True
     widen: Literal["keep", "scale"] = "keep"
+    x0: tuple[float, ...] | None = None
+    restarts: Literal["none", "ipop", "bipop"] = "none"
+    incpopsize: float = 2.0
+    max_restarts: int = 9
 
     def __post_init__(self) -> None:
         if self.widen not in ("scale", "keep"):
             raise ValueError(f"widen must be scale or keep, got {self.widen!r}")
+        if self.restarts not in ("none", "ipop", "bipop"):
+            raise ValueError(f"restarts must be none, ipop or bipop, got {self.restarts!r}")
+        if not (self.incpopsize >= 1 and math.isfinite(self.incpopsize)):
+            raise ValueError(f"incpopsize must be finite and >= 1, got {self.incpopsize}")
+        if self.max_restarts < 0:
+            raise ValueError(f"max_restarts must be >= 0, got {self.max_restarts}")
         if self.popsize is not None and self.popsize < 2:
             raise ValueError(f"popsize must be >= 2, got {self.popsize}")
         if not (0 < self.sigma0 <= 1):
@@ -101,17 +128,21 @@ class CMAES(Optimizer):
         self.es = None  # built at the first ask, when the first box is known
         self.box: Box | None = None
         self._asked: list[np.ndarray] | None = None
+        self._generation: tuple[list, list] = ([], [])  # candidates and losses told, not yet told to pycma
+        self.runs: list[dict] = []  # one per pycma run: regime, popsize, evaluations, stop reason
 
     @property
     def diagonal(self) -> bool:
         return self.dim >= 100 if self.options.diagonal is None else self.options.diagonal
 
     # -- construction and box following --------------------------------------------------------
-    def _build(self, box: Box) -> None:
+    def _build(self, box: Box, popsize: int | None = None, sigma_factor: float = 1.0,
+               maxiter: float | None = None, regime: str = "first") -> None:
         import cma
         from cma.boundary_handler import BoundTransform
 
         o = self.options
+        popsize = o.popsize if popsize is None else popsize
         free = searchable(box)
         scale = np.where(free, box.width, float(np.mean(box.width[free])) if free.any() else 1.0)
         opts = {
@@ -127,9 +158,12 @@ class CMAES(Optimizer):
             "verb_disp": 0,
             "verb_log": 0,
         }
-        if o.popsize is not None:
-            opts["popsize"] = o.popsize
-        self.es = cma.CMAEvolutionStrategy(box.center, o.sigma0, opts)
+        if popsize is not None:
+            opts["popsize"] = popsize
+        if maxiter is not None:
+            opts["maxiter"] = maxiter
+        self.es = cma.CMAEvolutionStrategy(self.start_point(box), o.sigma0 * sigma_factor, opts)
+        self.runs.append({"regime": regime, "popsize": int(self.es.popsize), "evaluations": 0, "stop": None})
         if not isinstance(self.es.boundary_handler, BoundTransform):  # pycma drops a box with no bound
             self.es.boundary_handler = BoundTransform(_pycma_bounds(box))
         self.box = box
@@ -168,16 +202,57 @@ class CMAES(Optimizer):
         self.es.opts["maxstd"] = maxstd
         self.box = box
 
+    # -- restarts ---------------------------------------------------------------------------------
+    def _restart(self, box: Box, stop: dict) -> None:
+        """A new pycma run by ``cma.fmin``'s IPOP / BIPOP schedule (see the module docstring)."""
+        o = self.options
+        self.runs[-1]["stop"] = sorted(stop)
+        popsize0 = self.runs[0]["popsize"]
+        n_small = sum(r["regime"] == "small" for r in self.runs[1:])
+        mult = o.incpopsize ** (len(self.runs) - n_small)  # fmin: incpopsize ** (irun - runs_with_small)
+        if o.restarts == "bipop":
+            small = sum(r["evaluations"] for r in self.runs if r["regime"] in ("first", "small"))
+            large = sum(r["evaluations"] for r in self.runs if r["regime"] == "large")
+            if small < max(1, large):
+                mult = o.incpopsize ** (len(self.runs) - n_small - 1)
+                popsize = max(2, int(popsize0 * mult ** (self.rng.random() ** 2)))
+                sigma_factor = 0.01 ** self.rng.random()
+                self._build(box, popsize, sigma_factor, maxiter=0.5 * large / popsize, regime="small")
+                return
+        self._build(box, int(round(popsize0 * mult)), regime="large")
+
+    def _stop(self) -> dict:
+        """pycma's termination criteria of the current run, when restarts are on and left."""
+        if self.options.restarts == "none" or len(self.runs) > self.options.max_restarts:
+            return {}
+        return dict(self.es.stop())
+
     # -- ask / tell -------------------------------------------------------------------------------
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.es is None:
             self._build(box)
         elif box != self.box:
             self._follow(box)
-        self._asked = self.es.ask()
+        told = len(self._generation[0])
+        if told == 0 and (stop := self._stop()):
+            self._restart(box, stop)
+        k = self.es.popsize - told if n is None else n
+        self._asked = self.es.ask() if k == self.es.popsize else self.es.ask(number=k)
         x = np.array(self._asked, dtype=float)
         return np.where(searchable(box), x, box.low)
 
+    def next_batch_size(self) -> int | None:
+        """The rest of the current population (known once the first ask has built pycma's strategy)."""
+        if self.es is None:
+            return self.options.popsize or 4 + int(3 * math.log(self.dim))  # pycma's default popsize
+        return int(self.es.popsize) - len(self._generation[0])
+
     def _tell(self, feedback: Feedback) -> None:
-        self.es.tell(self._asked, [float(v) for v in feedback.loss])
+        cands, losses = self._generation
+        cands.extend(self._asked)
+        losses.extend(float(v) for v in feedback.loss)
         self._asked = None
+        self.runs[-1]["evaluations"] += len(feedback)
+        if len(cands) >= self.es.popsize:
+            self.es.tell(cands, losses)
+            self._generation = ([], [])

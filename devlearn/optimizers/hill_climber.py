@@ -69,20 +69,25 @@ class HillClimber(Optimizer):
         self.fit_best = -np.inf
         self.last_local = 0
 
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
+        """The initial samples until a global best exists, then one learning batch; ``n`` overrides
+        ``initial_samples`` or ``batch_size`` for this ask."""
         o = self.options
         if self.x_best is None:
             self.last_local = 0
-            return box.uniform(self.rng, o.initial_samples)
+            return box.uniform(self.rng, o.initial_samples if n is None else n)
         batch, self.last_local = hill_climber_batch(
-            box.clip(self.x_best), box, self.rng, o.batch_size, o.local_fraction, o.step_fraction
+            box.clip(self.x_best), box, self.rng, o.batch_size if n is None else n, o.local_fraction, o.step_fraction
         )
         return batch
+
+    def next_batch_size(self) -> int | None:
+        return self.options.initial_samples if self.x_best is None else self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
         ok = feedback.feasible
         if ok.any():
-            fit = np.where(ok, feedback.fitness, -np.inf)
+            fit = np.where(ok, feedback.score, -np.inf)
             m = int(np.argmax(fit))
             if fit[m] > self.fit_best:
                 self.fit_best = float(fit[m])

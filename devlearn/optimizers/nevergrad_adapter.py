@@ -5,22 +5,22 @@
 (``devlearn list --all`` prints them). NGOpt is never chosen for you: its pick of a method depends
 on the budget and the number of workers, which would make a comparison depend on them too.
 
-Following a growing box
-    A nevergrad parametrization cannot change its bounds once an optimizer is built, and rebuilding
-    the optimizer whenever psi moves (every iteration under a continuous schedule) would throw its
-    state away. So the optimizer searches an *unbounded* ``ng.p.Array`` in coordinates fixed at the
-    first box (:class:`~devlearn.optimizers._bounds.FixedScaleProjection`: ``z = (x - c) / s``, the
-    first box is ``[-1, 1]`` in its free coordinates), every candidate is *projected* (clipped) into
-    the current box before it is evaluated, and the loss told to nevergrad is
-
-        loss(projection) + bound_penalty * || z - z_projected ||_2
-
-    the loop's loss of the point actually evaluated plus a penalty growing with the distance the
-    candidate was moved. With any ``bound_penalty > 0`` a point outside the box is worse than its
-    projection, so the optimizer is pulled back into the box, and once the box grows a point that
-    was outside and is now inside carries no penalty: the search space really grows. The loop's
-    record (and ``best_loss``) uses the unpenalised loss of the evaluated point. Losses are the
-    loop's single loss policy (``feedback.loss``, :mod:`devlearn.outcome`).
+Bounds: nevergrad's own, on the unit cube mapped onto the current box
+    nevergrad searches a *bounded* ``ng.p.Array`` on ``[0, 1]^dim`` (its own bound handling, as a
+    nevergrad user would set it with ``lower=`` / ``upper=``), and a candidate ``u`` is evaluated at
+    ``x = low + u * (up - low)`` of the box of the ask. On a fixed box this is nevergrad's bounded
+    optimizer up to an affine map, which its methods do not see (``benchmarks/optimizers_table.py
+    --nevergrad`` measures it side by side). When the box grows the map stretches with it: the
+    optimizer's state (a swarm, a population) keeps its place *relative to the open space*, a
+    frozen parameter (width 0) is held at its value whatever ``u`` says, and once released the
+    population's spread in that coordinate, never selected on, explores it at once. Nothing is
+    rebuilt: a frozen nevergrad parametrization cannot change its bounds, and rebuilding whenever
+    psi moves (every iteration under a continuous schedule) would throw the optimizer's state away.
+Start point
+    The parametrization's initial value is :meth:`~devlearn.optimizers.base.Optimizer.start_point`
+    (option ``x0``, else the box's neutral point) mapped into the cube; nevergrad's one-point
+    methods (``OnePlusOne``, ``CMA``, ``NGOpt``'s picks among them) start there, its population
+    methods (``TwoPointsDE``, ``PSO``) draw their first population in the bounds by their own rule.
 Batches and seeding
     One ask is ``batch_size`` nevergrad asks (the optimizer is built with ``num_workers =
     batch_size``), told back in ask order: an ordered ask/tell sequence, hence reproducible (unlike
@@ -37,7 +37,6 @@ import numpy as np
 from ..box import Box
 from ..errors import ConfigError
 from ..registry import optimizers
-from ._bounds import FixedScaleProjection
 from ._rng import random_state
 from .base import Feedback, Optimizer
 
@@ -48,26 +47,18 @@ class NevergradOptions:
 
     ``batch_size``: candidates per ask (30, the paper's batch); also nevergrad's ``num_workers``.
     ``budget``: the rollout budget announced to nevergrad (some optimizers set their schedule
-    from it); None announces none. ``bound_penalty``: loss added per unit of projected distance, in
-    the loss's units (metres for the robot) per first-box half-width. ``frozen_scale``: the
-    coordinate scale of parameters frozen in the first box (default: the mean half-width of its
-    free ones).
+    from it); None announces none. ``x0``: the start point (None: the box's neutral point).
     """
 
     batch_size: int = 30
     budget: int | None = None
-    bound_penalty: float = 1.0
-    frozen_scale: float | None = None
+    x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.budget is not None and self.budget < 1:
             raise ValueError(f"budget must be >= 1 or none, got {self.budget}")
-        if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
-            raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
-        if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):
-            raise ValueError(f"frozen_scale must be finite and > 0 or none, got {self.frozen_scale}")
 
 
 def _nevergrad():
@@ -92,8 +83,19 @@ def nevergrad_names() -> list[str]:
     return sorted(_nevergrad().optimizers.registry)
 
 
+def unit_point(x: np.ndarray, box: Box) -> np.ndarray:
+    """``x`` in the box's unit-cube coordinates ``(x - low) / width`` (0.5 where frozen)."""
+    w = box.width
+    return np.divide(np.asarray(x, dtype=float) - box.low, w, out=np.full(box.dim, 0.5), where=w > 0)
+
+
+def from_unit(u: np.ndarray, box: Box) -> np.ndarray:
+    """The points ``low + u * width`` of the box for unit-cube rows ``u`` (inside up to round-off)."""
+    return box.clip(box.low + np.clip(u, 0.0, 1.0) * box.width)
+
+
 class NevergradOptimizer(Optimizer):
-    """Any nevergrad optimizer, searching fixed coordinates projected into the growing box."""
+    """Any nevergrad optimizer on its own bounds, the unit cube mapped onto the growing box."""
 
     Options = NevergradOptions
     name = "ng"
@@ -112,37 +114,42 @@ class NevergradOptimizer(Optimizer):
                 f"{method} evaluates one candidate at a time, got batch_size={self.options.batch_size}", "1",
             )
         self.ng_optimizer = None  # built at the first ask, when the first box is known
-        self.projection: FixedScaleProjection | None = None
         self._asked: list | None = None
-        self._moved: np.ndarray | None = None
 
     def _build(self, box: Box) -> None:
         ng = _nevergrad()
 
         o = self.options
-        self.projection = FixedScaleProjection(box, o.frozen_scale)
-        param = ng.p.Array(shape=(self.dim,))
+        # exactly nevergrad's own bounded array (uniform first samples, sigma 1/6), then the start point;
+        # building it draws a throw-away seed from np.random, restored so the global RNG is untouched
+        state = np.random.get_state()
+        try:
+            param = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0)
+        finally:
+            np.random.set_state(state)
         param.random_state = random_state(self.rng)
+        param.value = unit_point(self.start_point(box), box)
         self.ng_optimizer = ng.optimizers.registry[self.method](param, budget=o.budget, num_workers=o.batch_size)
 
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.ng_optimizer is None:
             self._build(box)
-        self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size)]
-        z = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
-        x, self._moved = self.projection.to_params(z, box)
-        return x
+        self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
+        u = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
+        return from_unit(u, box)
+
+    def next_batch_size(self) -> int | None:
+        return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
-        told = feedback.loss + self.options.bound_penalty * self._moved
-        for candidate, loss in zip(self._asked, told):
+        for candidate, loss in zip(self._asked, feedback.loss):
             self.ng_optimizer.tell(candidate, float(loss))
-        self._asked = self._moved = None
+        self._asked = None
 
 
 @optimizers.register("pso")
 class PSO(NevergradOptimizer):
-    """Particle swarm optimisation (nevergrad's PSO), projected into the growing box."""
+    """Particle swarm optimisation (nevergrad's PSO) on its own bounds, mapped onto the growing box."""
 
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options, method="PSO", name="pso")
@@ -156,7 +163,7 @@ class NevergradFactory:
     def __init__(self, method: str):
         self.method = method
         self.name = f"ng:{method}"
-        self.__doc__ = f"nevergrad's {method}, projected into the growing box."
+        self.__doc__ = f"nevergrad's {method} on its own bounds, mapped onto the growing box."
 
     def __call__(self, dim, rng, options=None) -> NevergradOptimizer:
         return NevergradOptimizer(dim, rng, options, method=self.method)
@@ -167,5 +174,5 @@ class NevergradFactory:
 
 optimizers.register_prefix(
     "ng:", NevergradFactory, nevergrad_names,
-    "any optimizer of nevergrad.optimizers.registry by exact name, projected into the growing box",
+    "any optimizer of nevergrad.optimizers.registry by exact name, on its own bounds mapped onto the box",
 )

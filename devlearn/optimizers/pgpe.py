@@ -130,6 +130,9 @@ class PGPEOptions:
     sigma follows only pairs better than the baseline. ``sigma0``, ``min_std``, ``max_std``: initial
     standard deviation (also for a released parameter), floor and cap, as fractions of the width.
     ``widen``: how sigma follows a widening box (:mod:`devlearn.optimizers._bounds`, rule 3).
+    ``x0``: the initial mean (None: the box's neutral point, :meth:`Optimizer.start_point`).
+    An ask of an odd ``n`` candidates draws ``ceil(n/2)`` pairs and returns the first ``n``
+    (``theta+`` first); the unpaired ``theta+`` takes no part in the gradient.
     """
 
     pairs: int = 5
@@ -142,6 +145,7 @@ class PGPEOptions:
     min_std: float = 1e-6
     max_std: float = 1.0 / 3.0
     widen: Literal["scale", "keep"] = "scale"
+    x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.widen not in ("scale", "keep"):
@@ -177,31 +181,39 @@ class PGPE(Optimizer):
         self.baseline: float | None = None
         self.best_reward = -np.inf
 
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         import torch
 
         o = self.options
         if self.mean is None:
-            self.mean = box.center.copy()
+            self.mean = self.start_point(box)
             self.std = o.sigma0 * box.width
         elif box != self.box:
             self.mean = box.clip(self.mean)
             self.std = follow_box(self.std, self.box, box, o.sigma0, o.min_std, o.max_std, o.widen)
         self.box = box
-        z = torch.randn((o.pairs, self.dim), generator=self.torch_rng, dtype=torch.float64).numpy()
+        pairs = o.pairs if n is None else (n + 1) // 2
+        z = torch.randn((pairs, self.dim), generator=self.torch_rng, dtype=torch.float64).numpy()
         eps = z * self.std  # eps ~ N(0, sigma^2)
-        return box.clip(np.vstack([self.mean + eps, self.mean - eps]))  # theta+ then theta-
+        x = box.clip(np.vstack([self.mean + eps, self.mean - eps]))  # theta+ then theta-
+        return x if n is None else x[:n]
+
+    def next_batch_size(self) -> int | None:
+        return 2 * self.options.pairs
 
     def _tell(self, feedback: Feedback) -> None:
         o = self.options
-        P = o.pairs
+        P = (len(feedback) + 1) // 2  # theta+ rows; the complete pairs are the first len - P
+        k = len(feedback) - P
         reward = -np.asarray(feedback.loss, dtype=float)
         self.best_reward = max(self.best_reward, float(reward.max()))  # m
         if self.baseline is None:
             self.baseline = float(reward.mean())
+        if k == 0:  # a single theta+ carries no gradient
+            return
         x = feedback.candidates
         step = pgpe_natural_step(
-            self.mean, self.std, x[:P], x[P:], reward[:P], reward[P:], self.baseline, self.best_reward,
+            self.mean, self.std, x[:k], x[P:P + k], reward[:k], reward[P:P + k], self.baseline, self.best_reward,
             normalization=o.normalization, positive_sigma=o.positive_sigma,
         )
         self.mean = self.box.clip(self.mean + o.lr_mean * step.d_mean)

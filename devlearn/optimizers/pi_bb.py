@@ -112,6 +112,7 @@ class PIBBOptions:
     ``sigma0``: initial standard deviation, and that of a released parameter, as a fraction of the
     box width. ``min_std``/``max_std``: floor and cap as fractions of the current width.
     ``widen``: how the covariance follows a widening box (:mod:`devlearn.optimizers._bounds`, rule 3).
+    ``x0``: the initial mean (None: the box's neutral point, :meth:`Optimizer.start_point`).
     """
 
     batch_size: int = 30
@@ -124,6 +125,7 @@ class PIBBOptions:
     min_std: float = 0.01
     max_std: float = 1.0 / 3.0
     widen: Literal["keep", "scale"] = "keep"
+    x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.widen not in ("scale", "keep"):
@@ -175,7 +177,7 @@ class PIBB(Optimizer):
     def _follow(self, box: Box) -> None:
         o = self.options
         if self.mean is None:
-            self.mean = box.center.copy()
+            self.mean = self.start_point(box)
             self.covar = np.diag((o.sigma0 * box.width) ** 2)
         else:
             if o.widen == "scale":  # stretch the distribution with the box: D C D
@@ -190,10 +192,10 @@ class PIBB(Optimizer):
         self.covar = _limit_covar(self.covar, box, o.min_std, o.max_std)
         self.box = box
 
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.mean is None or box != self.box:
             self._follow(box)
-        K = self.options.batch_size
+        K = self.options.batch_size if n is None else n
         z = self.rng.standard_normal((K, self.dim))
         if self.options.diagonal:
             noise = z * np.sqrt(np.diag(self.covar))
@@ -201,6 +203,9 @@ class PIBB(Optimizer):
             vals, vecs = np.linalg.eigh(self.covar)
             noise = z @ (vecs * np.sqrt(np.maximum(vals, 0.0))).T
         return box.clip(self.mean + noise)  # theta_k ~ N(theta, Sigma), clipped into the box
+
+    def next_batch_size(self) -> int | None:
+        return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
         o = self.options

@@ -27,8 +27,11 @@ class RandomSearch(Optimizer):
     Options = RandomSearchOptions
     name = "random-search"
 
-    def _ask(self, box: Box) -> np.ndarray:
-        return box.uniform(self.rng, self.options.batch_size)
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
+        return box.uniform(self.rng, self.options.batch_size if n is None else n)
+
+    def next_batch_size(self) -> int | None:
+        return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
         """Random search keeps no state of its own: the base class tracks the best."""

@@ -1,0 +1,152 @@
+"""Any black-box function through devlearn's optimizers: :func:`minimize`.
+
+::
+
+    import devlearn
+    res = devlearn.minimize(lambda x: float((x ** 2).sum()), -5.0, 5.0, dim=20,
+                            optimizer="cma", budget=2000, seed=0)
+    res.x, res.loss, res.history.loss
+
+The optimizer runs exactly as in the developmental loop -- ``ask(box)``, evaluate, ``tell`` -- for
+exactly ``budget`` evaluations: when the optimizer's next batch (:meth:`Optimizer.next_batch_size`)
+would cross the budget, the last ask asks only the evaluations left (``ask(box, n)``). An optimizer
+that cannot say its next batch has only the first candidates of its last batch evaluated, that
+batch not told.
+``box`` may grow: pass a schedule ``t -> Box`` of the fraction ``t`` of the budget spent (for
+example :func:`devlearn.testfunctions.growing_box`). A function value must be finite; a NaN or an
+infinity raises, naming the point, since no loss policy can rank it for a plain function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .box import Box
+from .optimizers.base import Feedback, Optimizer
+
+BoxSchedule = Callable[[float], Box]
+
+
+@dataclass(frozen=True)
+class History:
+    """Every evaluation in order: points ``x`` (n, dim), losses (n,), and the ask each came from."""
+
+    x: np.ndarray
+    loss: np.ndarray
+    ask: np.ndarray
+
+    @property
+    def best_so_far(self) -> np.ndarray:
+        """The running minimum of the losses (n,)."""
+        return np.minimum.accumulate(self.loss)
+
+
+@dataclass(frozen=True)
+class MinimizeResult:
+    """The best point, its loss, and the history of a :func:`minimize` run."""
+
+    x: np.ndarray
+    loss: float
+    evaluations: int
+    asks: int
+    history: History
+
+    @property
+    def best_loss(self) -> float:
+        return self.loss
+
+    @property
+    def trace(self) -> list[tuple[int, float]]:
+        """(evaluations, best loss so far) after each ask."""
+        ends = np.flatnonzero(np.r_[self.history.ask[1:] != self.history.ask[:-1], True])
+        best = self.history.best_so_far
+        return [(int(e + 1), float(best[e])) for e in ends]
+
+
+def _batch_function(fun: Callable, vectorized: bool) -> Callable[[np.ndarray], np.ndarray]:
+    """``fun`` as a function of a batch (n, dim) -> (n,) losses."""
+    if vectorized:
+        return lambda x: np.asarray(fun(x), dtype=float).reshape(len(x))
+    return lambda x: np.array([float(fun(row)) for row in x])
+
+
+def run_optimizer(
+    fun: Callable[[np.ndarray], np.ndarray],
+    optimizer: Optimizer,
+    budget: int,
+    box: Box | BoxSchedule,
+    check: Callable[[np.ndarray, Box], None] | None = None,
+) -> MinimizeResult:
+    """Drive ``optimizer`` on the batch function ``fun`` for exactly ``budget`` evaluations.
+
+    ``box`` is a fixed :class:`Box` or a schedule ``t -> Box``; ``check(x, box)``, if given, sees
+    every batch (tests assert the box contract there)."""
+    if isinstance(budget, bool) or int(budget) != budget or budget < 1:
+        raise ValueError(f"budget must be an integer >= 1, got {budget!r}")
+    box_at: BoxSchedule = box if callable(box) else (lambda t, b=box: b)
+    xs: list[np.ndarray] = []
+    losses: list[np.ndarray] = []
+    asks: list[np.ndarray] = []
+    evals = 0
+    while evals < budget:
+        b = box_at(evals / budget)
+        left = budget - evals
+        nxt = optimizer.next_batch_size()
+        asked = optimizer.ask(b, n=left) if nxt is not None and nxt > left else optimizer.ask(b)
+        x = asked[:left]
+        if check is not None:
+            check(x, b)
+        loss = np.asarray(fun(x), dtype=float)
+        if loss.shape != (len(x),):
+            raise ValueError(f"the function returned shape {loss.shape} for a batch of {len(x)}")
+        bad = ~np.isfinite(loss)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"the function returned {loss[k]!r} at {x[k].tolist()}; values must be finite")
+        xs.append(x)
+        losses.append(loss)
+        asks.append(np.full(len(x), len(asks)))
+        evals += len(x)
+        if len(x) == len(asked):  # else the budget ended inside a batch that cannot be told
+            optimizer.tell(Feedback.from_loss(x, loss))
+    hist = History(np.vstack(xs), np.concatenate(losses), np.concatenate(asks))
+    k = int(np.argmin(hist.loss))
+    return MinimizeResult(hist.x[k].copy(), float(hist.loss[k]), evals, len(asks), hist)
+
+
+def minimize(
+    fun: Callable[[np.ndarray], Any],
+    low: Any,
+    up: Any,
+    *,
+    dim: int | None = None,
+    optimizer: str = "cma",
+    budget: int = 1000,
+    seed: int = 0,
+    vectorized: bool = False,
+    options: dict[str, Any] | None = None,
+    box: BoxSchedule | None = None,
+    x0: Any = None,
+) -> MinimizeResult:
+    """Minimise ``fun`` over the box ``[low, up]`` with a registered optimizer, for exactly ``budget``
+    evaluations.
+
+    ``fun`` takes one point (dim,) and returns a number, or with ``vectorized=True`` a batch (n, dim)
+    and returns n numbers. ``low``/``up`` are arrays or scalars (then give ``dim``). ``optimizer`` is
+    any name of :data:`devlearn.registry.optimizers` with its ``options``; ``seed`` seeds it (the same
+    stream as a run's). ``box``: an optional growing box ``t -> Box`` inside ``[low, up]``, ``t`` the
+    fraction of the budget spent. ``x0``: the start point (default: the box's neutral point, its
+    centre) for the optimizers that have one. Returns the best point, its loss and the history.
+    """
+    from .registry import optimizers
+    from .seeding import optimizer_rng
+
+    full = Box(low, up, dim)
+    neutral = full.center if x0 is None else full.clip(np.broadcast_to(np.asarray(x0, dtype=float), (full.dim,)))
+    full = Box(full.low, full.up, neutral=neutral)
+    opt = optimizers.get(optimizer)(full.dim, optimizer_rng(seed), options)
+    return run_optimizer(_batch_function(fun, vectorized), opt, budget, full if box is None else box)
