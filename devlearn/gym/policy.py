@@ -1,0 +1,27 @@
+"""The paper's CPG gait as a Gymnasium policy of a :class:`~devlearn.gym.env.WalkEnv`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class CPGPolicy:
+    """Open-loop policy: the servo targets of the 9-parameter-per-joint CPG ``params``, one per env
+    step (the CPG sampled at the servo times, blended in by the oracle's start ramp).
+
+    The targets are the oracle's own (:meth:`MujocoOracle.targets`), so the env driven by this
+    policy reproduces the oracle's rollout of ``params``.
+    """
+
+    def __init__(self, env, params: np.ndarray):
+        base = env.unwrapped
+        x = base.oracle.layout.validate(params, "params")
+        if x.ndim != 1:
+            raise ValueError(f"CPGPolicy takes one parameter vector, got shape {x.shape}")
+        self.targets = base.oracle.targets(x[None, :])[0, ::base.hold]  # (env steps, J)
+        self.dt = base.dt
+
+    def __call__(self, observation: np.ndarray, time: float) -> np.ndarray:
+        """The targets of the env step starting at ``time`` s (``info["time"]``)."""
+        k = min(int(round(time / self.dt)), len(self.targets) - 1)
+        return self.targets[k].copy()

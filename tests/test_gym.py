@@ -1,0 +1,111 @@
+"""devlearn.gym: the Gymnasium environments reproduce the oracle step for step and pass Gymnasium's checker."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+import devlearn.gym  # noqa: E402,F401  (registration)
+from devlearn.gym import CPGPolicy, WalkEnv  # noqa: E402
+from devlearn.joints import models_dir  # noqa: E402
+from devlearn.maturation import MotorSpace, get_case  # noqa: E402
+from devlearn.registry import oracles  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+WALK = np.array(json.loads((models_dir() / "acroban" / "gaits" / "walk.json").read_text())["params"])
+
+
+def episode(env, params):
+    policy = CPGPolicy(env, params)
+    obs, info = env.reset(seed=0)
+    ret, n = 0.0, 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs, info["time"]))
+        assert env.observation_space.contains(obs)
+        ret, n = ret + reward, n + 1
+        if terminated or truncated:
+            return ret, info, n, terminated
+
+
+def test_the_cpg_policy_reproduces_the_oracle_fitness_of_the_example_gait():
+    env = gymnasium.make("devlearn/Acroban-v0", threads=1)
+    ret, info, n, terminated = episode(env, WALK)
+    record = oracles.get("acroban")({"threads": 1}).evaluate(WALK[None, :], [None])[0]
+    assert record.status.value == "ok" and not terminated and n == 900  # 9 s of 10 ms servo periods
+    assert abs(ret - record.fitness) < 1e-9 and info["distance"] == record.fitness
+
+
+def test_falls_and_grip_releases_match_the_oracle_to_the_physics_step():
+    options = {"threads": 1, "settle_time": 0.0, "t_end": 4.0}
+    env = gymnasium.make("devlearn/Acroban-v0", **options)
+    oracle = oracles.get("acroban")(options)
+    x = MotorSpace(oracle.layout, get_case("none")).box(0.0).uniform(np.random.default_rng(3), 2)
+    records = oracle.evaluate(x, [None, None])
+    assert [r.status.value for r in records] == ["fell", "fell"]
+    for row, record in zip(x, records):
+        ret, info, _, terminated = episode(env, row)
+        assert terminated and info["status"] == "fell" and info["time"] == record.sim_time
+        assert abs(ret - record.fitness) < 1e-9
+        assert info["grip_released"] == record.metrics["grip_released"]
+
+
+def test_gymnasiums_env_checker_passes_for_both_ids():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gymnasium.make("devlearn/Acroban-v0", t_end=0.3, threads=1).unwrapped, skip_render_check=True)
+    env = gymnasium.make("devlearn/Mjcf-v0", joints=str(models_dir() / "acroban" / "joints.toml"), t_end=0.3)
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.action_space.shape == (17,) and env.observation_space.shape == (2 * 17 + 7 + 4,)
+
+
+def test_an_episode_is_truncated_at_t_end_and_then_refuses_steps():
+    env = WalkEnv(t_end=0.1, threads=1)
+    obs, info = env.reset()
+    q0 = env.q_init
+    for k in range(10):
+        obs, reward, terminated, truncated, info = env.step(q0)
+        assert truncated == (k == 9) and not terminated
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(q0)
+
+
+def test_the_env_pickles_like_its_oracle():
+    env = WalkEnv(t_end=0.1, threads=1)
+    env.reset()
+    assert pickle.loads(pickle.dumps(env.oracle)).layout.dim == env.oracle.layout.dim
+
+
+def test_the_entry_point_is_declared_and_registers_idempotently():
+    import importlib.metadata
+
+    eps = {e.name: e.value for e in importlib.metadata.entry_points(group="gymnasium.envs")}
+    assert eps.get("devlearn") == "devlearn.gym:register_envs"
+    devlearn.gym.register_envs()
+    assert set(devlearn.gym.ENV_IDS) <= set(gymnasium.registry)
+
+
+def test_the_example_script_reproduces_the_oracle():
+    r = subprocess.run([sys.executable, str(ROOT / "docs" / "examples" / "gym_cpg.py")], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "|difference|" in r.stdout
+
+
+def test_rgb_array_frames():
+    code = ("import gymnasium, devlearn.gym; env = gymnasium.make('devlearn/Acroban-v0', t_end=0.1, threads=1, "
+            "render_mode='rgb_array', width=64, height=48); env.reset(); f = env.render(); "
+            "assert f.shape == (48, 64, 3) and f.dtype.name == 'uint8' and f.std() > 0; env.close()")
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    if r.returncode != 0 and "GL" in r.stderr and "AssertionError" not in r.stderr:
+        pytest.skip(f"no offscreen OpenGL: {r.stderr.strip().splitlines()[-1]}")
+    assert r.returncode == 0, r.stderr
