@@ -11,8 +11,9 @@ from .box import Box
 from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 from .maturation import CASES, MaturationCase, MotorSpace, ParameterLayout, motor_space_fraction
+from .blackbox import MinimizeResult, minimize
 
 __all__ = [
     "Box", "CASES", "ConfigError", "DevlearnError", "Evaluation", "MaturationCase", "MotorSpace",
-    "ParameterLayout", "Status", "motor_space_fraction", "__version__",
+    "MinimizeResult", "ParameterLayout", "Status", "minimize", "motor_space_fraction", "__version__",
 ]

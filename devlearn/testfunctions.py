@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .box import Box
-from .minimize import MinimizeResult, run_optimizer
+from .blackbox import MinimizeResult, run_optimizer
 from .optimizers.base import Optimizer
 
 
@@ -107,7 +107,7 @@ def minimize(
     check: Callable[[np.ndarray, Box], None] | None = None,
 ) -> MinimizeResult:
     """Run ``optimizer`` on the batch function ``fn`` for exactly ``budget`` evaluations through
-    ask/tell (:func:`devlearn.minimize.run_optimizer`); ``check(x, box)`` sees every batch."""
+    ask/tell (:func:`devlearn.blackbox.run_optimizer`); ``check(x, box)`` sees every batch."""
     return run_optimizer(fn, optimizer, budget, box, check)
 
 

@@ -1,0 +1,167 @@
+"""Any black-box problem: devlearn.minimize, the function oracle through run and campaign, exact
+budgets, scalar boxes, generic Feedback, start points and the out-of-box rule."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import devlearn
+from devlearn.box import Box
+from devlearn.coordinates import CoordinateLayout
+from devlearn.errors import ConfigError
+from devlearn.evaluation import Status
+from devlearn.maturation import MotorSpace, get_case
+from devlearn.optimizers.base import Feedback, OutOfBox
+from devlearn.registry import optimizers, oracles
+from devlearn.run import RunConfig, run
+from devlearn.seeding import optimizer_rng
+from devlearn.testfunctions import get_function, growing_box
+
+
+def scalar_sphere(x):
+    return float(np.sum((np.asarray(x) - 1.0) ** 2))
+
+
+@pytest.mark.parametrize("name", ["cma", "hill-climber", "random-search", "pi2", "pgpe", "pso", "ng:TwoPointsDE"])
+def test_minimize_takes_a_scalar_function_and_meets_the_budget_exactly(name):
+    res = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=4, optimizer=name, budget=97, seed=3)
+    assert res.evaluations == 97 and res.history.x.shape == (97, 4) and res.history.loss.shape == (97,)
+    k = int(np.argmin(res.history.loss))
+    assert res.loss == res.history.loss[k] and np.array_equal(res.x, res.history.x[k])
+    assert res.loss == pytest.approx(scalar_sphere(res.x)) and np.all(np.abs(res.history.x) <= 5.0)
+    assert res.trace[-1] == (97, res.loss)
+
+
+def test_minimize_is_reproducible_and_vectorized_gives_the_same_run():
+    vec = lambda x: np.sum((np.atleast_2d(x) - 1.0) ** 2, axis=1)  # noqa: E731
+    a = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, budget=200, seed=1)
+    b = devlearn.minimize(vec, -5.0, 5.0, dim=3, budget=200, seed=1, vectorized=True)
+    assert np.array_equal(a.history.x, b.history.x) and a.loss < 1e-3
+
+
+def test_minimize_follows_a_growing_box_and_refuses_non_finite_values():
+    fn = get_function("sphere", 5)
+    res = devlearn.minimize(fn, fn.low, fn.up, dim=5, budget=300, vectorized=True, box=growing_box(fn))
+    first = res.history.x[res.history.ask == 0]
+    assert np.all(np.abs(first - fn.box.center) <= 0.1 * 5.0 + 1e-12)  # 10 % open at first
+    with pytest.raises(ValueError, match="finite"):
+        devlearn.minimize(lambda x: float("nan"), -1.0, 1.0, dim=2, budget=10)
+
+
+def test_a_cma_generation_may_be_assembled_from_several_asks():
+    box = Box(-1.0, 1.0, dim=3)
+    opt = optimizers.get("cma")(3, optimizer_rng(0), {"popsize": 6})
+    assert opt.next_batch_size() == 6
+    x = opt.ask(box, n=4)
+    opt.tell(Feedback.from_loss(x, np.sum(x**2, axis=1)))
+    assert opt.next_batch_size() == 2 and opt.es.countiter == 0
+    x = opt.ask(box)
+    assert x.shape == (2, 3)
+    opt.tell(Feedback.from_loss(x, np.sum(x**2, axis=1)))
+    assert opt.es.countiter == 1 and opt.next_batch_size() == 6
+
+
+@pytest.mark.parametrize("restarts", ["ipop", "bipop"])
+def test_cma_restarts_by_pycmas_criteria_and_resumes_identically(restarts):
+    fn = get_function("rastrigin", 4)
+    opt = optimizers.get("cma")(4, optimizer_rng(2), {"restarts": restarts, "popsize": 6})
+    for k in range(400):
+        x = opt.ask(fn.box)
+        opt.tell(Feedback.from_loss(x, fn(x)))
+        if len(opt.runs) >= 3:
+            break
+    assert len(opt.runs) >= 3 and opt.runs[0]["stop"]
+    assert any(r["popsize"] > 6 for r in opt.runs)
+    twin = pickle.loads(pickle.dumps(opt))
+    assert np.array_equal(opt.ask(fn.box), twin.ask(fn.box))
+
+
+@pytest.mark.parametrize("name", ["cma", "pi2", "pgpe"])
+def test_gaussian_optimizers_start_at_the_neutral_point_or_x0(name):
+    box = Box(np.zeros(3), np.ones(3) * 4, neutral=[0.5, 3.0, 1.0])
+    opt = optimizers.get(name)(3, optimizer_rng(0))
+    opt.ask(box)
+    mean = opt._phenotype_mean() if name == "cma" else opt.mean
+    assert np.allclose(mean, box.neutral)
+    opt = optimizers.get(name)(3, optimizer_rng(0), {"x0": "1,2,3"})
+    opt.ask(box)
+    assert np.allclose(opt._phenotype_mean() if name == "cma" else opt.mean, [1, 2, 3])
+    with pytest.raises(ConfigError, match="x0"):
+        optimizers.get(name)(3, optimizer_rng(0), {"x0": "9"}).ask(box)
+
+
+def test_the_motor_space_box_carries_the_neutral_posture():
+    oracle = oracles.get("synthetic")()
+    box = MotorSpace(oracle.layout, get_case("none")).box(0.0)
+    assert np.array_equal(box.neutral, oracle.layout.neutral()) and not np.allclose(box.neutral, box.center)
+
+
+def test_ask_raises_beyond_round_off_and_clips_round_off():
+    class Sloppy(optimizers.get("random-search")):
+        over = 0.0
+
+        def _ask(self, box, n=None):
+            return np.full((2, box.dim), box.up + self.over)
+
+    box = Box(0.0, 1.0, dim=2)
+    opt = Sloppy(2, optimizer_rng(0))
+    opt.over = 1e-14
+    assert np.array_equal(opt.ask(box), np.ones((2, 2)))
+    opt = Sloppy(2, optimizer_rng(0))
+    opt.over = 1e-6
+    with pytest.raises(OutOfBox, match="outside the box"):
+        opt.ask(box)
+
+
+def test_box_broadcasts_scalars_and_checks_the_neutral_point():
+    b = Box(-5.0, 5.0, dim=3)
+    assert b.dim == 3 and np.array_equal(b.low, -5 * np.ones(3)) and np.array_equal(b.neutral, np.zeros(3))
+    assert Box(np.zeros(2), 1.0).up.tolist() == [1.0, 1.0]
+    with pytest.raises(ValueError, match="dim"):
+        Box(-5.0, 5.0)
+    with pytest.raises(ValueError, match="neutral"):
+        Box(0.0, 1.0, dim=2, neutral=2.0)
+    assert pickle.loads(pickle.dumps(b)) == b and Box(0.0, 1.0, dim=2, neutral=0.2) != Box(0.0, 1.0, dim=2)
+
+
+def test_feedback_has_generic_fields_and_the_robot_alias():
+    fb = Feedback.from_loss(np.zeros((2, 1)), np.array([1.0, 2.0]))
+    assert fb.status == (Status.OK, Status.OK) and np.array_equal(fb.score, [-1.0, -2.0]) and fb.fitness is fb.score
+
+
+def test_a_coordinate_layout_gates_coordinates_by_group():
+    layout = CoordinateLayout.of(4, -1.0, 1.0, groups=[1, 1, 2, 3], neutral=0.5)
+    box = MotorSpace(layout, get_case("case1")).box(0.0)
+    assert np.all(box.width[:2] > 0) and np.all(box.width[2:] == 0) and np.all(box.low[2:] == 0.5)
+    assert MotorSpace(layout, get_case("none")).box(0.0) == Box(-1.0, 1.0, dim=4, neutral=0.5)
+
+
+def test_the_function_oracle_runs_through_run_and_resumes(tmp_path):
+    cfg = RunConfig(oracle="function", oracle_options={"function": "rastrigin", "dim": 4, "groups": [1, 1, 2, 2]},
+                    optimizer="cma", case="case1", iterations=6, seed=1)
+    run(cfg, tmp_path / "r")
+    best = json.loads((tmp_path / "r" / "best.json").read_text())
+    assert best["metrics"]["value"] == pytest.approx(-best["fitness"])
+    o = oracles.get("function")({"function": "tests.test_black_box:scalar_sphere", "dim": 2, "low": "-1", "up": "1"})
+    rec = pickle.loads(pickle.dumps(o)).evaluate(np.array([[1.0, 1.0], [0.0, 0.0]]), [None, None])
+    assert [r.fitness for r in rec] == [0.0, -2.0]
+    bad = oracles.get("function")({"function": "numpy:log", "dim": 1, "low": "-1", "up": "1", "vectorized": "true"})
+    assert bad.evaluate(np.array([[-0.5]]), [None])[0].status is Status.ERROR
+
+
+def test_the_function_oracle_runs_a_campaign(tmp_path):
+    spec = tmp_path / "c.toml"
+    spec.write_text(
+        '[grid]\noracle = "function"\noracle_options = { function = "sphere", dim = 3 }\ncases = ["case1", "none"]\n'
+        'seeds = 1\nevaluations = 40\n[[grid.optimizers]]\nname = "cma"\n[[grid.optimizers]]\nname = "pso"\n'
+        'options = { batch_size = 10 }\n')
+    r = subprocess.run([sys.executable, "-m", "devlearn", "campaign", str(spec), "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert len(list((tmp_path / "out").rglob("summary.json"))) == 4
