@@ -8,6 +8,13 @@ loss found (every function has minimum 0).
 
     python benchmarks/optimizers_table.py                      # 10 and 153 dimensions, 3 seeds
     python benchmarks/optimizers_table.py --dims 10 --budget 2000 --seeds 1
+
+``--nevergrad`` instead puts devlearn's ``ng:<Name>`` (nevergrad on its own bounds, the unit cube
+mapped onto the box: :mod:`devlearn.optimizers.nevergrad_adapter`) side by side with nevergrad
+alone (:func:`devlearn.testfunctions.nevergrad_alone`: a bounded ``ng.p.Array``, the same budget
+announced and the same 30 workers) on the fixed box, with the ratio of the medians:
+
+    python benchmarks/optimizers_table.py --nevergrad --dims 20 --budget 2000   # results/nevergrad_bounds.txt
 """
 
 from __future__ import annotations
@@ -17,11 +24,35 @@ import time
 
 import numpy as np
 
+from devlearn.blackbox import announce_budget
 from devlearn.registry import optimizers
 from devlearn.seeding import optimizer_rng
-from devlearn.testfunctions import FUNCTIONS, get_function, growing_box, minimize
+from devlearn.testfunctions import FUNCTIONS, get_function, growing_box, minimize, nevergrad_alone
 
 DEFAULT_OPTIMIZERS = ["random-search", "hill-climber", "cma", "pso", "pi2", "pgpe"]
+NEVERGRAD_METHODS = ["TwoPointsDE", "PSO", "NGOpt"]
+
+
+def make(name: str, dim: int, seed: int, budget: int):
+    """Optimizer ``name`` seeded as a run, told the budget when it takes one (nevergrad's)."""
+    cls = optimizers.get(name)
+    return cls(dim, optimizer_rng(seed), announce_budget(cls, None, budget))
+
+
+def nevergrad_table(methods: list[str], functions: list[str], dims: list[int], budget: int, seeds: int) -> None:
+    """devlearn's ng:<Name> against nevergrad alone, fixed box, median best loss over seeds."""
+    print(f"best loss (median of {seeds} seeds) after {budget} evaluations, fixed box; "
+          "ratio = devlearn / nevergrad alone")
+    print(f"{'function':<11}{'dim':>4} {'method':<12}{'devlearn':>12}{'nevergrad':>12}{'ratio':>8}")
+    for fname in functions:
+        for dim in dims:
+            fn = get_function(fname, dim)
+            for method in methods:
+                ours = np.median([
+                    minimize(fn, optimizers.get(f"ng:{method}")(dim, optimizer_rng(seed), {"budget": budget}),
+                             budget, fn.box).best_loss for seed in range(seeds)])  # budget announced as alone
+                alone = np.median([nevergrad_alone(fn, method, budget, seed) for seed in range(seeds)])
+                print(f"{fname:<11}{dim:>4} {method:<12}{ours:>12.4g}{alone:>12.4g}{ours / alone:>8.2f}")
 
 
 def main(argv=None) -> int:
@@ -32,7 +63,15 @@ def main(argv=None) -> int:
     p.add_argument("--boxes", default="fixed,growing")
     p.add_argument("--budget", type=int, default=200 + 30 * 300, help="rollouts per run (default: the paper's)")
     p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--nevergrad", action="store_true", help="devlearn's ng:<Name> next to nevergrad alone")
+    p.add_argument("--methods", default=",".join(NEVERGRAD_METHODS), help="nevergrad names for --nevergrad")
     args = p.parse_args(argv)
+    if args.nevergrad:
+        t0 = time.perf_counter()
+        nevergrad_table(args.methods.split(","), args.functions.split(","), [int(d) for d in args.dims.split(",")],
+                        args.budget, args.seeds)
+        print(f"({time.perf_counter() - t0:.0f} s)")
+        return 0
     names = args.optimizers.split(",")
     for n in names:
         optimizers.get(n)  # fail early on a misspelled name
@@ -47,7 +86,7 @@ def main(argv=None) -> int:
                 cells = []
                 for name in names:
                     losses = [
-                        minimize(fn, optimizers.get(name)(dim, optimizer_rng(seed)), args.budget, box).best_loss
+                        minimize(fn, make(name, dim, seed, args.budget), args.budget, box).best_loss
                         for seed in range(args.seeds)
                     ]
                     cells.append(float(np.median(losses)))

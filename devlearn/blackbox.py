@@ -118,6 +118,18 @@ def run_optimizer(
     return MinimizeResult(hist.x[k].copy(), float(hist.loss[k]), evals, len(asks), hist)
 
 
+def announce_budget(cls: Any, options: dict[str, Any] | None, budget: int) -> dict[str, Any]:
+    """``options`` with ``budget`` set when the optimizer takes one (nevergrad's do) and it is unset:
+    the budget is known, and some methods (``NGOpt``) choose by it."""
+    import dataclasses
+
+    out = dict(options or {})
+    fields = {f.name for f in dataclasses.fields(cls.Options)} if dataclasses.is_dataclass(cls.Options) else set()
+    if "budget" in fields and out.get("budget") is None:
+        out["budget"] = budget
+    return out
+
+
 def minimize(
     fun: Callable[[np.ndarray], Any],
     low: Any,
@@ -137,8 +149,8 @@ def minimize(
 
     ``fun`` takes one point (dim,) and returns a number, or with ``vectorized=True`` a batch (n, dim)
     and returns n numbers. ``low``/``up`` are arrays or scalars (then give ``dim``). ``optimizer`` is
-    any name of :data:`devlearn.registry.optimizers` with its ``options``; ``seed`` seeds it (the same
-    stream as a run's). ``box``: an optional growing box ``t -> Box`` inside ``[low, up]``, ``t`` the
+    any name of :data:`devlearn.registry.optimizers` with its ``options`` (an optimizer with a
+    ``budget`` option is told ``budget``); ``seed`` seeds it (the same stream as a run's). ``box``: an optional growing box ``t -> Box`` inside ``[low, up]``, ``t`` the
     fraction of the budget spent. ``x0``: the start point (default: the box's neutral point, its
     centre) for the optimizers that have one. Returns the best point, its loss and the history.
     """
@@ -148,5 +160,6 @@ def minimize(
     full = Box(low, up, dim)
     neutral = full.center if x0 is None else full.clip(np.broadcast_to(np.asarray(x0, dtype=float), (full.dim,)))
     full = Box(full.low, full.up, neutral=neutral)
-    opt = optimizers.get(optimizer)(full.dim, optimizer_rng(seed), options)
+    cls = optimizers.get(optimizer)
+    opt = cls(full.dim, optimizer_rng(seed), announce_budget(cls, options, budget))
     return run_optimizer(_batch_function(fun, vectorized), opt, budget, full if box is None else box)

@@ -134,7 +134,13 @@ class NevergradOptimizer(Optimizer):
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.ng_optimizer is None:
             self._build(box)
-        self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
+        try:
+            self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
+        except AssertionError:
+            if self.options.budget is None:  # NGOpt and its kin choose by the budget, and assert it
+                raise ConfigError(f"optimizer {self.name!r} option 'budget'",
+                                  f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
+            raise
         u = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
         return from_unit(u, box)
 
