@@ -25,6 +25,8 @@ VARIANTS = [
     ("ng:DE", {"batch_size": 5}),
     ("ng:OnePlusOne", {"batch_size": 4}),
     ("ng:TBPSA", {"batch_size": 6}),
+    ("ng:DE", {"batch_size": 5, "bounds": "projection"}),
+    ("cma", {"restarts": "bipop", "popsize": 4}),
     ("pi2", {"batch_size": 8}),
     ("pi2", {"batch_size": 8, "diagonal": False}),
     ("pi2", {"batch_size": 8, "covariance": "decay"}),
@@ -175,7 +177,7 @@ def test_importing_nevergrad_through_devlearn_leaves_numpy_global_rng_alone():
 # -- options -------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "name,typo,accepted",
-    [("cma", "popsiz", "popsize"), ("pso", "batchsize", "batch_size"), ("ng:DE", "batch_sise", "batch_size"),
+    [("cma", "popsiz", "popsize"), ("pso", "batchsize", "batch_size"), ("ng:DE", "bound_penalti", "bound_penalty"),
      ("pi2", "elitness", "eliteness"), ("pgpe", "lr_mu", "lr_mean")],
 )
 def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, typo, accepted):
@@ -189,7 +191,8 @@ def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, 
     "name,options,problem",
     [("cma", {"sigma0": "0"}, "sigma0"), ("pi2", {"learning_rate": "1.5"}, "learning_rate"),
      ("pi2", {"covariance": "full"}, "covariance"), ("pgpe", {"normalization": "rank"}, "normalization"),
-     ("pso", {"batch_size": "0"}, "batch_size"), ("cma", {"restarts": "lpop"}, "restarts")],
+     ("pso", {"bound_penalty": "0"}, "bound_penalty"), ("ng:PSO", {"bounds": "clip"}, "bounds"),
+     ("cma", {"restarts": "lpop"}, "restarts")],
 )
 def test_bad_option_values_are_one_line_errors(name, options, problem):
     with pytest.raises(ConfigError) as err:
@@ -271,8 +274,20 @@ def test_gaussian_optimizers_restart_a_released_parameter_at_sigma0(name):
     assert np.all(std <= np.r_[2.0, 0.8, 1.0] / 3 + 1e-12)
 
 
+def test_nevergrad_penalises_the_projected_distance():
+    opt = make("pso", 2, 0, {"batch_size": 40, "bound_penalty": 5.0})
+    box = Box(np.r_[-1.0, 0.0], np.r_[1.0, 0.0])
+    x = opt.ask(box)
+    moved = opt._moved.copy()
+    assert moved.max() > 0  # nevergrad's swarm starts partly outside the first box
+    told = []
+    opt.ng_optimizer.tell = lambda cand, loss: told.append(loss)
+    opt.tell(Feedback(x, np.zeros(40), tuple([Status.OK] * 40), np.zeros(40)))
+    assert np.allclose(told, 5.0 * moved)
+
+
 def test_nevergrad_searches_its_own_unit_cube_mapped_onto_the_growing_box():
-    opt = make("pso", 3, 0, {"batch_size": 40})
+    opt = make("ng:PSO", 3, 0, {"batch_size": 40})
     small = Box(np.r_[-1.0, 0.0, 2.0], np.r_[1.0, 0.0, 4.0])
     x = opt.ask(small)
     u = np.array([c.value for c in opt._asked])

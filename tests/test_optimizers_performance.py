@@ -9,9 +9,8 @@ standard deviations; elsewhere the margins are 0.7 (153-D sphere and Rosenbrock,
 PSO is the weakest at about 0.6) and 0.1 or 0.75 in 10-D. Measured ratios are printed by
 ``benchmarks/optimizers_table.py``.
 
-``pso`` is nevergrad's PSO on nevergrad's own bounds; in 10-D at this budget with 30 workers
-nevergrad's bounded PSO is no better than random search (nevergrad alone measures the same), so
-there it is held to what a nevergrad user gets instead: within 3x of nevergrad alone.
+``ng:<Name>`` runs nevergrad on its own bounds; it is held to what a nevergrad user gets: within 3x
+of nevergrad alone.
 """
 
 from __future__ import annotations
@@ -43,17 +42,15 @@ def median_best(name: str, fname: str, dim: int, growing: bool = False) -> float
     ]))
 
 
-CELLS = [(name, fname, dim) for name in OPTIMIZERS for fname, dim in MARGIN if not (name == "pso" and dim == 10)]
-
-
-@pytest.mark.parametrize("name,fname,dim", CELLS)
+@pytest.mark.parametrize("fname,dim", list(MARGIN))
+@pytest.mark.parametrize("name", OPTIMIZERS)
 def test_beats_random_search_at_equal_budget(name, fname, dim):
     ours, floor = median_best(name, fname, dim), median_best("random-search", fname, dim)
     assert ours <= MARGIN[fname, dim] * floor, f"{name} {ours:.4g} vs random-search {floor:.4g}"
 
 
 @pytest.mark.parametrize("fname", ["sphere", "rastrigin"])
-@pytest.mark.parametrize("name", ["cma", "pi2", "pgpe"])
+@pytest.mark.parametrize("name", OPTIMIZERS)
 def test_beats_random_search_in_a_growing_box(name, fname):
     """10-D, the box released in 5 groups from 10 % of the domain (the optimum is outside it at first)."""
     ours, floor = median_best(name, fname, 10, True), median_best("random-search", fname, 10, True)

@@ -78,3 +78,28 @@ def follow_box(
         std = std * widening(previous, box)
     std = np.where(released(previous, box), sigma0 * box.width, std)
     return std_limits(std, box, min_std, max_std)
+class FixedScaleProjection:
+    """An optimizer-space coordinate ``z = (x - center) / scale`` fixed at the first box, the
+    projection of any ``z`` into the current box, and the distance it was moved.
+
+    nevergrad freezes its parametrization (bounds included) once an optimizer is built, so the
+    nevergrad adapter lets the optimizer search an *unbounded* space in these coordinates. Because
+    the map from ``z`` to parameters never changes, the optimizer's state (a swarm, a population, a
+    covariance) keeps its meaning while the box grows. ``scale`` is half the width of the first box
+    (so the first box is ``[-1, 1]`` in every free coordinate) and ``frozen_scale`` for parameters
+    frozen in the first box (by default the mean half-width of its free ones).
+    """
+
+    def __init__(self, box: Box, frozen_scale: float | None = None):
+        half = 0.5 * box.width
+        free = half > 0
+        if frozen_scale is None:
+            frozen_scale = float(np.mean(half[free])) if free.any() else 1.0
+        self.center = box.center.copy()
+        self.scale = np.where(free, half, frozen_scale)
+
+    def to_params(self, z: np.ndarray, box: Box) -> tuple[np.ndarray, np.ndarray]:
+        """The projection of ``z`` into ``box`` and the Euclidean distance (in ``z`` units) moved."""
+        raw = self.center + self.scale * np.asarray(z, dtype=float)
+        x = box.clip(raw)
+        return x, np.linalg.norm((raw - x) / self.scale, axis=-1)

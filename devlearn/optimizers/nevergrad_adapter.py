@@ -5,22 +5,34 @@
 (``devlearn list --all`` prints them). NGOpt is never chosen for you: its pick of a method depends
 on the budget and the number of workers, which would make a comparison depend on them too.
 
-Bounds: nevergrad's own, on the unit cube mapped onto the current box
-    nevergrad searches a *bounded* ``ng.p.Array`` on ``[0, 1]^dim`` (its own bound handling, as a
-    nevergrad user would set it with ``lower=`` / ``upper=``), and a candidate ``u`` is evaluated at
-    ``x = low + u * (up - low)`` of the box of the ask. On a fixed box this is nevergrad's bounded
-    optimizer up to an affine map, which its methods do not see (``benchmarks/optimizers_table.py
-    --nevergrad`` measures it side by side). When the box grows the map stretches with it: the
-    optimizer's state (a swarm, a population) keeps its place *relative to the open space*, a
-    frozen parameter (width 0) is held at its value whatever ``u`` says, and once released the
-    population's spread in that coordinate, never selected on, explores it at once. Nothing is
-    rebuilt: a frozen nevergrad parametrization cannot change its bounds, and rebuilding whenever
-    psi moves (every iteration under a continuous schedule) would throw the optimizer's state away.
+Two ways to follow the growing box (option ``bounds``; a frozen nevergrad parametrization cannot
+change its bounds, and rebuilding whenever psi moves -- every iteration under a continuous
+schedule -- would throw the optimizer's state away, so neither rebuilds):
+
+``bounds="nevergrad"`` (default of ``ng:<Name>``): nevergrad's own bounds on the unit cube
+    nevergrad searches a *bounded* ``ng.p.Array`` on ``[0, 1]^dim``, exactly as a nevergrad user
+    declares one (``lower=``, ``upper=``: nevergrad's bound handling, uniform first samples), and a
+    candidate ``u`` is evaluated at ``x = low + u * (up - low)`` of the box of the ask. On a fixed
+    box this is nevergrad's bounded optimizer up to an affine map its methods do not see, so a
+    nevergrad user gets nevergrad's results. When the box grows the map stretches with it: the
+    state keeps its place relative to the open space, and a frozen parameter is held at its value
+    whatever ``u`` says.
+``bounds="projection"`` (default of ``pso``): an unbounded search in fixed coordinates
+    nevergrad searches an *unbounded* ``ng.p.Array`` in coordinates fixed at the first box
+    (:class:`~devlearn.optimizers._bounds.FixedScaleProjection`, the first box is ``[-1, 1]`` in its
+    free coordinates); every candidate is projected (clipped) into the current box, and nevergrad is
+    told ``loss(projection) + bound_penalty * ||z - z_projected||``, so a point outside the box is
+    worse than its projection and, once the box has grown over it, carries no penalty. The points
+    keep their meaning as the box grows (the losses told stay true), and nevergrad's PSO runs far
+    better unbounded than on its own bounds; but nevergrad's methods do not see the bounds.
+
+``benchmarks/results/nevergrad_bounds.md`` measures both, and nevergrad alone.
 Start point
-    The parametrization's initial value is :meth:`~devlearn.optimizers.base.Optimizer.start_point`
-    (option ``x0``, else the box's neutral point) mapped into the cube; nevergrad's one-point
-    methods (``OnePlusOne``, ``CMA``, ``NGOpt``'s picks among them) start there, its population
-    methods (``TwoPointsDE``, ``PSO``) draw their first population in the bounds by their own rule.
+    :meth:`~devlearn.optimizers.base.Optimizer.start_point` (option ``x0``, else the box's neutral
+    point) is the parametrization's initial value: nevergrad's one-point methods (``OnePlusOne``,
+    ``CMA``) start there and, unbounded, its population methods sample around it; on nevergrad's
+    own bounds its population methods (``TwoPointsDE``, ``PSO``) draw their first population
+    uniformly in the bounds, by nevergrad's rule.
 Batches and seeding
     One ask is ``batch_size`` nevergrad asks (the optimizer is built with ``num_workers =
     batch_size``), told back in ask order: an ordered ask/tell sequence, hence reproducible (unlike
@@ -31,12 +43,14 @@ Batches and seeding
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from ..box import Box
 from ..errors import ConfigError
 from ..registry import optimizers
+from ._bounds import FixedScaleProjection
 from ._rng import random_state
 from .base import Feedback, Optimizer
 
@@ -48,13 +62,26 @@ class NevergradOptions:
     ``batch_size``: candidates per ask (30, the paper's batch); also nevergrad's ``num_workers``.
     ``budget``: the rollout budget announced to nevergrad (some optimizers set their schedule
     from it); None announces none. ``x0``: the start point (None: the box's neutral point).
+    ``bounds``: ``nevergrad`` or ``projection`` (module docstring). With ``projection`` only:
+    ``bound_penalty``, the loss added per unit of projected distance (in the loss's units per
+    first-box half-width), and ``frozen_scale``, the coordinate scale of parameters frozen in the
+    first box (default: the mean half-width of its free ones).
     """
 
     batch_size: int = 30
     budget: int | None = None
     x0: tuple[float, ...] | None = None
+    bounds: Literal["nevergrad", "projection"] = "nevergrad"
+    bound_penalty: float = 1.0
+    frozen_scale: float | None = None
 
     def __post_init__(self) -> None:
+        if self.bounds not in ("nevergrad", "projection"):
+            raise ValueError(f"bounds must be nevergrad or projection, got {self.bounds!r}")
+        if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
+            raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
+        if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):
+            raise ValueError(f"frozen_scale must be finite and > 0 or none, got {self.frozen_scale}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.budget is not None and self.budget < 1:
@@ -94,8 +121,16 @@ def from_unit(u: np.ndarray, box: Box) -> np.ndarray:
     return box.clip(box.low + np.clip(u, 0.0, 1.0) * box.width)
 
 
+@dataclass(frozen=True)
+class PSOOptions(NevergradOptions):
+    """Options of ``pso``: those of ``ng:<Name>``, with ``bounds="projection"`` by default (nevergrad's
+    PSO runs far better unbounded, see the module docstring)."""
+
+    bounds: Literal["nevergrad", "projection"] = "projection"
+
+
 class NevergradOptimizer(Optimizer):
-    """Any nevergrad optimizer on its own bounds, the unit cube mapped onto the growing box."""
+    """Any nevergrad optimizer following the growing box (its own bounds, or a projection)."""
 
     Options = NevergradOptions
     name = "ng"
@@ -114,21 +149,29 @@ class NevergradOptimizer(Optimizer):
                 f"{method} evaluates one candidate at a time, got batch_size={self.options.batch_size}", "1",
             )
         self.ng_optimizer = None  # built at the first ask, when the first box is known
+        self.projection: FixedScaleProjection | None = None  # with bounds="projection"
         self._asked: list | None = None
+        self._moved: np.ndarray | None = None
 
     def _build(self, box: Box) -> None:
         ng = _nevergrad()
 
         o = self.options
-        # exactly nevergrad's own bounded array (uniform first samples, sigma 1/6), then the start point;
-        # building it draws a throw-away seed from np.random, restored so the global RNG is untouched
+        x0 = self.start_point(box)
+        # building an Array draws a throw-away seed from np.random: restored, the global RNG is untouched
         state = np.random.get_state()
         try:
-            param = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0)
+            if o.bounds == "projection":
+                self.projection = FixedScaleProjection(box, o.frozen_scale)
+                param = ng.p.Array(shape=(self.dim,))
+                start = (x0 - self.projection.center) / self.projection.scale
+            else:  # exactly nevergrad's own bounded array (uniform first samples, sigma 1/6)
+                param = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0)
+                start = unit_point(x0, box)
         finally:
             np.random.set_state(state)
         param.random_state = random_state(self.rng)
-        param.value = unit_point(self.start_point(box), box)
+        param.value = start
         self.ng_optimizer = ng.optimizers.registry[self.method](param, budget=o.budget, num_workers=o.batch_size)
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
@@ -141,21 +184,27 @@ class NevergradOptimizer(Optimizer):
                 raise ConfigError(f"optimizer {self.name!r} option 'budget'",
                                   f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
             raise
-        u = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
-        return from_unit(u, box)
+        z = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
+        if self.projection is None:
+            return from_unit(z, box)
+        x, self._moved = self.projection.to_params(z, box)
+        return x
 
     def next_batch_size(self) -> int | None:
         return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
-        for candidate, loss in zip(self._asked, feedback.loss):
+        told = feedback.loss if self._moved is None else feedback.loss + self.options.bound_penalty * self._moved
+        for candidate, loss in zip(self._asked, told):
             self.ng_optimizer.tell(candidate, float(loss))
-        self._asked = None
+        self._asked = self._moved = None
 
 
 @optimizers.register("pso")
 class PSO(NevergradOptimizer):
-    """Particle swarm optimisation (nevergrad's PSO) on its own bounds, mapped onto the growing box."""
+    """Particle swarm optimisation (nevergrad's PSO), unbounded and projected into the growing box."""
+
+    Options = PSOOptions
 
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options, method="PSO", name="pso")
