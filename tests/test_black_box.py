@@ -148,9 +148,9 @@ def test_the_function_oracle_runs_through_run_and_resumes(tmp_path):
     run(cfg, tmp_path / "r")
     best = json.loads((tmp_path / "r" / "best.json").read_text())
     assert best["metrics"]["value"] == pytest.approx(-best["fitness"])
-    o = oracles.get("function")({"function": "tests.test_black_box:scalar_sphere", "dim": 2, "low": "-1", "up": "1"})
+    o = oracles.get("function")({"function": "numpy:linalg.norm", "dim": 2, "low": "-1", "up": "1"})
     rec = pickle.loads(pickle.dumps(o)).evaluate(np.array([[1.0, 1.0], [0.0, 0.0]]), [None, None])
-    assert [r.fitness for r in rec] == [0.0, -2.0]
+    assert [r.fitness for r in rec] == [-np.sqrt(2.0), 0.0]
     bad = oracles.get("function")({"function": "numpy:log", "dim": 1, "low": "-1", "up": "1", "vectorized": "true"})
     assert bad.evaluate(np.array([[-0.5]]), [None])[0].status is Status.ERROR
 
