@@ -109,3 +109,29 @@ def test_rgb_array_frames():
     if r.returncode != 0 and "GL" in r.stderr and "AssertionError" not in r.stderr:
         pytest.skip(f"no offscreen OpenGL: {r.stderr.strip().splitlines()[-1]}")
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("robot", [{}, {"dt": 0.02, "integrator": "Euler", "kp": 1e6, "frc": 1e6}])
+def test_a_second_robot_without_trolley_matches_its_oracle(tmp_path, robot):
+    """The stickbot of tests/test_mjcf_oracle.py (no trolley, no torso site): standing, falling, diverging."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    try:
+        from test_mjcf_oracle import write_robot
+    finally:
+        sys.path.pop(0)
+    options = {"joints": str(write_robot(tmp_path, **robot)), "t_end": 1.0, "threads": 1, "settle_time": 0.0}
+    env = gymnasium.make("devlearn/Mjcf-v0", **options)
+    oracle = oracles.get("mjcf")(options)
+    layout = oracle.layout
+    folded = layout.reshape(layout.neutral().copy())
+    folded[2:, 1:8] = 1.2 if not robot else np.array([0.5, 0.0, 0.5, 0.0, 0.5, 0.0, 0.5])
+    if robot:
+        folded[:2, 1:8] = np.array([0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5])
+    x = np.stack([layout.neutral(), folded.reshape(-1)])
+    records = oracle.evaluate(x, [None, None])
+    for row, record in zip(x, records):
+        ret, info, _, _ = episode(env, row)
+        assert info["status"] == record.status.value
+        if record.status.value != "diverged":
+            assert abs(ret - record.fitness) < 1e-9 and info["time"] == record.sim_time
+    assert {r.status.value for r in records} == ({"ok", "fell"} if not robot else {"diverged"})
