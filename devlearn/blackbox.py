@@ -87,7 +87,11 @@ def run_optimizer(
     every batch (tests assert the box contract there)."""
     if isinstance(budget, bool) or int(budget) != budget or budget < 1:
         raise ValueError(f"budget must be an integer >= 1, got {budget!r}")
-    box_at: BoxSchedule = box if callable(box) else (lambda t, b=box: b)
+    fixed = box if isinstance(box, Box) else None
+
+    def box_at(t: float) -> Box:
+        return fixed if fixed is not None else box(t)  # type: ignore[operator]
+
     xs: list[np.ndarray] = []
     losses: list[np.ndarray] = []
     asks: list[np.ndarray] = []

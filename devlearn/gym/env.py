@@ -168,7 +168,9 @@ class WalkEnv(gym.Env):
         parts = [d.qpos[self._qadr], d.qvel[self._vadr], vel[:3], gravity, [d.subtree_com[self._root, 2]]]
         if self.trolley is not None:
             sd = self._last
-            lead = TrolleyController.distance(sd[pr.front], sd[pr.follow]) - float(self.trolley.d0[0])
+            d0 = self.trolley.d0
+            assert d0 is not None  # set by reset
+            lead = TrolleyController.distance(sd[pr.front], sd[pr.follow]) - float(d0[0])
             held = np.isnan(self.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[self.plan.trolley_actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])

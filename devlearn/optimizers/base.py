@@ -117,7 +117,8 @@ class Optimizer(ABC):
                 raise ValueError(f"ask needs n >= 1 candidates, got {n!r}")
             if "n" not in inspect.signature(self._ask).parameters:
                 raise ConfigError(f"optimizer {self.name!r}", "asks its own batch size only (its _ask takes no n)")
-            raw = self._ask(box, n=int(n))
+            ask_n: Any = self._ask  # the optional signature _ask(box, n)
+            raw = ask_n(box, n=int(n))
         x = np.asarray(raw, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.dim or x.shape[0] < 1 or (n is not None and x.shape[0] != n):
             raise RuntimeError(f"{self.name} returned a batch of shape {x.shape}"

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -127,7 +127,7 @@ class CMAES(Optimizer):
             raise ConfigError("optimizer 'cma'", f"needs at least 2 parameters, got {self.dim}")
         self.es = None  # built at the first ask, when the first box is known
         self.box: Box | None = None
-        self._asked: list[np.ndarray] | None = None
+        self._asked: Any = None  # pycma's candidates of the pending ask
         self._generation: tuple[list, list] = ([], [])  # candidates and losses told, not yet told to pycma
         self.runs: list[dict] = []  # one per pycma run: regime, popsize, evaluations, stop reason
 

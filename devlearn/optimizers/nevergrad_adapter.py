@@ -43,7 +43,7 @@ Batches and seeding
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -148,9 +148,9 @@ class NevergradOptimizer(Optimizer):
                 f"optimizer {self.name!r} option 'batch_size'",
                 f"{method} evaluates one candidate at a time, got batch_size={self.options.batch_size}", "1",
             )
-        self.ng_optimizer = None  # built at the first ask, when the first box is known
+        self.ng_optimizer: Any = None  # built at the first ask, when the first box is known
         self.projection: FixedScaleProjection | None = None  # with bounds="projection"
-        self._asked: list | None = None
+        self._asked: Any = None  # the nevergrad candidates of the pending ask
         self._moved: np.ndarray | None = None
 
     def _build(self, box: Box) -> None:

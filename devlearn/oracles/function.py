@@ -90,7 +90,7 @@ class FunctionOracle(Oracle):
         return state
 
     @property
-    def layout(self) -> CoordinateLayout:
+    def layout(self) -> CoordinateLayout:  # type: ignore[override]  # plays the ParameterLayout's part
         return self._layout
 
     @property
