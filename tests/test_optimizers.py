@@ -192,6 +192,7 @@ def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, 
     [("cma", {"sigma0": "0"}, "sigma0"), ("pi2", {"learning_rate": "1.5"}, "learning_rate"),
      ("pi2", {"covariance": "full"}, "covariance"), ("pgpe", {"normalization": "rank"}, "normalization"),
      ("pso", {"bound_penalty": "0"}, "bound_penalty"), ("ng:PSO", {"bounds": "clip"}, "bounds"),
+     ("ng:PSO", {"bound_penalty": "2"}, "bounds=projection only"),
      ("cma", {"restarts": "lpop"}, "restarts")],
 )
 def test_bad_option_values_are_one_line_errors(name, options, problem):

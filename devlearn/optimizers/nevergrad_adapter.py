@@ -82,6 +82,8 @@ class NevergradOptions:
             raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
         if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):
             raise ValueError(f"frozen_scale must be finite and > 0 or none, got {self.frozen_scale}")
+        if self.bounds == "nevergrad" and (self.bound_penalty != 1.0 or self.frozen_scale is not None):
+            raise ValueError("bound_penalty and frozen_scale apply to bounds=projection only")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.budget is not None and self.budget < 1:
