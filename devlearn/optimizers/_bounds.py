@@ -3,12 +3,12 @@
 The box ``[low, up]`` handed to every ask only grows as the maturational clock advances; a
 parameter with ``low == up`` is *frozen* (its joint is not released yet). The Gaussian adapters
 (``cma``, ``pi2``, ``pgpe``) apply the same three rules, so that the comparison between optimizers
-is about the optimizers; nevergrad's optimizers keep their own state in fixed coordinates
-(:class:`FixedScaleProjection`) and follow rule 1:
+is about the optimizers; nevergrad's optimizers search their own bounded unit cube mapped onto the
+current box (:mod:`devlearn.optimizers.nevergrad_adapter`) and follow rule 1:
 
 1. **Inside the box.** Every candidate an optimizer returns lies in the current box (pycma: its
    ``BoundTransform`` on the free parameters; the Gaussian optimizers: clipping; nevergrad:
-   projection, see :class:`FixedScaleProjection`).
+   its own bounds on the unit cube, mapped onto the box).
 2. **Released parameters start afresh.** A parameter whose width leaves zero (its joint is
    released) starts with a search standard deviation ``sigma0 * width``, exactly like a parameter
    free from the start: a step size that has shrunk while the joint was frozen would leave the new
@@ -74,8 +74,9 @@ def follow_box(
     widen: str = "keep",
 ) -> np.ndarray:
     """Rules 2 and 3 for a diagonal Gaussian's per-parameter standard deviations."""
-    if widen == "scale":
-        std = std * widening(previous, box)
+    if widen == "scale":  # a zero std stays zero (0 * inf would be NaN); std_limits then lifts it
+        with np.errstate(invalid="ignore"):
+            std = np.where(std > 0, std * widening(previous, box), std)
     std = np.where(released(previous, box), sigma0 * box.width, std)
     return std_limits(std, box, min_std, max_std)
 
