@@ -135,3 +135,19 @@ def test_a_second_robot_without_trolley_matches_its_oracle(tmp_path, robot):
         if record.status.value != "diverged":
             assert abs(ret - record.fitness) < 1e-9 and info["time"] == record.sim_time
     assert {r.status.value for r in records} == ({"ok", "fell"} if not robot else {"diverged"})
+
+
+def test_one_env_step_is_one_servo_update_of_3_or_2_physics_steps():
+    """At Acroban's 4 ms timestep and 100 Hz servo updates an env step is 3 then 2 physics steps
+    (the steps holding one target), 10 ms on average; the episode has one step per update."""
+    env = WalkEnv(t_end=0.1, threads=1)
+    env.reset()
+    robot = env.robot
+    assert env.timestep == 0.004 and env.n_updates == 10 and abs(env.dt - 0.01) < 1e-12
+    sizes = []
+    for _ in range(env.n_updates):
+        s0 = env.steps
+        env.step(env.q_init)
+        sizes.append(env.steps - s0)
+        assert set(robot.update_of_step[s0:env.steps]) == {env.update - 1}
+    assert sizes == [3, 2] * 5 and env.steps == env.end_step == 25

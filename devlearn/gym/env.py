@@ -1,22 +1,29 @@
 """A devlearn MuJoCo robot behind the Gymnasium API: :class:`WalkEnv`.
 
-The env steps the model the ``acroban`` / ``mjcf`` oracle compiles
-(:func:`devlearn.oracles.mjcf_build.compile_robot`: same MJCF, sensors, timestep and options) with
-the oracle's own rules, so that a policy that outputs the oracle's servo targets reproduces the
-oracle's fitness step for step:
+The env steps the robot the ``acroban`` / ``mjcf`` oracle compiles
+(:class:`~devlearn.oracles.rollout.CompiledRobot`: same MJCF, sensors, 4 ms timestep for Acroban,
+options) through the oracle's own pieces, one simulation at a time, so that a policy that outputs
+the oracle's servo targets reproduces the oracle's fitness step for step:
 
-* **one env step is one servo period** (``hold`` physics steps, ``1/servo_rate``): the action is
-  the position-servo targets of the table's joints (rad), held for that period, as the oracle
-  holds each CPG sample;
-* the trolley's wheel command (:class:`~devlearn.oracles.trolley.TrolleyController`) is updated
-  every ``chunk`` physics steps from the sensors of the last step, as the oracle's rollout does;
-* the hands let go of the handle by the oracle's rule (``devlearn.oracles.rollout._release_grips``),
-  checked once per window of physics steps, as in the rollout;
-* the fall rule terminates the episode at the physics step the CoM drops below ``fall_fraction``
-  of its initial height; a blow-up (MuJoCo's bad-state warnings, or non-finite sensors) terminates
-  it too, with ``info["status"] == "diverged"`` and no reward;
-* the episode is truncated at ``t_end``. The oracle also watches ``settle_time`` beyond ``t_end``
-  for a fall in progress; that check belongs to its scoring of a whole gait, not to an episode.
+* **one env step is one servo update**: the action is the position-servo targets of the table's
+  joints (rad), held for the physics steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
+  as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
+  a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
+  (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
+* the trolley's hooks (:meth:`~devlearn.oracles.trolley_hooks.TrolleyRig.hooks`: the wheel drive
+  every ``chunk`` physics steps, the grip release every window) and the walk-forward task's monitor
+  (:class:`~devlearn.oracles.walk_forward.WalkMonitor`) are the oracle's own instances, called at
+  the same physics steps with the same sensors as :func:`~devlearn.oracles.stepping.step_batch`
+  calls them;
+* the fall rule (:meth:`WalkMonitor.below`) is checked after every physics step and terminates
+  the episode at the step the CoM drops below ``fall_fraction`` of its initial height, with the
+  distance at that step. The window it falls in is then handed to the hooks padded with the fall's
+  sensors (steps the oracle masks), so the grips and metrics are the oracle's;
+* a blow-up (:func:`~devlearn.oracles.stepping.diverged`, or MuJoCo raising) terminates it with
+  ``info["status"] == "diverged"`` and no reward;
+* the episode is truncated at ``t_end``. The oracle also simulates ``settle_time`` beyond ``t_end``
+  to see a fall in progress (the state at ``t_end`` included); that check belongs to its scoring
+  of a whole gait, not to an episode, so an episode matches the oracle run with ``settle_time=0``.
 
 Reward: the forward (x) progress of the whole-body CoM during the step, so an episode's return is
 the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float64):
@@ -34,9 +41,13 @@ import mujoco
 import numpy as np
 
 from .. import registry
-from ..oracles.rollout import _DIVERGENCE_WARNINGS, _release_grips
+from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
 from ..oracles.trolley import TrolleyController
+from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
+from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
 from ..render import View, _camera
+
+_ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
 
 
 class WalkEnv(gym.Env):
@@ -50,138 +61,156 @@ class WalkEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.oracle = registry.oracles.get(oracle)(options)
-        compiled = self.oracle.compiled
-        self.plan = plan = compiled.plan
-        self.model = plan.model
+        self.robot = robot = self.oracle.compiled  # type: ignore[attr-defined]  # a MujocoOracle
+        if not isinstance(robot.task, WalkForward):
+            raise TypeError(f"WalkEnv needs the walk-forward task, oracle {oracle!r} has {type(robot.task).__name__}")
+        self.task: WalkForward = robot.task
+        self.model = robot.model
         self.data = mujoco.MjData(self.model)
-        self.hold = compiled.hold  # physics steps per env step
-        self.q_init = compiled.q_init
-        dt = self.model.opt.timestep
-        self.dt = float(dt) * self.hold
+        self.q_init = robot.q_init
+        self.timestep = float(self.model.opt.timestep)
+        self.end_step = self.task.end_step
+        # first physics step of every servo update before t_end, and the end of the last one
+        self._bounds = np.r_[np.flatnonzero(np.diff(robot.update_of_step[:self.end_step], prepend=-1)),
+                             self.end_step]
+        self.n_updates = len(self._bounds) - 1
+        self.dt = self.end_step * self.timestep / self.n_updates  # mean env step (s)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-        self.window = plan.chunk * max(1, int(round(plan.window / (plan.chunk * dt))))
-        self.end_step = plan.n_steps if plan.end_step is None else plan.end_step
-        table = self.oracle.table
+        table = self.oracle.table  # type: ignore[attr-defined]
         self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in table.names])
         self._vadr = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in table.names])
-        root = self.model.body_rootid[self.model.jnt_bodyid[self.model.actuator_trnid[plan.servo_actuators[0], 0]]]
-        self._root = int(root)
+        act = robot.servo_actuators[0]
+        self._root = int(self.model.body_rootid[self.model.jnt_bodyid[self.model.actuator_trnid[act, 0]]])
         site = dict(table.extra.get("model", {})).get("torso_site")
         self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
                      else (mujoco.mjtObj.mjOBJ_BODY, self._root))
-        self._trolley = plan.trolley is not None and plan.trolley_actuator is not None
-        n_grips = len(plan.probes.grips)
+        n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
         self.action_space = gym.spaces.Box(table.low, table.high, dtype=np.float64)
-        n_obs = 2 * len(table) + 7 + ((2 + n_grips) if self._trolley else 0)
+        n_obs = 2 * len(table) + 7 + ((2 + n_grips) if robot.trolley is not None else 0)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float64)
         self._view = View(width=width, height=height)
-        self._renderer = None
-        self._camera = None
+        self._renderer: mujoco.Renderer | None = None
+        self._camera: Any = None
 
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic."""
         super().reset(seed=seed)
-        m, d, pr = self.model, self.data, self.plan.probes
-        if self.plan.keyframe >= 0:
-            mujoco.mj_resetDataKeyframe(m, d, self.plan.keyframe)
+        m, d, robot = self.model, self.data, self.robot
+        if robot.stepping.keyframe >= 0:
+            mujoco.mj_resetDataKeyframe(m, d, robot.stepping.keyframe)
         else:
             mujoco.mj_resetData(m, d)
         mujoco.mj_forward(m, d)
-        self._last = d.sensordata.copy()  # the sensors the trolley reads, as the rollout's records
-        self.com0 = self._last[pr.com:pr.com + 3].copy()
-        self.z_fall = self.plan.fall_fraction * self.com0[2]
-        self._com_x = float(self.com0[0])
+        self.monitor: WalkMonitor = self.task.monitor(1)
+        self.drive: TrolleyDrive | None = None
+        self.grips: GripRelease | None = None
+        self.hooks: list[Hook] = [self.monitor]
+        if robot.trolley is not None:
+            self.drive, self.grips = robot.trolley.hooks(1)
+            self.hooks += [self.drive, self.grips]
+        self._latest = d.sensordata.copy()  # the sensors the hooks read, as step_batch's
+        bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
+        for hook in self.hooks:
+            hook.start(self._latest[None], bound)
+        self._com_x = float(self.monitor.com0[0, 0])
         self.steps = 0  # physics steps simulated
-        self.status = "ok"
-        self._window: list[np.ndarray] = []
-        self.released_at = np.full((1, len(pr.grips)), np.nan)
-        self._support = np.zeros(1)
-        self._warnings = self._warning_count()
-        self.trolley = None
-        if self._trolley:
-            self.trolley = TrolleyController(self.plan.trolley)
-            self.trolley.reset(self._last[None, pr.front], self._last[None, pr.follow])
+        self.update = 0  # servo updates (env steps) done
+        self.status = RAN_OUT
+        self._window: list[np.ndarray] = []  # sensors of the current window's steps
+        self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
         return self._observation(), self._info()
 
     def step(self, action):
-        if self.status != "ok" or self.steps >= self.end_step:
+        if self.status != RAN_OUT or self.update >= self.n_updates:
             raise RuntimeError("step called on a finished episode: call reset")
-        m, d, plan, pr = self.model, self.data, self.plan, self.plan.probes
-        d.ctrl[plan.servo_actuators] = np.clip(np.asarray(action, dtype=float), self.action_space.low,
-                                               self.action_space.high)
-        for _ in range(min(self.hold, self.end_step - self.steps)):
-            if self.trolley is not None and self.steps % plan.chunk == 0:
-                d.ctrl[plan.trolley_actuator] = self.trolley.command(
-                    self._last[None, pr.front], self._last[None, pr.follow])[0]
-            try:
-                mujoco.mj_step(m, d)
-            except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
-                self.status = "diverged"
+        target = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
+        for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
+            self._physics_step(target)
+            if self.status != RAN_OUT:
                 break
-            sd = d.sensordata.copy()  # sensors of the state at time steps * dt
-            if self._warning_count() > self._warnings or not np.all(np.isfinite(sd)):
-                self.status = "diverged"
-                break
-            self._last = sd
-            self.steps += 1
-            if sd[pr.com + 2] < self.z_fall:
-                self.status = "fell"
-                break
-            self._window.append(sd)
-            if self.steps % self.window == 0:
-                self._check_grips()
-        if self.status == "ok":
-            mujoco.mj_forward(m, d)  # the state after the step, for the observation
-            com_x = float(d.sensordata[pr.com])
-            if self.steps >= self.end_step and d.sensordata[pr.com + 2] < self.z_fall:
-                self.status = "fell"  # fallen exactly at t_end
-        elif self.status == "fell":
-            com_x = float(self._last[pr.com])
-        if self.status == "diverged":
+        self.update += 1
+        if self.status == DIVERGED:
             reward = 0.0
         else:
+            if self.status == FELL:
+                com_x = float(self.monitor.com_end[0, 0])  # the CoM at the fall, as the oracle's record
+            else:
+                mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
+                com_x = float(self.data.sensordata[self.task.probes.com])
             reward, self._com_x = com_x - self._com_x, com_x
-        terminated = self.status != "ok"
-        truncated = not terminated and self.steps >= self.end_step
+        terminated = self.status != RAN_OUT
+        truncated = not terminated and self.update >= self.n_updates
         return self._observation(), float(reward), terminated, truncated, self._info()
 
-    def _check_grips(self) -> None:
-        if self.plan.grip_equalities:
-            rec = np.array(self._window)[None]
-            valid = np.ones(rec.shape[:2], dtype=bool)
-            _release_grips(self.plan, self.data.eq_active[None, :], self.released_at, self._support,
-                           np.zeros(1, dtype=int), rec, valid, self.steps * self.model.opt.timestep)
-        self._window = []
+    def _physics_step(self, target: np.ndarray) -> None:
+        """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
+        servo targets, the step, the divergence and fall rules, the hooks' window at its end."""
+        m, d, st, s = self.model, self.data, self.robot.stepping, self.steps
+        if s % st.chunk == 0:
+            ctrl = np.zeros((1, min(st.chunk, st.n_steps - s), m.nu))
+            for hook in self.hooks:
+                hook.control(_ROWS, ctrl, self._latest[None])
+            self._chunk_ctrl = ctrl[0]
+        d.ctrl[:] = self._chunk_ctrl[s % st.chunk]
+        d.ctrl[self.robot.servo_actuators] = target
+        try:
+            mujoco.mj_step(m, d)
+        except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
+            self.status = DIVERGED
+            return
+        sd = d.sensordata.copy()  # the record of step s, as Batch.rollout's
+        counts = np.array([[d.warning[w].number for w in range(len(d.warning))]])
+        if diverged(counts, sd[None])[0]:
+            self.status = DIVERGED
+            return
+        self._latest = sd
+        self._window.append(sd)
+        self.steps = s + 1
+        if self.monitor.below(_ROWS, sd[None, None])[0, 0]:
+            self.status = FELL
+        if self.status == FELL or self.steps % st.window == 0 or self.steps == st.n_steps:
+            self._end_window()
 
-    def _warning_count(self) -> int:
-        return int(sum(self.data.warning[w].number for w in _DIVERGENCE_WARNINGS))
+    def _end_window(self) -> None:
+        """Hand the window's sensors to the hooks in their order, as :func:`step_batch` does; a
+        window cut short by a fall is padded with the fall's sensors to its full length (the steps
+        the oracle simulates after a fall and masks), so every hook computes what it computes there."""
+        st = self.robot.stepping
+        s0 = (self.steps - 1) // st.window * st.window
+        k = min(st.window, st.n_steps - s0)
+        rec = np.array(self._window)
+        rec = np.concatenate([rec, np.repeat(rec[-1:], k - len(rec), axis=0)])
+        w = Window(s0, _ROWS, rec[None], np.zeros(1, dtype=bool), self.timestep)
+        for hook in self.hooks:
+            hook.window(w)
+        self._window = []
 
     # -- observation ------------------------------------------------------------------------------
     def _observation(self) -> np.ndarray:
-        m, d, pr = self.model, self.data, self.plan.probes
+        m, d = self.model, self.data
         objtype, objid = self._imu
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(m, d, objtype, objid, vel, 1)  # local frame: [angular, linear]
         rot = (d.site_xmat[objid] if objtype == mujoco.mjtObj.mjOBJ_SITE else d.xmat[objid]).reshape(3, 3)
         gravity = rot.T @ np.array([0.0, 0.0, -1.0])
         parts = [d.qpos[self._qadr], d.qvel[self._vadr], vel[:3], gravity, [d.subtree_com[self._root, 2]]]
-        if self.trolley is not None:
-            sd = self._last
-            d0 = self.trolley.d0
-            assert d0 is not None  # set by reset
-            lead = TrolleyController.distance(sd[pr.front], sd[pr.follow]) - float(d0[0])
-            held = np.isnan(self.released_at[0]).astype(float)
-            parts += [[lead, d.ctrl[self.plan.trolley_actuator]], held]
+        rig = self.robot.trolley
+        if rig is not None and self.drive is not None and self.grips is not None:
+            d0 = self.drive.controller.d0
+            assert d0 is not None  # set by the hook's start
+            lead = TrolleyController.distance(self._latest[rig.front], self._latest[rig.follow]) - float(d0[0])
+            held = np.isnan(self.grips.released_at[0]).astype(float)
+            parts += [[lead, d.ctrl[rig.actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
         return np.where(np.isfinite(obs), obs, 0.0)
 
     def _info(self) -> dict[str, Any]:
-        return {"distance": self._com_x - float(self.com0[0]), "status": self.status,
-                "time": self.steps * float(self.model.opt.timestep),
+        released = self.grips.released_at if self.grips is not None else np.full((1, 0), np.nan)
+        return {"distance": self._com_x - float(self.monitor.com0[0, 0]), "status": self.status,
+                "time": self.steps * self.timestep,
                 # None while every hand holds (not NaN: equal infos must compare equal)
-                "grip_released": float(np.nanmin(self.released_at)) if np.isfinite(self.released_at).any()
-                else None}
+                "grip_released": float(np.nanmin(released)) if np.isfinite(released).any() else None}
 
     # -- rendering --------------------------------------------------------------------------------
     def render(self):
@@ -192,7 +221,7 @@ class WalkEnv(gym.Env):
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, self._view.width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, self._view.height)
             self._renderer = mujoco.Renderer(m, self._view.height, self._view.width)
-            self._camera = _camera(m, self.data, self._view, self._root)
+            self._camera = _camera(m, self.data, self._view, self._root, self.robot.standing_height)
         cam, follow = self._camera
         if follow is not None:
             follow()

@@ -6,11 +6,12 @@ import numpy as np
 
 
 class CPGPolicy:
-    """Open-loop policy: the servo targets of the 9-parameter-per-joint CPG ``params``, one per env
-    step (the CPG sampled at the servo times, blended in by the oracle's start ramp).
+    """Open-loop policy: the servo targets of the 9-parameter-per-joint CPG ``params`` at the time
+    an env step starts (the CPG sampled at the servo update times, blended in by the start ramp).
 
-    The targets are the oracle's own (:meth:`MujocoOracle.targets`), so the env driven by this
-    policy reproduces the oracle's rollout of ``params``.
+    The targets are the oracle's own (:meth:`MujocoOracle.targets`, one per physics step, constant
+    over the steps of one servo update), so the env driven by this policy reproduces the oracle's
+    rollout of ``params``.
     """
 
     def __init__(self, env, params: np.ndarray):
@@ -18,10 +19,11 @@ class CPGPolicy:
         x = base.oracle.layout.validate(params, "params")
         if x.ndim != 1:
             raise ValueError(f"CPGPolicy takes one parameter vector, got shape {x.shape}")
-        self.targets = base.oracle.targets(x[None, :])[0, ::base.hold]  # (env steps, J)
-        self.dt = base.dt
+        self.targets = base.oracle.targets(x[None, :])[0]  # (physics steps, J)
+        self.timestep = base.timestep
 
     def __call__(self, observation: np.ndarray, time: float) -> np.ndarray:
-        """The targets of the env step starting at ``time`` s (``info["time"]``)."""
-        k = min(int(round(time / self.dt)), len(self.targets) - 1)
-        return self.targets[k].copy()
+        """The targets of the env step starting at ``time`` s (``info["time"]``, a whole number of
+        physics steps)."""
+        s = min(int(round(time / self.timestep)), len(self.targets) - 1)
+        return self.targets[s].copy()

@@ -36,6 +36,15 @@ _DIVERGENCE_WARNINGS = (
 )
 
 
+def diverged(warning_counts: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+    """(n,) True where a simulation diverged: MuJoCo counted a divergence warning
+    (``warning_counts`` (n, mjNWARNING), the counters' ``number``) or a sensor value is not finite
+    (``sensors`` (n, ...)). One rule for :func:`step_batch` and a lone ``MjData`` (the Gymnasium env)."""
+    warned = np.asarray(warning_counts)[:, _DIVERGENCE_WARNINGS].sum(axis=1) > 0
+    finite = np.isfinite(np.asarray(sensors)).reshape(len(warned), -1).all(axis=1)
+    return warned | ~finite
+
+
 @dataclass(frozen=True)
 class Stepping:
     """How a block is stepped: the model, how long, and how often hooks are called."""
@@ -174,8 +183,7 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
         ctrl[:, :, servo_actuators] = servo_ctrl[alive, s0:s0 + k, :]
         rec, failed = _run_window(b, stepping, hooks, alive, ctrl, last, errors, qpos_log, s0)
         last[alive] = rec[:, -1, :]
-        warn = np.asarray(b.warning)[alive][:, _DIVERGENCE_WARNINGS, 1].sum(axis=1) > 0
-        bad = failed | warn | ~np.all(np.isfinite(rec), axis=(1, 2))
+        bad = failed | diverged(np.asarray(b.warning)[alive][:, :, 1], rec)
         w = Window(s0, alive, rec, bad, dt)
         for hook in hooks:
             hook.window(w)

@@ -77,9 +77,14 @@ class WalkMonitor(TaskMonitor):
         self.com_end = self.com0.copy()
         self.z_fall = self.task.fall_fraction * self.com0[:, 2]
 
+    def below(self, rows: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+        """The fall rule: (rows, k) True at the steps whose CoM is below the fall height of each
+        simulation ``rows``, from their sensors (rows, k, nsensordata)."""
+        return sensors[:, :, self.task.probes.com + 2] < self.z_fall[rows, None]
+
     def window(self, w: Window) -> None:
         pr, end_step, rec, s0, k = self.task.probes, self.task.end_step, w.sensors, w.s0, w.k
-        below = rec[:, :, pr.com + 2] < self.z_fall[w.rows, None]
+        below = self.below(w.rows, rec)
         fell = below.any(axis=1) & ~w.diverged
         j_fall = np.where(fell, np.argmax(below, axis=1), k - 1)
         w.end(fell, j_fall, FELL)
