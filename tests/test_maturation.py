@@ -67,7 +67,7 @@ def test_the_eleven_group_order_is_the_named_variant_the_paper_contradicts():
     table, f = _fractions("case1", order="eleven-groups")
     assert table.n_groups == 11 and [n for n in table.names if f[n] > 0] == ["pelvis_pitch"]
     _, f2 = _fractions("case2", order="eleven-groups")
-    assert min(f2.values()) == pytest.approx(0.74, abs=0.01)
+    assert all(v == 1.0 for v in f2.values())  # D = G + 9 opens every group wholly on 11 groups too
     assert set(acroban_joints("eleven-groups").names) == set(acroban_joints().names)
 
 
