@@ -170,16 +170,17 @@ def test_a_candidate_that_cannot_be_built_is_an_error_not_a_crash(tmp_path):
 
 
 def test_defaults_follow_the_robot_not_acroban(tmp_path):
+    from devlearn.outcome import FALL_PENALTY_SCALES
     from devlearn.render import camera_distance
     from devlearn.run import RunConfig, build
 
     path = write_robot(tmp_path)
     oracle = make(path)
-    assert oracle.fitness_scale == pytest.approx(5 * oracle.compiled.standing_height)
-    assert 0.5 < oracle.fitness_scale < 2.0  # a 0.3 m robot: its own fall penalty, not Acroban's 2 m
+    assert oracle.fitness_scale == oracle.compiled.standing_height  # one body size
+    assert 0.1 < oracle.fitness_scale < 0.4  # a 0.3 m robot: its own unit, not Acroban's 0.38 m
     comps = build(RunConfig(oracle="mjcf", oracle_options={"joints": str(path), "t_end": 0.2, "threads": 1},
                             iterations=1, case="case3"))
-    assert comps.loss_policy.fall_penalty == comps.oracle.fitness_scale
+    assert comps.loss_policy.fall_penalty == pytest.approx(FALL_PENALTY_SCALES * comps.oracle.fitness_scale)
     assert camera_distance(oracle.model) < 1.0  # Acroban's 1.5 m would show a speck
     periods = TABLE.replace("[model]", "[cpg]\nperiod_range = [0.3, 0.9]\n\n[model]")
     short = make(write_robot(tmp_path, table=periods))
