@@ -68,6 +68,8 @@ def test_the_eleven_group_order_is_the_named_variant_the_paper_contradicts():
     assert table.n_groups == 11 and [n for n in table.names if f[n] > 0] == ["pelvis_pitch"]
     table4, f4 = _fractions("case4", order="eleven-groups")
     assert not any(f4[n] > 0 for n in table4.names if n[:2] in ("l_", "r_"))  # no leg joint, against the text
+    _, f2 = _fractions("case2", order="eleven-groups")
+    assert all(v == 1.0 for v in f2.values())  # D = G + 9 opens every group wholly on 11 groups too
     assert set(acroban_joints("eleven-groups").names) == set(acroban_joints().names)
 
 

@@ -25,6 +25,8 @@ VARIANTS = [
     ("ng:DE", {"batch_size": 5}),
     ("ng:OnePlusOne", {"batch_size": 4}),
     ("ng:TBPSA", {"batch_size": 6}),
+    ("ng:DE", {"batch_size": 5, "bounds": "projection"}),
+    ("cma", {"restarts": "bipop", "popsize": 4}),
     ("pi2", {"batch_size": 8}),
     ("pi2", {"batch_size": 8, "diagonal": False}),
     ("pi2", {"batch_size": 8, "covariance": "decay"}),
@@ -189,7 +191,9 @@ def test_a_misspelled_option_is_a_one_line_error_naming_the_accepted_ones(name, 
     "name,options,problem",
     [("cma", {"sigma0": "0"}, "sigma0"), ("pi2", {"learning_rate": "1.5"}, "learning_rate"),
      ("pi2", {"covariance": "full"}, "covariance"), ("pgpe", {"normalization": "rank"}, "normalization"),
-     ("pso", {"bound_penalty": "0"}, "bound_penalty")],
+     ("pso", {"bound_penalty": "0"}, "bound_penalty"), ("ng:PSO", {"bounds": "clip"}, "bounds"),
+     ("ng:PSO", {"bound_penalty": "2"}, "bounds=projection only"),
+     ("cma", {"restarts": "lpop"}, "restarts")],
 )
 def test_bad_option_values_are_one_line_errors(name, options, problem):
     with pytest.raises(ConfigError) as err:
@@ -281,6 +285,20 @@ def test_nevergrad_penalises_the_projected_distance():
     opt.ng_optimizer.tell = lambda cand, loss: told.append(loss)
     opt.tell(Feedback(x, np.zeros(40), tuple([Status.OK] * 40), np.zeros(40)))
     assert np.allclose(told, 5.0 * moved)
+
+
+def test_nevergrad_searches_its_own_unit_cube_mapped_onto_the_growing_box():
+    opt = make("ng:PSO", 3, 0, {"batch_size": 40})
+    small = Box(np.r_[-1.0, 0.0, 2.0], np.r_[1.0, 0.0, 4.0])
+    x = opt.ask(small)
+    u = np.array([c.value for c in opt._asked])
+    assert np.all((u >= 0) & (u <= 1)) and np.allclose(x, small.low + u * small.width)
+    assert np.all(x[:, 1] == 0.0)  # frozen: held whatever nevergrad proposes
+    opt.tell(Feedback.from_loss(x, np.zeros(40)))
+    big = Box(np.r_[-2.0, -1.0, 0.0], np.r_[2.0, 1.0, 4.0])
+    x = opt.ask(big)  # the same optimizer (nothing rebuilt), its cube mapped onto the new box
+    u = np.array([c.value for c in opt._asked])
+    assert np.allclose(x, big.low + u * big.width) and np.ptp(x[:, 1]) > 0.5
 
 
 @pytest.mark.parametrize("name,widen", [("cma", "keep"), ("cma", "scale"), ("pi2", "keep"), ("pi2", "scale"),

@@ -5,22 +5,34 @@
 (``devlearn list --all`` prints them). NGOpt is never chosen for you: its pick of a method depends
 on the budget and the number of workers, which would make a comparison depend on them too.
 
-Following a growing box
-    A nevergrad parametrization cannot change its bounds once an optimizer is built, and rebuilding
-    the optimizer whenever psi moves (every iteration under a continuous schedule) would throw its
-    state away. So the optimizer searches an *unbounded* ``ng.p.Array`` in coordinates fixed at the
-    first box (:class:`~devlearn.optimizers._bounds.FixedScaleProjection`: ``z = (x - c) / s``, the
-    first box is ``[-1, 1]`` in its free coordinates), every candidate is *projected* (clipped) into
-    the current box before it is evaluated, and the loss told to nevergrad is
+Two ways to follow the growing box (option ``bounds``; a frozen nevergrad parametrization cannot
+change its bounds, and rebuilding whenever psi moves -- every iteration under a continuous
+schedule -- would throw the optimizer's state away, so neither rebuilds):
 
-        loss(projection) + bound_penalty * || z - z_projected ||_2
+``bounds="nevergrad"`` (default of ``ng:<Name>``): nevergrad's own bounds on the unit cube
+    nevergrad searches a *bounded* ``ng.p.Array`` on ``[0, 1]^dim``, exactly as a nevergrad user
+    declares one (``lower=``, ``upper=``: nevergrad's bound handling, uniform first samples), and a
+    candidate ``u`` is evaluated at ``x = low + u * (up - low)`` of the box of the ask. On a fixed
+    box this is nevergrad's bounded optimizer up to an affine map its methods do not see, so a
+    nevergrad user gets nevergrad's results. When the box grows the map stretches with it: the
+    state keeps its place relative to the open space, and a frozen parameter is held at its value
+    whatever ``u`` says.
+``bounds="projection"`` (default of ``pso``): an unbounded search in fixed coordinates
+    nevergrad searches an *unbounded* ``ng.p.Array`` in coordinates fixed at the first box
+    (:class:`~devlearn.optimizers._bounds.FixedScaleProjection`, the first box is ``[-1, 1]`` in its
+    free coordinates); every candidate is projected (clipped) into the current box, and nevergrad is
+    told ``loss(projection) + bound_penalty * ||z - z_projected||``, so a point outside the box is
+    worse than its projection and, once the box has grown over it, carries no penalty. The points
+    keep their meaning as the box grows (the losses told stay true), and nevergrad's PSO runs far
+    better unbounded than on its own bounds; but nevergrad's methods do not see the bounds.
 
-    the loop's loss of the point actually evaluated plus a penalty growing with the distance the
-    candidate was moved. With any ``bound_penalty > 0`` a point outside the box is worse than its
-    projection, so the optimizer is pulled back into the box, and once the box grows a point that
-    was outside and is now inside carries no penalty: the search space really grows. The loop's
-    record (and ``best_loss``) uses the unpenalised loss of the evaluated point. Losses are the
-    loop's single loss policy (``feedback.loss``, :mod:`devlearn.outcome`).
+``benchmarks/results/nevergrad_bounds.md`` measures both, and nevergrad alone.
+Start point
+    :meth:`~devlearn.optimizers.base.Optimizer.start_point` (option ``x0``, else the box's neutral
+    point) is the parametrization's initial value: nevergrad's one-point methods (``OnePlusOne``,
+    ``CMA``) start there and, unbounded, its population methods sample around it; on nevergrad's
+    own bounds its population methods (``TwoPointsDE``, ``PSO``) draw their first population
+    uniformly in the bounds, by nevergrad's rule.
 Batches and seeding
     One ask is ``batch_size`` nevergrad asks (the optimizer is built with ``num_workers =
     batch_size``), told back in ask order: an ordered ask/tell sequence, hence reproducible (unlike
@@ -31,6 +43,7 @@ Batches and seeding
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
@@ -48,26 +61,33 @@ class NevergradOptions:
 
     ``batch_size``: candidates per ask (30, the paper's batch); also nevergrad's ``num_workers``.
     ``budget``: the rollout budget announced to nevergrad (some optimizers set their schedule
-    from it); None announces none. ``bound_penalty``: loss added per unit of projected distance, in
-    the loss's units (metres for the robot) per first-box half-width. ``frozen_scale``: the
-    coordinate scale of parameters frozen in the first box (default: the mean half-width of its
-    free ones).
+    from it); None announces none. ``x0``: the start point (None: the box's neutral point).
+    ``bounds``: ``nevergrad`` or ``projection`` (module docstring). With ``projection`` only:
+    ``bound_penalty``, the loss added per unit of projected distance (in the loss's units per
+    first-box half-width), and ``frozen_scale``, the coordinate scale of parameters frozen in the
+    first box (default: the mean half-width of its free ones).
     """
 
     batch_size: int = 30
     budget: int | None = None
+    x0: tuple[float, ...] | None = None
+    bounds: Literal["nevergrad", "projection"] = "nevergrad"
     bound_penalty: float = 1.0
     frozen_scale: float | None = None
 
     def __post_init__(self) -> None:
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if self.budget is not None and self.budget < 1:
-            raise ValueError(f"budget must be >= 1 or none, got {self.budget}")
+        if self.bounds not in ("nevergrad", "projection"):
+            raise ValueError(f"bounds must be nevergrad or projection, got {self.bounds!r}")
         if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
             raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
         if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):
             raise ValueError(f"frozen_scale must be finite and > 0 or none, got {self.frozen_scale}")
+        if self.bounds == "nevergrad" and (self.bound_penalty != 1.0 or self.frozen_scale is not None):
+            raise ValueError("bound_penalty and frozen_scale apply to bounds=projection only")
+        if self.batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+        if self.budget is not None and self.budget < 1:
+            raise ValueError(f"budget must be >= 1 or none, got {self.budget}")
 
 
 def _nevergrad():
@@ -92,8 +112,27 @@ def nevergrad_names() -> list[str]:
     return sorted(_nevergrad().optimizers.registry)
 
 
+def unit_point(x: np.ndarray, box: Box) -> np.ndarray:
+    """``x`` in the box's unit-cube coordinates ``(x - low) / width`` (0.5 where frozen)."""
+    w = box.width
+    return np.divide(np.asarray(x, dtype=float) - box.low, w, out=np.full(box.dim, 0.5), where=w > 0)
+
+
+def from_unit(u: np.ndarray, box: Box) -> np.ndarray:
+    """The points ``low + u * width`` of the box for unit-cube rows ``u`` (inside up to round-off)."""
+    return box.clip(box.low + np.clip(u, 0.0, 1.0) * box.width)
+
+
+@dataclass(frozen=True)
+class PSOOptions(NevergradOptions):
+    """Options of ``pso``: those of ``ng:<Name>``, with ``bounds="projection"`` by default (nevergrad's
+    PSO runs far better unbounded, see the module docstring)."""
+
+    bounds: Literal["nevergrad", "projection"] = "projection"
+
+
 class NevergradOptimizer(Optimizer):
-    """Any nevergrad optimizer, searching fixed coordinates projected into the growing box."""
+    """Any nevergrad optimizer following the growing box (its own bounds, or a projection)."""
 
     Options = NevergradOptions
     name = "ng"
@@ -111,30 +150,53 @@ class NevergradOptimizer(Optimizer):
                 f"optimizer {self.name!r} option 'batch_size'",
                 f"{method} evaluates one candidate at a time, got batch_size={self.options.batch_size}", "1",
             )
-        self.ng_optimizer = None  # built at the first ask, when the first box is known
-        self.projection: FixedScaleProjection | None = None
-        self._asked: list | None = None
+        self.ng_optimizer: Any = None  # built at the first ask, when the first box is known
+        self.projection: FixedScaleProjection | None = None  # with bounds="projection"
+        self._asked: Any = None  # the nevergrad candidates of the pending ask
         self._moved: np.ndarray | None = None
 
     def _build(self, box: Box) -> None:
         ng = _nevergrad()
 
         o = self.options
-        self.projection = FixedScaleProjection(box, o.frozen_scale)
-        param = ng.p.Array(shape=(self.dim,))
+        x0 = self.start_point(box)
+        # building an Array draws a throw-away seed from np.random: restored, the global RNG is untouched
+        state = np.random.get_state()
+        try:
+            if o.bounds == "projection":
+                self.projection = FixedScaleProjection(box, o.frozen_scale)
+                param = ng.p.Array(shape=(self.dim,))
+                start = (x0 - self.projection.center) / self.projection.scale
+            else:  # exactly nevergrad's own bounded array (uniform first samples, sigma 1/6)
+                param = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0)
+                start = unit_point(x0, box)
+        finally:
+            np.random.set_state(state)
         param.random_state = random_state(self.rng)
+        param.value = start
         self.ng_optimizer = ng.optimizers.registry[self.method](param, budget=o.budget, num_workers=o.batch_size)
 
-    def _ask(self, box: Box) -> np.ndarray:
+    def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.ng_optimizer is None:
             self._build(box)
-        self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size)]
+        try:
+            self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
+        except AssertionError:
+            if self.options.budget is None:  # NGOpt and its kin choose by the budget, and assert it
+                raise ConfigError(f"optimizer {self.name!r} option 'budget'",
+                                  f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
+            raise
         z = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
+        if self.projection is None:
+            return from_unit(z, box)
         x, self._moved = self.projection.to_params(z, box)
         return x
 
+    def next_batch_size(self) -> int | None:
+        return self.options.batch_size
+
     def _tell(self, feedback: Feedback) -> None:
-        told = feedback.loss + self.options.bound_penalty * self._moved
+        told = feedback.loss if self._moved is None else feedback.loss + self.options.bound_penalty * self._moved
         for candidate, loss in zip(self._asked, told):
             self.ng_optimizer.tell(candidate, float(loss))
         self._asked = self._moved = None
@@ -142,7 +204,9 @@ class NevergradOptimizer(Optimizer):
 
 @optimizers.register("pso")
 class PSO(NevergradOptimizer):
-    """Particle swarm optimisation (nevergrad's PSO), projected into the growing box."""
+    """Particle swarm optimisation (nevergrad's PSO), unbounded and projected into the growing box."""
+
+    Options = PSOOptions
 
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options, method="PSO", name="pso")
@@ -156,7 +220,7 @@ class NevergradFactory:
     def __init__(self, method: str):
         self.method = method
         self.name = f"ng:{method}"
-        self.__doc__ = f"nevergrad's {method}, projected into the growing box."
+        self.__doc__ = f"nevergrad's {method} on its own bounds, mapped onto the growing box."
 
     def __call__(self, dim, rng, options=None) -> NevergradOptimizer:
         return NevergradOptimizer(dim, rng, options, method=self.method)
@@ -167,5 +231,5 @@ class NevergradFactory:
 
 optimizers.register_prefix(
     "ng:", NevergradFactory, nevergrad_names,
-    "any optimizer of nevergrad.optimizers.registry by exact name, projected into the growing box",
+    "any optimizer of nevergrad.optimizers.registry by exact name, on its own bounds mapped onto the box",
 )

@@ -1,0 +1,234 @@
+"""A devlearn MuJoCo robot behind the Gymnasium API: :class:`WalkEnv`.
+
+The env steps the robot the ``acroban`` / ``mjcf`` oracle compiles
+(:class:`~devlearn.oracles.rollout.CompiledRobot`: same MJCF, sensors, 4 ms timestep for Acroban,
+options) through the oracle's own pieces, one simulation at a time, so that a policy that outputs
+the oracle's servo targets reproduces the oracle's fitness step for step:
+
+* **one env step is one servo update**: the action is the position-servo targets of the table's
+  joints (rad), held for the physics steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
+  as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
+  a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
+  (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
+* the trolley's hooks (:meth:`~devlearn.oracles.trolley_hooks.TrolleyRig.hooks`: the wheel drive
+  every ``chunk`` physics steps, the grip release every window) and the walk-forward task's monitor
+  (:class:`~devlearn.oracles.walk_forward.WalkMonitor`) are the oracle's own instances, called at
+  the same physics steps with the same sensors as :func:`~devlearn.oracles.stepping.step_batch`
+  calls them;
+* the fall rule (:meth:`WalkMonitor.below`) is checked after every physics step and terminates
+  the episode at the step the CoM drops below ``fall_fraction`` of its initial height, with the
+  distance at that step. The window it falls in is then handed to the hooks padded with the fall's
+  sensors (steps the oracle masks), so the grips and metrics are the oracle's;
+* a blow-up (:func:`~devlearn.oracles.stepping.diverged`, or MuJoCo raising) terminates it with
+  ``info["status"] == "diverged"`` and no reward;
+* the episode is truncated at ``t_end``. The oracle also simulates ``settle_time`` beyond ``t_end``
+  to see a fall in progress (the state at ``t_end`` included); that check belongs to its scoring
+  of a whole gait, not to an episode, so an episode matches the oracle run with ``settle_time=0``.
+
+Reward: the forward (x) progress of the whole-body CoM during the step, so an episode's return is
+the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float64):
+the table's joint angles and velocities, the torso IMU (angular velocity and gravity direction in
+the torso site's frame, or the root body's without ``[model] torso_site``), the CoM height, and with
+a trolley its lead ``d - d0`` (m), its wheel command (m/s) and one held flag per grip.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from .. import registry
+from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
+from ..oracles.trolley import TrolleyController
+from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
+from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
+from ..render import View, _camera
+
+_ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
+
+
+class WalkEnv(gym.Env):
+    """A MuJoCo robot of a devlearn oracle (``acroban`` or ``mjcf``) as a Gymnasium environment."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, oracle: str = "acroban", render_mode: str | None = None, width: int = 480,
+                 height: int = 360, **options: Any):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.oracle = registry.oracles.get(oracle)(options)
+        self.robot = robot = self.oracle.compiled  # type: ignore[attr-defined]  # a MujocoOracle
+        if not isinstance(robot.task, WalkForward):
+            raise TypeError(f"WalkEnv needs the walk-forward task, oracle {oracle!r} has {type(robot.task).__name__}")
+        self.task: WalkForward = robot.task
+        self.model = robot.model
+        self.data = mujoco.MjData(self.model)
+        self.q_init = robot.q_init
+        self.timestep = float(self.model.opt.timestep)
+        self.end_step = self.task.end_step
+        # first physics step of every servo update before t_end, and the end of the last one
+        self._bounds = np.r_[np.flatnonzero(np.diff(robot.update_of_step[:self.end_step], prepend=-1)),
+                             self.end_step]
+        self.n_updates = len(self._bounds) - 1
+        self.dt = self.end_step * self.timestep / self.n_updates  # mean env step (s)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        table = self.oracle.table  # type: ignore[attr-defined]
+        self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in table.names])
+        self._vadr = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in table.names])
+        act = robot.servo_actuators[0]
+        self._root = int(self.model.body_rootid[self.model.jnt_bodyid[self.model.actuator_trnid[act, 0]]])
+        site = dict(table.extra.get("model", {})).get("torso_site")
+        self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
+                     else (mujoco.mjtObj.mjOBJ_BODY, self._root))
+        n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
+        self.action_space = gym.spaces.Box(table.low, table.high, dtype=np.float64)
+        n_obs = 2 * len(table) + 7 + ((2 + n_grips) if robot.trolley is not None else 0)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float64)
+        self._view = View(width=width, height=height)
+        self._renderer: mujoco.Renderer | None = None
+        self._camera: Any = None
+
+    # -- episode ----------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic."""
+        super().reset(seed=seed)
+        m, d, robot = self.model, self.data, self.robot
+        if robot.stepping.keyframe >= 0:
+            mujoco.mj_resetDataKeyframe(m, d, robot.stepping.keyframe)
+        else:
+            mujoco.mj_resetData(m, d)
+        mujoco.mj_forward(m, d)
+        self.monitor: WalkMonitor = self.task.monitor(1)
+        self.drive: TrolleyDrive | None = None
+        self.grips: GripRelease | None = None
+        self.hooks: list[Hook] = [self.monitor]
+        if robot.trolley is not None:
+            self.drive, self.grips = robot.trolley.hooks(1)
+            self.hooks += [self.drive, self.grips]
+        self._latest = d.sensordata.copy()  # the sensors the hooks read, as step_batch's
+        bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
+        for hook in self.hooks:
+            hook.start(self._latest[None], bound)
+        self._com_x = float(self.monitor.com0[0, 0])
+        self.steps = 0  # physics steps simulated
+        self.update = 0  # servo updates (env steps) done
+        self.status = RAN_OUT
+        self._window: list[np.ndarray] = []  # sensors of the current window's steps
+        self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.status != RAN_OUT or self.update >= self.n_updates:
+            raise RuntimeError("step called on a finished episode: call reset")
+        target = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
+        for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
+            self._physics_step(target)
+            if self.status != RAN_OUT:
+                break
+        self.update += 1
+        if self.status == DIVERGED:
+            reward = 0.0
+        else:
+            if self.status == FELL:
+                com_x = float(self.monitor.com_end[0, 0])  # the CoM at the fall, as the oracle's record
+            else:
+                mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
+                com_x = float(self.data.sensordata[self.task.probes.com])
+            reward, self._com_x = com_x - self._com_x, com_x
+        terminated = self.status != RAN_OUT
+        truncated = not terminated and self.update >= self.n_updates
+        return self._observation(), float(reward), terminated, truncated, self._info()
+
+    def _physics_step(self, target: np.ndarray) -> None:
+        """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
+        servo targets, the step, the divergence and fall rules, the hooks' window at its end."""
+        m, d, st, s = self.model, self.data, self.robot.stepping, self.steps
+        if s % st.chunk == 0:
+            ctrl = np.zeros((1, min(st.chunk, st.n_steps - s), m.nu))
+            for hook in self.hooks:
+                hook.control(_ROWS, ctrl, self._latest[None])
+            self._chunk_ctrl = ctrl[0]
+        d.ctrl[:] = self._chunk_ctrl[s % st.chunk]
+        d.ctrl[self.robot.servo_actuators] = target
+        try:
+            mujoco.mj_step(m, d)
+        except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
+            self.status = DIVERGED
+            return
+        sd = d.sensordata.copy()  # the record of step s, as Batch.rollout's
+        counts = np.array([[d.warning[w].number for w in range(len(d.warning))]])
+        if diverged(counts, sd[None])[0]:
+            self.status = DIVERGED
+            return
+        self._latest = sd
+        self._window.append(sd)
+        self.steps = s + 1
+        if self.monitor.below(_ROWS, sd[None, None])[0, 0]:
+            self.status = FELL
+        if self.status == FELL or self.steps % st.window == 0 or self.steps == st.n_steps:
+            self._end_window()
+
+    def _end_window(self) -> None:
+        """Hand the window's sensors to the hooks in their order, as :func:`step_batch` does; a
+        window cut short by a fall is padded with the fall's sensors to its full length (the steps
+        the oracle simulates after a fall and masks), so every hook computes what it computes there."""
+        st = self.robot.stepping
+        s0 = (self.steps - 1) // st.window * st.window
+        k = min(st.window, st.n_steps - s0)
+        rec = np.array(self._window)
+        rec = np.concatenate([rec, np.repeat(rec[-1:], k - len(rec), axis=0)])
+        w = Window(s0, _ROWS, rec[None], np.zeros(1, dtype=bool), self.timestep)
+        for hook in self.hooks:
+            hook.window(w)
+        self._window = []
+
+    # -- observation ------------------------------------------------------------------------------
+    def _observation(self) -> np.ndarray:
+        m, d = self.model, self.data
+        objtype, objid = self._imu
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, objtype, objid, vel, 1)  # local frame: [angular, linear]
+        rot = (d.site_xmat[objid] if objtype == mujoco.mjtObj.mjOBJ_SITE else d.xmat[objid]).reshape(3, 3)
+        gravity = rot.T @ np.array([0.0, 0.0, -1.0])
+        parts = [d.qpos[self._qadr], d.qvel[self._vadr], vel[:3], gravity, [d.subtree_com[self._root, 2]]]
+        rig = self.robot.trolley
+        if rig is not None and self.drive is not None and self.grips is not None:
+            d0 = self.drive.controller.d0
+            assert d0 is not None  # set by the hook's start
+            lead = TrolleyController.distance(self._latest[rig.front], self._latest[rig.follow]) - float(d0[0])
+            held = np.isnan(self.grips.released_at[0]).astype(float)
+            parts += [[lead, d.ctrl[rig.actuator]], held]
+        obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
+        return np.where(np.isfinite(obs), obs, 0.0)
+
+    def _info(self) -> dict[str, Any]:
+        released = self.grips.released_at if self.grips is not None else np.full((1, 0), np.nan)
+        return {"distance": self._com_x - float(self.monitor.com0[0, 0]), "status": self.status,
+                "time": self.steps * self.timestep,
+                # None while every hand holds (not NaN: equal infos must compare equal)
+                "grip_released": float(np.nanmin(released)) if np.isfinite(released).any() else None}
+
+    # -- rendering --------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            m = self.model
+            m.vis.global_.offwidth = max(m.vis.global_.offwidth, self._view.width)
+            m.vis.global_.offheight = max(m.vis.global_.offheight, self._view.height)
+            self._renderer = mujoco.Renderer(m, self._view.height, self._view.width)
+            self._camera = _camera(m, self.data, self._view, self._root, self.robot.standing_height)
+        cam, follow = self._camera
+        if follow is not None:
+            follow()
+        self._renderer.update_scene(self.data, cam)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
