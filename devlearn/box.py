@@ -115,3 +115,15 @@ class Box:
 
     def __hash__(self) -> int:
         return hash((self.low.tobytes(), self.up.tobytes(), self.neutral.tobytes()))
+
+
+def check_points(x: Any, dim: int, field: str = "parameters") -> np.ndarray:
+    """``x`` as a float array of one point (dim,) or a batch (n, dim), all finite; else one clear error."""
+    from .errors import ConfigError
+
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != dim:
+        raise ConfigError(field, f"wrong shape {arr.shape}", f"({dim},) or (n, {dim})")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(field, "contains NaN or infinity", "finite numbers")
+    return arr

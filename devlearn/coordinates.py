@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .box import Box
+from .box import Box, check_points
 from .errors import ConfigError
 from .joints import JointSpec, JointTable
 
@@ -78,9 +78,4 @@ class CoordinateLayout:
 
     def validate(self, x: np.ndarray, field: str = "parameters") -> np.ndarray:
         """Check shape and finiteness of one vector (dim,) or a batch (n, dim); return float array."""
-        arr = np.asarray(x, dtype=float)
-        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dim:
-            raise ConfigError(field, f"wrong shape {arr.shape}", f"({self.dim},) or (n, {self.dim})")
-        if not np.all(np.isfinite(arr)):
-            raise ConfigError(field, "contains NaN or infinity", "finite numbers")
-        return arr
+        return check_points(x, self.dim, field)

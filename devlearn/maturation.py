@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from .box import Box
+from .box import Box, check_points
 
 if TYPE_CHECKING:
     from .coordinates import CoordinateLayout
@@ -205,12 +205,7 @@ class ParameterLayout:
 
     def validate(self, x: np.ndarray, field: str = "parameters") -> np.ndarray:
         """Check shape and finiteness of one vector (dim,) or a batch (n, dim); return float array."""
-        arr = np.asarray(x, dtype=float)
-        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dim:
-            raise ConfigError(field, f"wrong shape {arr.shape}", f"({self.dim},) or (n, {self.dim})")
-        if not np.all(np.isfinite(arr)):
-            raise ConfigError(field, "contains NaN or infinity", "finite numbers")
-        return arr
+        return check_points(x, self.dim, field)
 
 
 MODES = ("scaled", "symmetric")
