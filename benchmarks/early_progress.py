@@ -18,6 +18,7 @@ the shipped model (``base``):
   instead of a period per joint (the paper's 9 parameters per joint);
 * ``pull+`` / ``pull++``: the trolley's target speed Vtarget 0.06 / 0.10 m/s (shipped 0.04);
 * ``lead+``: the trolley's gain k = 1 /s (shipped 2; the standing lead Vtarget/k doubles);
+* ``wheel-4N`` / ``wheel-16N``: the force limit of the trolley's wheel drive (shipped 8 N);
 * ``friction-0.6`` / ``friction-1.5``: the soles' friction coefficient (shipped 1.0);
 * ``servo-soft`` / ``servo-stiff``: the servos' position gains x0.5 / x2 (torque limits kept).
 
@@ -83,6 +84,14 @@ def _soles(friction: float) -> Callable[[mujoco.MjSpec], None]:
     return edit
 
 
+def _wheel_force(limit: float) -> Callable[[mujoco.MjSpec], None]:
+    def edit(spec: mujoco.MjSpec) -> None:
+        for a in spec.actuators:
+            if a.name == "trolley_drive":
+                a.forcerange = [-limit, limit]
+    return edit
+
+
 def _servo_gain(factor: float) -> Callable[[mujoco.MjSpec], None]:
     def edit(spec: mujoco.MjSpec) -> None:
         for a in spec.actuators:
@@ -100,6 +109,8 @@ VARIANTS: dict[str, Variant] = {
     "pull+": Variant(oracle_options={"trolley_speed": 0.06}),
     "pull++": Variant(oracle_options={"trolley_speed": 0.10}),
     "lead+": Variant(oracle_options={"trolley_gain": 1.0}),
+    "wheel-4N": Variant(mjcf_edit=_wheel_force(4.0)),
+    "wheel-16N": Variant(mjcf_edit=_wheel_force(16.0)),
     "friction-0.6": Variant(mjcf_edit=_soles(0.6)),
     "friction-1.5": Variant(mjcf_edit=_soles(1.5)),
     "servo-soft": Variant(mjcf_edit=_servo_gain(0.5)),
