@@ -22,7 +22,7 @@ Choices, all options of the oracle:
   waited for; k sets the standing lead Vtarget/k = 2 cm, small against the 4 cm of slack of the
   passive arms, so the trolley does not drag a robot that stands still.
 * ``rate`` = 50 Hz: the command is held between updates (a wheel motor's control loop); 50 Hz at
-  a 2 ms timestep is every 10 physics steps, cheap and fast against the trolley's dynamics (its
+  the 4 ms timestep is every 5 physics steps, cheap and fast against the trolley's dynamics (its
   time constant 1/k = 0.5 s); the oracle's ``control_rate`` sets it.
 * ``max_speed`` = 0.2 m/s: a clip of the command, so a robot that falls backwards does not make the
   trolley race away (the velocity actuator's own ctrlrange and force limit apply after it).
