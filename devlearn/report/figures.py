@@ -77,7 +77,7 @@ def panel_figure(
     fig.suptitle("\n".join(textwrap.wrap(title, 48 * ncols)), fontsize=11)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, dpi=90, format="png")
+    fig.savefig(buf, dpi=160, format="png")  # a 4.2 x 3.2 in panel is 670 x 510 px: readable on a results page
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
     frame = pd.concat([s.frame() for s in series], ignore_index=True) if series else pd.DataFrame(
