@@ -7,7 +7,7 @@ from devlearn import ConfigError
 from devlearn.registry import schedules
 from devlearn.schedules.base import IterationSummary
 from devlearn.schedules.competence_progress import learning_progress
-from devlearn.schedules.gradient import window_slope
+from devlearn.schedules.gradient import slope_and_error
 
 
 def summ(it, best, global_best=None, evals=None):
@@ -27,8 +27,8 @@ def test_psi_never_decreases(name):
 
 
 def test_window_slope():
-    assert window_slope(np.array([1.0, 3.0, 5.0])) == pytest.approx(2.0)
-    assert math.isnan(window_slope(np.array([1.0])))
+    assert slope_and_error(np.array([1.0, 3.0, 5.0]))[0] == pytest.approx(2.0)
+    assert math.isnan(slope_and_error(np.array([1.0]))[0])
 
 
 ACROBAN_SCALE = 0.381  # m: Acroban's standing CoM height, the acroban oracle's fitness_scale

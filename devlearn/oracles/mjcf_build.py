@@ -41,6 +41,23 @@ def _need(cond: bool, where: str, problem: str, accepted=None) -> None:
         raise ConfigError(where, problem, accepted)
 
 
+def servo_schedule(n_steps: int, dt: float, servo_rate: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(times of the servo target updates, index of the update each physics step holds).
+
+    Targets are sent at k / servo_rate, as over a servo bus; a physics step holds the latest one
+    sent by its start (a small epsilon keeps a step that starts exactly at an update from rounding
+    below it). ``None``: a new target every step."""
+    if servo_rate is None:
+        return np.arange(n_steps) * dt, np.arange(n_steps)
+    period = 1.0 / servo_rate
+    hold = period / dt
+    if abs(hold - round(hold)) < 1e-9:  # whole steps per update: every round(hold) steps
+        steps = max(1, int(round(hold)))
+        return np.arange(0, n_steps, steps) * dt, np.arange(n_steps) // steps
+    update_of_step = np.floor(np.arange(n_steps) * dt / period + 1e-9).astype(int)
+    return np.arange(update_of_step[-1] + 1) * period, update_of_step
+
+
 def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     """Build the :class:`CompiledRobot` of ``table``'s robot under the oracle ``options``."""
     where = f"model {table.mjcf}"
@@ -144,21 +161,7 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     dt = float(model.opt.timestep)
     end_step = max(1, int(round(options.t_end / dt)))
     n_steps = end_step + int(round(options.settle_time / dt))
-    step_times = np.arange(n_steps) * dt
-    if options.servo_rate is None:
-        times, update_of_step = step_times, np.arange(n_steps)
-    else:
-        # targets sent at k / servo_rate; a physics step holds the latest one sent by its start
-        # (a small epsilon keeps a step that starts exactly at an update from rounding below it)
-        period = 1.0 / options.servo_rate
-        hold = period / dt
-        if abs(hold - round(hold)) < 1e-9:  # whole steps per update: every round(hold) steps
-            hold = max(1, int(round(hold)))
-            update_of_step = np.arange(n_steps) // hold
-            times = np.arange(0, n_steps, hold) * dt
-        else:
-            update_of_step = np.floor(step_times / period + 1e-9).astype(int)
-            times = np.arange(update_of_step[-1] + 1) * period
+    times, update_of_step = servo_schedule(n_steps, dt, options.servo_rate)
     if options.ramp_time > 0:
         u = np.clip(times / options.ramp_time, 0.0, 1.0)
         ramp = u * u * (3.0 - 2.0 * u)  # smoothstep

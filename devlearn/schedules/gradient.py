@@ -65,11 +65,6 @@ class GradientOptions:
             raise ValueError(f"window must be >= 3 (a slope and its standard error), got {self.window}")
 
 
-def window_slope(values: np.ndarray) -> float:
-    """Least-squares slope of ``values`` against 0..n-1 (NaN for fewer than 2 points)."""
-    return slope_and_error(values)[0]
-
-
 def slope_and_error(values: np.ndarray) -> tuple[float, float]:
     """Least-squares slope of ``values`` against 0..n-1 and its standard error (NaN when undefined:
     fewer than 2 points for the slope, fewer than 3 for the error)."""
