@@ -57,14 +57,39 @@ class Feedback:
     """What the loop tells an optimizer about the batch it asked for.
 
     ``score`` is the oracle's raw number, higher is better (for a robot the distance walked, m;
-    NaN when there is none); ``loss`` the finite number to minimise (the loop's loss policy).
+    NaN when there is none); ``loss`` the finite number to minimise: the run's objectives combined
+    into one by the loop (:mod:`devlearn.objectives`; the distance alone by default, through the
+    loss policy). A single-objective optimizer ranks by ``loss``.
+
+    With several objectives, ``objectives`` holds each one's loss (n, m), finite, lower is better,
+    in the order of ``objective_names``, and ``violation`` (n,) how far each candidate is from
+    feasible: 0 when its rollout stood, > 0 when it fell, diverged or failed (larger is worse). A
+    multi-objective optimizer (``multi_objective = True``) searches on these two; with one
+    objective they are ``loss[:, None]`` and the same violation.
     :meth:`from_loss` builds the feedback of a plain function: every status ``ok``, score ``-loss``.
     """
 
     candidates: np.ndarray  # (n, dim), as returned by ask
     score: np.ndarray  # (n,) raw score, higher is better; NaN when diverged or error
     status: tuple[Status, ...]
-    loss: np.ndarray  # (n,) finite, lower is better, from the loop's LossPolicy
+    loss: np.ndarray  # (n,) finite, lower is better: the objectives combined (devlearn.objectives)
+    objectives: np.ndarray | None = None  # (n, m) finite, lower is better; None: loss[:, None]
+    violation: np.ndarray | None = None  # (n,) >= 0, 0 when feasible; None: from status
+    objective_names: tuple[str, ...] = ("distance",)
+
+    @property
+    def objective_losses(self) -> np.ndarray:
+        """(n, m) the loss of each objective (``loss[:, None]`` when the run has one)."""
+        if self.objectives is not None:
+            return np.asarray(self.objectives, dtype=float)
+        return np.asarray(self.loss, dtype=float)[:, None]
+
+    @property
+    def constraint_violation(self) -> np.ndarray:
+        """(n,) 0 for a candidate whose rollout stood, > 0 otherwise (see the class docstring)."""
+        if self.violation is not None:
+            return np.asarray(self.violation, dtype=float)
+        return np.where(self.feasible, 0.0, 1.0)
 
     @classmethod
     def from_loss(cls, candidates: np.ndarray, loss: np.ndarray) -> "Feedback":
@@ -91,6 +116,7 @@ class Optimizer(ABC):
 
     Options: ClassVar[type] = NoOptions
     name: ClassVar[str] = "optimizer"
+    multi_objective: ClassVar[bool] = False  # True: searches on Feedback.objectives (a Pareto front)
 
     def __init__(self, dim: int, rng: np.random.Generator, options: Any = None):
         if not isinstance(rng, np.random.Generator):
@@ -144,6 +170,12 @@ class Optimizer(ABC):
         if not np.all(np.isfinite(loss)):
             raise ValueError("losses told to an optimizer must be finite (see LossPolicy)")
         self._tell(feedback)
+
+    def objectives_changed(self) -> None:
+        """The losses told from now on are not comparable with those told before (an objective
+        schedule moved to another stage: another objective, or the trolley withdrawn). An optimizer
+        that keeps losses across batches (an incumbent, a baseline, personal bests) forgets them
+        here and keeps its search distribution; one that reads each batch alone needs nothing."""
 
     def next_batch_size(self) -> int | None:
         """How many candidates the next ``ask(box)`` returns (None: unknown), so that a caller with a
