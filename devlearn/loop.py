@@ -4,9 +4,15 @@ One iteration (paper IV-B, generalised to any optimizer)::
 
     box   <- MotorSpace.box(psi)                 # [Gamma_low, Gamma_up] at the current clock
     X     <- optimizer.ask(box)                  # every candidate inside the box
-    evals <- oracle.evaluate(X, seeds(it, i))    # through an Executor, gathered in ask order
-    optimizer.tell(Feedback(X, fitness, status, LossPolicy.losses(evals)))
+    evals <- oracle(stage).evaluate(X, seeds(it, i))  # through an Executor, gathered in ask order
+    optimizer.tell(Feedback(X, fitness, status, Goal.scalar(evals), ...))  # the run's objectives
     psi   <- schedule.update(summary)            # never decreases
+    stage <- curriculum.update(summary)          # the objective schedule (default: one stage)
+
+The goal (:mod:`devlearn.objectives`) turns records into losses; by default the distance alone,
+through the loss policy. A curriculum (:mod:`devlearn.curricula`) may change the oracle's options
+(the trolley withdrawn) or the objectives between iterations: the optimizer is told
+(``objectives_changed``) and the run's best restarts with the new stage.
 
 :class:`DevelopmentalLoop` holds no file logic: it yields one :class:`IterationRecord` per
 iteration and exposes its complete state (:meth:`state` / :meth:`from_state`) for checkpoints.
@@ -25,7 +31,9 @@ import numpy as np
 from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 from .executors import SerialExecutor
+from .curricula.base import Curriculum, Stage, StageSummary
 from .maturation import MotorSpace
+from .objectives import Goal, ObjectiveOptions
 from .optimizers.base import Feedback, Optimizer
 from .oracles.base import Oracle
 from .outcome import LossPolicy
@@ -76,10 +84,16 @@ class IterationRecord:
     global_best_fitness: float
     fall_rate: float
     clock_note: str = ""  # the schedule's word when it could not follow the learner
+    stage: dict[str, Any] | None = None  # the curriculum's stage the batch was drawn under (None: one fixed task)
+    stage_note: str = ""  # the curriculum's word when it moved on after this iteration
 
     def to_json(self) -> dict[str, Any]:
         first = self.evaluations - len(self.results)
         note = {"clock_note": self.clock_note} if self.clock_note else {}
+        if self.stage is not None:
+            note["stage"] = self.stage
+        if self.stage_note:
+            note["stage_note"] = self.stage_note
         return {
             "iteration": self.iteration,
             "psi": self.psi,
@@ -138,6 +152,7 @@ class LoopState:
     global_best_fitness: float = math.nan
     best_params: np.ndarray | None = None
     best_record: dict | None = None
+    best_loss: float = math.inf  # the goal's loss of the best candidate (its stage's)
     wall_time: float = 0.0  # seconds spent in iterations, over every session of a resumed run
 
 
@@ -158,6 +173,8 @@ class DevelopmentalLoop:
         workers: int = 1,
         run_key: tuple[int, ...] = (),
         state: LoopState | None = None,
+        goal: Goal | None = None,
+        curriculum: Curriculum | None = None,
     ):
         if optimizer.dim != oracle.layout.dim or motor_space.layout.dim != oracle.layout.dim:
             raise ValueError("oracle, optimizer and motor space disagree on the dimension")
@@ -173,6 +190,34 @@ class DevelopmentalLoop:
         self.run_key = tuple(run_key)
         self.state = state or LoopState()
         self.fitness_scale = float(oracle.fitness_scale)
+        self.goal = goal or Goal(ObjectiveOptions(), self.loss_policy)
+        self.curriculum = curriculum
+        self._oracles: dict[str, Oracle] = {}
+        st = self.state
+        if st.best_loss == math.inf and math.isfinite(st.global_best_fitness) and self.goal.is_default:
+            st.best_loss = -st.global_best_fitness  # a checkpoint from before best_loss was kept
+
+    def stage_oracle(self, stage: Stage | None) -> Oracle:
+        """The oracle of a stage: the run's, with the stage's option overrides (built once)."""
+        if stage is None or not stage.oracle_options:
+            return self.oracle
+        key = repr(sorted(stage.oracle_options.items()))
+        if key not in self._oracles:
+            self._oracles[key] = self.oracle.with_options(stage.oracle_options)
+        return self._oracles[key]
+
+    def stage_goal(self, stage: Stage | None) -> Goal:
+        if stage is None or stage.objectives is None:
+            return self.goal
+        from .options import build_options
+
+        return Goal(build_options(ObjectiveOptions, dict(stage.objectives), owner=f"stage {stage.name!r} objectives"),
+                    self.loss_policy)
+
+    @property
+    def recorded_stage(self) -> bool:
+        """Whether iteration records name their stage: for every curriculum but the one fixed task."""
+        return self.curriculum is not None and self.curriculum.name != "fixed"
 
     @property
     def done(self) -> bool:
@@ -184,23 +229,34 @@ class DevelopmentalLoop:
         it = st.next_iteration
         psi = self.schedule.psi
         box = self.motor_space.box(psi)
+        stage = self.curriculum.stage if self.curriculum is not None else None
+        goal = self.stage_goal(stage)
         x = self.optimizer.ask(box)
         if not box.contains(x):
             raise RuntimeError(f"optimizer {self.optimizer.name!r} asked outside the box")
         seeds = evaluation_seeds(self.seed, it, len(x), self.run_key)
-        results = evaluate_batch(self.oracle, x, seeds, self.executor, self.workers)
-        loss = self.loss_policy.losses(results)
+        results = evaluate_batch(self.stage_oracle(stage), x, seeds, self.executor, self.workers)
+        loss = goal.scalar(results)
         fitness = np.array([r.fitness for r in results])
         status = tuple(r.status for r in results)
-        self.optimizer.tell(Feedback(x, fitness, status, loss))
+        if goal.pareto or len(goal.names) > 1:
+            feedback = Feedback(x, fitness, status, loss, goal.losses(results) if goal.pareto else None,
+                                goal.violation(results), goal.names if goal.pareto else ("loss",))
+        else:
+            feedback = Feedback(x, fitness, status, loss)
+        self.optimizer.tell(feedback)
 
         ok = np.array([s is Status.OK for s in status])
         best = float(np.max(fitness[ok])) if ok.any() else math.nan
-        if ok.any() and not (best <= st.global_best_fitness):  # also true when global is NaN
-            k = int(np.flatnonzero(ok)[np.argmax(fitness[ok])])
-            st.global_best_fitness = best
-            st.best_params = x[k].copy()
-            st.best_record = {"iteration": it, "index": k, **results[k].to_json()}
+        if ok.any():
+            k = int(np.flatnonzero(ok)[np.argmin(loss[ok])])
+            if loss[k] < st.best_loss:  # the goal's best; for the distance alone, the furthest
+                st.best_loss = float(loss[k])
+                st.global_best_fitness = float(fitness[k])
+                st.best_params = x[k].copy()
+                st.best_record = {"iteration": it, "index": k, **results[k].to_json()}
+                if stage is not None and self.recorded_stage:
+                    st.best_record["stage"] = stage.to_json()  # a replay needs the stage's oracle options
         st.evaluations += len(x)
         fall_rate = float(np.mean([s is not Status.OK for s in status]))
         summary = IterationSummary(it, st.evaluations, len(x), best, st.global_best_fitness, fall_rate,
@@ -210,7 +266,13 @@ class DevelopmentalLoop:
         rec = IterationRecord(
             it, psi, psi_next, int(self.motor_space.released(psi).sum()), st.evaluations, x, results, loss,
             best, st.global_best_fitness, fall_rate, self.schedule.note,
+            stage.to_json() if stage is not None and self.recorded_stage else None,
         )
+        if self.curriculum is not None and self.curriculum.update(
+                StageSummary(it, st.evaluations, tuple(results), self.fitness_scale)):
+            rec.stage_note = self.curriculum.note
+            self.optimizer.objectives_changed()
+            st.best_loss, st.global_best_fitness, st.best_params, st.best_record = math.inf, math.nan, None, None
         return rec
 
     def iterate(self) -> Iterator[IterationRecord]:

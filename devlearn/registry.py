@@ -1,8 +1,8 @@
-"""One registry type for optimizers, schedules and oracles.
+"""One registry type for optimizers, schedules, oracles and curricula (objective schedules).
 
 Modelled on nevergrad's ``common/decorators.Registry``: a name -> factory mapping filled by a
 decorator. Third-party packages add entries through the entry-point groups
-``devlearn.optimizers``, ``devlearn.schedules`` and ``devlearn.oracles``; an entry point's value is
+``devlearn.optimizers``, ``devlearn.schedules``, ``devlearn.oracles`` and ``devlearn.curricula``; an entry point's value is
 the registered object itself (``"my_pkg.module:MyOptimizer"``) and its name is the registry name.
 Plugins are loaded lazily on the first lookup or listing; a plugin that fails to import raises
 :class:`~devlearn.errors.PluginError` naming it (never a silent ``ImportError``).
@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
     from .optimizers.base import Optimizer
     from .oracles.base import Oracle
+    from .curricula.base import Curriculum
     from .schedules.base import Schedule
 
 T = TypeVar("T")
@@ -158,3 +159,4 @@ class OptimizerFactory(Protocol):
 optimizers: Registry[OptimizerFactory] = Registry("optimizer", "devlearn.optimizers", ("devlearn.optimizers",))
 schedules: Registry[type[Schedule]] = Registry("schedule", "devlearn.schedules", ("devlearn.schedules",))
 oracles: Registry[type[Oracle]] = Registry("oracle", "devlearn.oracles", ("devlearn.oracles",))
+curricula: Registry[type[Curriculum]] = Registry("curriculum", "devlearn.curricula", ("devlearn.curricula",))

@@ -19,12 +19,18 @@ ITERATION_COLUMNS = ["iteration", "psi", "psi_next", "n_released", "evaluations"
 
 def tables(log_rows: list[dict]) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(evaluations, iterations) data frames from the log's rows."""
-    its = pd.DataFrame([{k: r[k] for k in ITERATION_COLUMNS} for r in log_rows], columns=ITERATION_COLUMNS)
+    staged = any("stage" in r for r in log_rows)  # a curriculum's run: each row names its stage
+    cols = ITERATION_COLUMNS + (["stage", "stage_level"] if staged else [])
+    its = pd.DataFrame([{**{k: r[k] for k in ITERATION_COLUMNS},
+                         **({"stage": r["stage"]["name"], "stage_level": float(r["stage"]["level"])} if staged else {})}
+                        for r in log_rows], columns=cols)
     evs: list[dict[str, Any]] = []
     for r in log_rows:
         for c in r["candidates"]:
             row = {"iteration": r["iteration"], "psi": r["psi"], "index": c["index"], "evaluation": c["evaluation"],
                    "status": c["status"], "fitness": c["fitness"], "sim_time": c["sim_time"], "loss": c["loss"]}
+            if staged:
+                row["stage"] = r["stage"]["name"]
             for k, v in c["metrics"].items():
                 row[f"metric.{k}"] = v
             row["params"] = c["params"]
@@ -72,7 +78,8 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
     ev, its = tables(rows)
     atomic_write_bytes(rd.file(EVALUATIONS), _parquet_bytes(ev))
     atomic_write_bytes(rd.file(ITERATIONS), _parquet_bytes(its))
-    where = {"oracle": config.oracle, "oracle_options": config.oracle_options}
+    stage_options = (state.best_record or {}).get("stage", {}).get("oracle_options", {})
+    where = {"oracle": config.oracle, "oracle_options": {**config.oracle_options, **stage_options}}
     note = "the best candidate that did not fall"
     if state.best_params is not None:
         atomic_write_json(rd.file(BEST), {**state.best_record, "params": state.best_params.tolist(), **where})

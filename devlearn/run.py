@@ -20,10 +20,12 @@ from . import registry
 from .errors import ConfigError
 from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState
+from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
+from .objectives import Goal, ObjectiveOptions
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
-from .options import options_as_dict
+from .options import build_options, options_as_dict
 from .outcome import LossPolicy
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
@@ -48,10 +50,18 @@ class RunConfig:
     fall_penalty: float | None = None  # None: the oracle's fitness_scale
     motor_space_mode: str = "scaled"
     run_key: tuple[int, ...] = ()
+    objectives: dict[str, Any] = field(default_factory=dict)  # ObjectiveOptions; {}: the distance alone
+    curriculum: str = "fixed"  # the objective schedule (devlearn.curricula)
+    curriculum_options: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict; the objective keys only when not their defaults, so the records and
+        hashes of runs that optimise the distance alone are those of every earlier version."""
         d = dataclasses.asdict(self)
         d["run_key"] = list(self.run_key)
+        for key, default in _OBJECTIVE_DEFAULTS.items():
+            if d[key] == default:
+                del d[key]
         return d
 
     @classmethod
@@ -65,6 +75,9 @@ class RunConfig:
         return cls(**d)
 
 
+_OBJECTIVE_DEFAULTS: dict[str, Any] = {"objectives": {}, "curriculum": "fixed", "curriculum_options": {}}
+
+
 @dataclass
 class Components:
     oracle: Oracle
@@ -73,6 +86,8 @@ class Components:
     motor_space: MotorSpace
     budget: Budget
     loss_policy: LossPolicy
+    goal: Goal
+    curriculum: Curriculum
 
 
 def check_config(config: RunConfig) -> None:
@@ -87,6 +102,16 @@ def check_config(config: RunConfig) -> None:
     registry.schedules.get(config.schedule)
     if config.fall_penalty is not None:
         LossPolicy(config.fall_penalty)
+    objectives = objective_options(config)
+    if not objectives.objectives[0].is_distance and config.fall_penalty is None:
+        raise ConfigError("fall_penalty", f"is needed when the primary objective is {objectives.names[0]!r}: the "
+                          "default penalty is in metres, for a distance", "a number in the primary objective's units")
+    registry.curricula.get(config.curriculum)
+
+
+def objective_options(config: RunConfig) -> ObjectiveOptions:
+    """The run's :class:`~devlearn.objectives.ObjectiveOptions`, checked."""
+    return build_options(ObjectiveOptions, config.objectives, owner="objectives")
 
 
 def build(config: RunConfig) -> Components:
@@ -99,14 +124,27 @@ def build(config: RunConfig) -> Components:
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
+    policy = LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale)
+    goal = Goal(objective_options(config), policy)
+    if goal.pareto and not getattr(optimizer, "multi_objective", False):
+        multi = [e.name for e in registry.optimizers.entries() if getattr(e.obj, "multi_objective", False)]
+        raise ConfigError("objectives combine", f"'pareto' needs a multi-objective optimizer, not {config.optimizer!r}",
+                          multi or "weighted or lexicographic, which every optimizer can use")
+    curriculum = registry.curricula.get(config.curriculum)(config.curriculum_options)
+    for stage in curriculum.stages():  # every stage's oracle options and objectives, before the run
+        try:
+            oracle.with_options(stage.oracle_options)
+            if stage.objectives is not None:
+                build_options(ObjectiveOptions, dict(stage.objectives), owner="objectives")
+        except ConfigError as exc:
+            raise ConfigError(f"curriculum {config.curriculum!r} stage {stage.name!r}", str(exc)) from None
     if config.evaluations is not None:
         first = len(copy.deepcopy(optimizer).ask(motor_space.box(schedule.psi)))
         if config.evaluations < first:
             raise ConfigError("evaluations", f"{config.evaluations} is below the optimizer's first batch of {first} "
                               "rollouts, which is always evaluated whole", f"an integer >= {first}")
     return Components(
-        oracle, optimizer, schedule, motor_space,
-        Budget(config.iterations, config.evaluations), LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale),
+        oracle, optimizer, schedule, motor_space, Budget(config.iterations, config.evaluations), policy, goal, curriculum,
     )
 
 
@@ -118,6 +156,10 @@ def resolved_options(comps: Components) -> dict[str, Any]:
         "schedule": options_as_dict(comps.schedule.options),
         "case": dataclasses.asdict(comps.motor_space.case),
         "loss_policy": dataclasses.asdict(comps.loss_policy),  # the fall penalty in effect (None: the oracle's)
+        **({} if comps.goal.is_default and comps.curriculum.name == "fixed" else {
+            "objectives": options_as_dict(comps.goal.options),
+            "curriculum": {"name": comps.curriculum.name, **options_as_dict(comps.curriculum.options)},
+        }),
     }
 
 
@@ -153,6 +195,7 @@ def run(
     ck = rd.load_checkpoint() if resumed else None
     if ck is not None:
         comps.optimizer, comps.schedule, state = ck["optimizer"], ck["schedule"], ck["state"]
+        comps.curriculum = ck.get("curriculum", comps.curriculum)
     cursor = rd.restore_log(ck)
     if executor is None:
         workers = cap_workers(workers)
@@ -161,6 +204,7 @@ def run(
     loop = DevelopmentalLoop(
         comps.oracle, comps.optimizer, comps.schedule, comps.motor_space, comps.budget, config.seed,
         loss_policy=comps.loss_policy, executor=executor, workers=workers, run_key=config.run_key, state=state,
+        goal=comps.goal, curriculum=comps.curriculum,
     )
     bar = _progress_bar(comps.budget, state, enabled=progress, desc=progress_desc or f"{config.optimizer}/{config.case}",
                         position=progress_position, leave=progress_leave)
@@ -171,7 +215,8 @@ def run(
             now = time.perf_counter()
             loop.state.wall_time += now - t0  # checkpointed: a resumed run reports its whole time
             t0 = now
-            rd.save_checkpoint({"optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state}, cursor)
+            rd.save_checkpoint({"optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state,
+                                "curriculum": loop.curriculum}, cursor)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(best=f"{rec.global_best_fitness:.3f}m", psi=f"{rec.psi_next:.2f}",
@@ -179,6 +224,8 @@ def run(
             held = loop.schedule.held  # say it when the clock stalls, then every 50 stalled iterations
             if rec.clock_note and (held in (1, 10) or held % 50 == 0):
                 _warn(bar, f"devlearn: iteration {rec.iteration}: {rec.clock_note}")
+            if rec.stage_note:
+                _warn(bar, f"devlearn: {rec.stage_note}")
             if on_iteration is not None:
                 on_iteration(rec)
     finally:

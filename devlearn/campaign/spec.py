@@ -23,6 +23,11 @@ A campaign file has four tables; every key is checked (an unknown key is a one-l
     [[grid.schedules]]                # default: the paper's gradient clock
     name = "gradient"
 
+    objectives = { names = ["distance", "energy"], combine = "weighted", weights = [1, 0.002] }
+                                      # default: the distance alone (devlearn.objectives)
+    [[grid.curricula]]                # objective schedules; default: one fixed task
+    name = "trolley-withdrawal"
+
     [execution]                       # how it runs (never changes the records)
     executor = "local"                # "local" (loky pool, or in-process with workers = 1) or "dask"
     workers = 2                       # processes evaluating batches (LocalCluster size for dask); default: one per CPU
@@ -35,13 +40,15 @@ A campaign file has four tables; every key is checked (an unknown key is a one-l
     iterations = 3
     optimizer_options = { hill-climber = { initial_samples = 10, batch_size = 5 } }
 
-A profile may set any ``[grid]`` key except the optimizer and schedule lists; ``oracle_options``
-is merged over the grid's, ``optimizer_options`` / ``schedule_options`` are merged over the options
-of the optimizer / schedule with that label, and ``execution`` over ``[execution]``. The profile
+A profile may set any ``[grid]`` key except the optimizer, schedule and curriculum lists;
+``oracle_options`` is merged over the grid's, ``optimizer_options`` / ``schedule_options`` /
+``curriculum_options`` are merged over the options of the optimizer / schedule / curriculum with
+that label, and ``execution`` over ``[execution]``. The profile
 ``paper`` is always accepted: it is the ``[grid]`` itself, plus ``[profiles.paper]`` if present.
 
 Every run is a :class:`~devlearn.run.RunConfig`. Its seed is the grid seed and its ``run_key`` is
-a stable 32-bit hash of its cell (optimizer label, schedule label, case), so every cell draws
+a stable 32-bit hash of its cell (optimizer label, schedule label, case, and the curriculum label
+when the grid lists curricula), so every cell draws
 independent streams (the samples compared by the report's tests are independent), and adding an
 optimizer or a case to a grid changes no other run's records.
 """
@@ -69,11 +76,11 @@ EXECUTORS = ("local", "dask")
 _TOP_KEYS = ("campaign", "grid", "execution", "profiles")
 _CAMPAIGN_KEYS = ("name", "description")
 _GRID_KEYS = ("oracle", "oracle_options", "cases", "seeds", "iterations", "evaluations", "fall_penalty",
-              "motor_space_mode", "optimizers", "schedules")
+              "motor_space_mode", "objectives", "optimizers", "schedules", "curricula")
 _COMPONENT_KEYS = ("name", "label", "options")
 _EXECUTION_KEYS = ("executor", "workers", "parallel_runs", "chunks", "scheduler")
-_PROFILE_KEYS = tuple(k for k in _GRID_KEYS if k not in ("optimizers", "schedules")) + (
-    "optimizer_options", "schedule_options", "execution")
+_PROFILE_KEYS = tuple(k for k in _GRID_KEYS if k not in ("optimizers", "schedules", "curricula")) + (
+    "optimizer_options", "schedule_options", "curriculum_options", "execution")
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
@@ -146,10 +153,12 @@ class RunSpec:
     case: str
     seed: int
     config: RunConfig
+    curriculum: str | None = None  # curriculum label; None: the grid has no curriculum axis
 
 
-def _cell_key(optimizer: str, schedule: str, case: str) -> int:
-    digest = hashlib.sha256(f"{optimizer}/{schedule}/{case}".encode()).digest()
+def _cell_key(optimizer: str, schedule: str, case: str, curriculum: str | None = None) -> int:
+    cell = f"{optimizer}/{schedule}/{case}" if curriculum is None else f"{optimizer}/{schedule}/{curriculum}/{case}"
+    digest = hashlib.sha256(cell.encode()).digest()
     return int.from_bytes(digest[:4], "big")
 
 
@@ -173,6 +182,8 @@ class Campaign:
     execution: Execution
     source: str = ""
     profiles: tuple[str, ...] = (DEFAULT_PROFILE,)
+    objectives: dict[str, Any] = field(default_factory=dict)
+    curricula: tuple[Component, ...] | None = None  # None: no curriculum axis (one fixed task)
 
     def grid(self) -> dict[str, Any]:
         """Everything that determines the records (what a campaign directory is checked against)."""
@@ -182,30 +193,41 @@ class Campaign:
             "fall_penalty": self.fall_penalty, "motor_space_mode": self.motor_space_mode,
             "optimizers": {c.label: c.to_json() for c in self.optimizers},
             "schedules": {c.label: c.to_json() for c in self.schedules},
+            **({"objectives": copy.deepcopy(self.objectives)} if self.objectives else {}),
+            **({"curricula": {c.label: c.to_json() for c in self.curricula}} if self.curricula is not None else {}),
         }
 
     def runs(self) -> list[RunSpec]:
-        """Every run of the grid, in a fixed order (optimizer, schedule, case, seed)."""
+        """Every run of the grid, in a fixed order (optimizer, schedule, curriculum, case, seed). The
+        curriculum label is in the run id and cell key only when the grid lists curricula, so a grid
+        without them keeps the ids and streams of earlier versions."""
         out = []
+        curricula = self.curricula if self.curricula is not None else (None,)
         for opt in self.optimizers:
             for sch in self.schedules:
-                for case in self.cases:
-                    key = _cell_key(opt.label, sch.label, case)
-                    for seed in self.seeds:
-                        cfg = RunConfig(
-                            oracle=self.oracle, optimizer=opt.name, schedule=sch.name, case=case,
-                            iterations=self.iterations, evaluations=self.evaluations, seed=seed,
-                            oracle_options=copy.deepcopy(self.oracle_options),
-                            optimizer_options=copy.deepcopy(opt.options), schedule_options=copy.deepcopy(sch.options),
-                            fall_penalty=self.fall_penalty, motor_space_mode=self.motor_space_mode, run_key=(key,),
-                        )
-                        run_id = f"{opt.label}__{sch.label}__{case}__seed{seed}"
-                        out.append(RunSpec(run_id, opt.label, sch.label, case, seed, cfg))
+                for cur in curricula:
+                    for case in self.cases:
+                        key = _cell_key(opt.label, sch.label, case, None if cur is None else cur.label)
+                        for seed in self.seeds:
+                            cfg = RunConfig(
+                                oracle=self.oracle, optimizer=opt.name, schedule=sch.name, case=case,
+                                iterations=self.iterations, evaluations=self.evaluations, seed=seed,
+                                oracle_options=copy.deepcopy(self.oracle_options),
+                                optimizer_options=copy.deepcopy(opt.options), schedule_options=copy.deepcopy(sch.options),
+                                fall_penalty=self.fall_penalty, motor_space_mode=self.motor_space_mode, run_key=(key,),
+                                objectives=copy.deepcopy(self.objectives),
+                                curriculum="fixed" if cur is None else cur.name,
+                                curriculum_options={} if cur is None else copy.deepcopy(cur.options),
+                            )
+                            middle = f"{sch.label}" if cur is None else f"{sch.label}__{cur.label}"
+                            run_id = f"{opt.label}__{middle}__{case}__seed{seed}"
+                            out.append(RunSpec(run_id, opt.label, sch.label, case, seed, cfg,
+                                               None if cur is None else cur.label))
         return out
 
     def validate(self) -> None:
         """Build every distinct (optimizer, schedule, case) once: bad options fail before any run starts."""
-        for spec in {(r.optimizer, r.schedule, r.case): r for r in self.runs()}.values():
+        for spec in {(r.optimizer, r.schedule, r.curriculum, r.case): r for r in self.runs()}.values():
             try:
                 build(spec.config)
             except ConfigError as exc:
@@ -216,13 +238,17 @@ class Campaign:
                 "source": self.source, "grid": self.grid(), "execution": self.execution.to_json()}
 
 
+def _plural(kind: str) -> str:
+    return "curricula" if kind == "curriculum" else f"{kind}s"
+
+
 def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, default: list | None) -> list[dict]:
     if raw is None:
         if default is None:
-            raise ConfigError(f"{where}", f"needs at least one [[grid.{kind}s]] table")
+            raise ConfigError(f"{where}", f"needs at least one [[grid.{_plural(kind)}]] table")
         raw = default
     if not isinstance(raw, list) or not raw:
-        raise ConfigError(where, f"must be a non-empty array of tables [[grid.{kind}s]]")
+        raise ConfigError(where, f"must be a non-empty array of tables [[grid.{_plural(kind)}]]")
     out, labels = [], set()
     for i, item in enumerate(raw):
         w = f"{where}[{i}]"
@@ -279,9 +305,13 @@ def parse_campaign(
                                  f"{source}: [[grid.optimizers]]", None)
     schedules = _component_list(grid.pop("schedules", None), "schedule", registry.schedules,
                                 f"{source}: [[grid.schedules]]", [{"name": "gradient"}])
+    has_curricula = "curricula" in grid
+    curricula = _component_list(grid.pop("curricula", None), "curriculum", registry.curricula,
+                                f"{source}: [[grid.curricula]]", [{"name": "fixed"}])
     if profile in profiles:
         over = dict(_check_keys(profiles[profile], _PROFILE_KEYS, f"{source}: [profiles.{profile}]"))
-        for key, comps in (("optimizer_options", optimizers), ("schedule_options", schedules)):
+        for key, comps in (("optimizer_options", optimizers), ("schedule_options", schedules),
+                           ("curriculum_options", curricula)):
             per = _check_keys(over.pop(key, {}), tuple(c["label"] for c in comps), f"{source}: [profiles.{profile}.{key}]")
             for c in comps:
                 if c["label"] in per:
@@ -321,6 +351,9 @@ def parse_campaign(
     iterations, evaluations = grid.get("iterations"), grid.get("evaluations")
     fall_penalty = grid.get("fall_penalty")
     mode = grid.get("motor_space_mode", "scaled")
+    objectives = grid.get("objectives", {})
+    if not isinstance(objectives, dict):
+        raise ConfigError(f"{where} objectives", "must be a table", "e.g. { names = [\"distance\", \"energy\"], ... }")
     name = meta.get("name", Path(source).stem)
     description = meta.get("description", "")
     for k, v in (("name", name), ("description", description)):
@@ -335,7 +368,8 @@ def parse_campaign(
         cases=tuple(cases), seeds=seeds, iterations=iterations, evaluations=evaluations,
         fall_penalty=fall_penalty, motor_space_mode=mode,
         optimizers=tuple(Component(**c) for c in optimizers), schedules=tuple(Component(**c) for c in schedules),
-        execution=exe, source=source, profiles=names,
+        execution=exe, source=source, profiles=names, objectives=objectives,
+        curricula=tuple(Component(**c) for c in curricula) if has_curricula else None,
     )
     for spec in campaign.runs():  # the run's own checks, on every cell: no copy of them here
         try:

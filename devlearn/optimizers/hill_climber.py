@@ -7,7 +7,8 @@
    (15 %) of its *current* box width, then clipped to the box -- and the rest (40 %) uniform in the
    current box. Fallen candidates are discarded from selection; the best remaining candidate of the
    iteration (the paper's fitBest(step), recorded by the loop for the maturational clock) replaces
-   the global best when it travelled further.
+   the global best when it travelled further -- when its loss is lower, which for the paper's
+   distance alone is the same (loss = -distance), and for several objectives is their combination.
 
 Choices where the paper is silent (options): the local count is ``round(local_fraction *
 batch_size)`` (18 of 30); if no initial candidate stands (all fell), the best by loss is kept as the
@@ -66,7 +67,7 @@ class HillClimber(Optimizer):
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options)
         self.x_best: np.ndarray | None = None  # the search centre: the paper's global best set (did not fall)
-        self.fit_best = -np.inf
+        self.fit_best = -np.inf  # -loss of the global best
         self.last_local = 0
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
@@ -84,10 +85,15 @@ class HillClimber(Optimizer):
     def next_batch_size(self) -> int | None:
         return self.options.initial_samples if self.x_best is None else self.options.batch_size
 
+    def objectives_changed(self) -> None:
+        """The global best keeps its place as the search centre, but its loss is of the old task:
+        the next batch's best standing candidate replaces it whatever its loss."""
+        self.fit_best = -np.inf
+
     def _tell(self, feedback: Feedback) -> None:
         ok = feedback.feasible
         if ok.any():
-            fit = np.where(ok, feedback.score, -np.inf)
+            fit = np.where(ok, -np.asarray(feedback.loss, dtype=float), -np.inf)
             m = int(np.argmax(fit))
             if fit[m] > self.fit_best:
                 self.fit_best = float(fit[m])

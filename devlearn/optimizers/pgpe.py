@@ -201,6 +201,11 @@ class PGPE(Optimizer):
     def next_batch_size(self) -> int | None:
         return 2 * self.options.pairs
 
+    def objectives_changed(self) -> None:
+        """The baseline b and the best reward m are of the old task: both restart from the next batch."""
+        self.baseline = None
+        self.best_reward = -np.inf
+
     def _tell(self, feedback: Feedback) -> None:
         o = self.options
         P = (len(feedback) + 1) // 2  # theta+ rows; the complete pairs are the first len - P

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -43,6 +43,13 @@ class Oracle(ABC):
     def options_class(self) -> type:
         """The class of this oracle's options (``Options``; an oracle may pick it from its robot)."""
         return self.Options
+
+    def with_options(self, overrides: Mapping[str, Any]) -> "Oracle":
+        """This oracle with some options changed (a curriculum's stage: the trolley withdrawn);
+        checked like any options, so an option the robot lacks is one clear error."""
+        if not overrides:
+            return self
+        return type(self)({**options_as_dict(self.options), **dict(overrides)})
 
     @property
     @abstractmethod

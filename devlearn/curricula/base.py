@@ -1,0 +1,149 @@
+"""The objective-schedule contract: which task the learner faces now, and when it moves on.
+
+The paper's section VI: "The robot could choose which function it decides to optimize in priority
+in function of a maturational evolution. For example, trying to go forward and when it succeeds,
+it tries to go forward without holding the trolley." A :class:`Curriculum` holds the current
+:class:`Stage` -- overrides of the oracle's options (the trolley withdrawn, its pull reduced) and
+optionally other objectives -- and after every iteration looks at a :class:`StageSummary` to decide
+whether to move on. Like the maturational clock it only moves forward, and it is a plain picklable
+object (a checkpoint holds it, so a resumed run continues in the same stage).
+
+When the stage changes the loop tells the optimizer (:meth:`~devlearn.optimizers.base.Optimizer.objectives_changed`):
+losses of the new task are not comparable with the old. The run's best gait is the best of its
+current stage (:class:`~devlearn.loop.LoopState`), so a run that withdrew the trolley reports the
+best gait without it.
+
+What *succeeds* means is :class:`Success`: the iteration's best rollout that stood walked at least
+``success_distance`` (default one fitness scale, the robot's standing CoM height: 0.38 m on
+Acroban, twenty-five times the 1.4 cm a standing robot drifts, and only reachable by stepping:
+a lunge that far falls, and a fall never counts), in ``patience`` (3) iterations in a row, so that
+one lucky rollout does not end a stage.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..evaluation import Evaluation, Status
+from ..options import build_options
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One task of a curriculum: its name, the oracle options it overrides, its objectives
+    (a mapping of :class:`~devlearn.objectives.ObjectiveOptions` fields; None: the run's own), and
+    its level (the share of the guidance withdrawn, 0 to 1, for reports)."""
+
+    name: str
+    oracle_options: Mapping[str, Any] = field(default_factory=dict)
+    objectives: Mapping[str, Any] | None = None
+    level: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "level": self.level}
+        if self.oracle_options:
+            out["oracle_options"] = dict(self.oracle_options)
+        if self.objectives is not None:
+            out["objectives"] = dict(self.objectives)
+        return out
+
+
+@dataclass(frozen=True)
+class StageSummary:
+    """What a curriculum may look at after an iteration: its records and the oracle's scale."""
+
+    iteration: int
+    evaluations: int  # rollouts so far, this iteration included
+    results: tuple[Evaluation, ...]
+    fitness_scale: float
+
+    @property
+    def best_distance(self) -> float:
+        """The best distance among the iteration's rollouts that stood (NaN when none stood)."""
+        d = [r.fitness for r in self.results if r.status is Status.OK]
+        return float(max(d)) if d else math.nan
+
+
+@dataclass(frozen=True)
+class NoOptions:
+    """This curriculum takes no options."""
+
+
+@dataclass(frozen=True)
+class SuccessOptions:
+    """When a stage succeeds (see the module docstring); ``success_distance`` None: one fitness scale."""
+
+    success_distance: float | None = None
+    patience: int = 3
+
+    def __post_init__(self) -> None:
+        if self.success_distance is not None and not (math.isfinite(self.success_distance)
+                                                      and self.success_distance > 0):
+            raise ValueError(f"success_distance must be finite and > 0 (m), got {self.success_distance}")
+        if self.patience < 1:
+            raise ValueError(f"patience must be >= 1 iteration, got {self.patience}")
+
+
+class Success:
+    """Counts the iterations in a row whose best standing rollout walked ``success_distance``."""
+
+    def __init__(self, options: SuccessOptions):
+        self.options = options
+        self.streak = 0
+
+    def threshold(self, fitness_scale: float) -> float:
+        d = self.options.success_distance
+        if d is not None:
+            return d
+        if not (math.isfinite(fitness_scale) and fitness_scale > 0):
+            raise ConfigError("curriculum success_distance",
+                              "is needed: the oracle declares no fitness scale to default to")
+        return float(fitness_scale)
+
+    def update(self, summary: StageSummary) -> bool:
+        """True once ``patience`` successful iterations in a row are reached (the count restarts)."""
+        best = summary.best_distance
+        self.streak = self.streak + 1 if np.isfinite(best) and best >= self.threshold(summary.fitness_scale) else 0
+        if self.streak >= self.options.patience:
+            self.streak = 0
+            return True
+        return False
+
+
+class Curriculum(ABC):
+    """Base class of every objective schedule (see the module docstring)."""
+
+    Options: ClassVar[type]
+    name: ClassVar[str] = "curriculum"
+
+    def __init__(self, options: Any = None):
+        self.options = build_options(self.Options, options, owner=f"curriculum {self.name!r}")
+        self.index = 0  # stages passed
+        self.note = ""  # what the last update did ("" when nothing changed)
+
+    @property
+    @abstractmethod
+    def stage(self) -> Stage:
+        """The task of the next iteration."""
+
+    def stages(self) -> tuple[Stage, ...]:
+        """Every stage this curriculum can reach, in order (checked against the oracle before a run)."""
+        return (self.stage,)
+
+    def update(self, summary: StageSummary) -> bool:
+        """Look at an iteration; True when the stage changed (then :attr:`note` says why)."""
+        before = self.stage
+        self._update(summary)
+        changed = self.stage != before
+        self.note = f"stage {before.name!r} -> {self.stage.name!r} after iteration {summary.iteration}" if changed else ""
+        return changed
+
+    @abstractmethod
+    def _update(self, summary: StageSummary) -> None: ...
