@@ -107,10 +107,12 @@ class WalkEnv(gym.Env):
         self.grips: GripRelease | None = None
         self.hooks: list[Hook] = [self.monitor]
         if robot.trolley is not None:
-            self.drive, self.grips = robot.trolley.hooks(1)
-            self.hooks += [self.drive, self.grips]
+            self.drive, self.grips, withdrawal = robot.trolley.hooks(1, self.monitor)
+            self.hooks += [self.drive, self.grips, withdrawal]
         self._latest = d.sensordata.copy()  # the sensors the hooks read, as step_batch's
         bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
+        # per-simulation model fields are this env's model's own (each hook sets them in start)
+        bound.update({name: getattr(m, name)[None] for hook in self.hooks for name in hook.expands})
         for hook in self.hooks:
             hook.start(self._latest[None], bound)
         self._com_x = float(self.monitor.com0[0, 0])

@@ -168,6 +168,12 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     else:
         ramp = np.ones(len(times))
     chunk = options.control_steps(dt)
+    weight = float(model.body_subtreemass[model.body(root).id] * np.linalg.norm(model.opt.gravity))  # N
+    data = mujoco.MjData(model)
+    if keyframe >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, keyframe)
+    mujoco.mj_forward(model, data)
+    height = float(data.sensordata[probes.com + 2])
     rig = None
     if trolley is not None:
         if not isinstance(options, TrolleyRolloutOptions):
@@ -179,22 +185,19 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
                         and sid in (model.eq_obj1id[e], model.eq_obj2id[e]))
             _need(bool(eqs), f"{table.source} [trolley]", f"no equality constraint attaches a hand to grip site {g!r}")
             grip_eqs.append(eqs)
-        root_id = model.body(root).id
         rig = TrolleyRig(
             actuator=model.actuator(trolley_act).id, front=adr(names["front"]), follow=adr(names["follow"]),
             grips=tuple(adr(n) for n in names.get("grips", ())), grip_equalities=tuple(grip_eqs),
             drive=options.trolley_params(), release=options.grip_params(),
-            robot_weight=float(model.body_subtreemass[root_id] * np.linalg.norm(model.opt.gravity)),
-            last_step=end_step,
+            robot_weight=weight, last_step=end_step, com=probes.com, timestep=dt,
+            withdrawal=options.withdraw_params(),
+            drive_prm=tuple(tuple(float(v) for v in f[model.actuator(trolley_act).id])
+                            for f in (model.actuator_gainprm, model.actuator_biasprm)),  # type: ignore[arg-type]
         )
     stepping = Stepping(model, n_steps, chunk, chunk * max(1, int(round(_WINDOW / (chunk * dt)))),
                         threads=options.threads or _default_threads(), keyframe=keyframe)
-    task = WalkForward(probes, options.fall_fraction, end_step, n_steps - end_step)
-    data = mujoco.MjData(model)
-    if keyframe >= 0:
-        mujoco.mj_resetDataKeyframe(model, data, keyframe)
-    mujoco.mj_forward(model, data)
-    height = float(data.sensordata[probes.com + 2])
+    # the cost of transport divides by at least a tenth of the standing height (walk_forward.py)
+    task = WalkForward(probes, options.fall_fraction, end_step, n_steps - end_step, weight, 0.1 * height)
     return CompiledRobot(stepping, servo_ids, task, rig, times, update_of_step, q_init, ramp, height)
 
 

@@ -53,7 +53,7 @@ class CompiledRobot:
         if targets.shape[1:] != (self.n_steps, n_servos):
             raise ValueError(f"targets must be (n, {self.n_steps}, {n_servos}), got {targets.shape}")
         monitor = self.task.monitor(n)
-        hooks: list[Hook] = [monitor, *(self.trolley.hooks(n) if self.trolley is not None else ())]
+        hooks: list[Hook] = [monitor, *(self.trolley.hooks(n, monitor) if self.trolley is not None else ())]
         stepped = step_batch(self.stepping, targets, self.servo_actuators, hooks, record_qpos)
         records = monitor.evaluations(stepped, self.model.opt.timestep, hooks[1:])
         return records, stepped.qpos

@@ -23,7 +23,14 @@ With a ``[trolley]`` (:class:`TrolleyRolloutOptions`): ``trolley_gain``, ``troll
 ``grip_strength`` (N on one hand; default ``inf``: a force limit depends on the robot, set it for
 yours) and ``support_limit`` (fraction of the weight the handle may bear, smoothed over 0.5 s;
 default 0.15): the hands let go beyond either, because the trolley guides, it does not carry.
-Acroban's own defaults are :class:`AcrobanOptions`.
+Taking the trolley away (issue #13; :mod:`devlearn.oracles.trolley_hooks`): ``trolley_mode``
+``"hold"`` (default) or ``"absent"`` (the robot walks alone: grips off, wheels parked);
+``withdraw`` ``"none"`` (default), ``"release"`` (both hands let go) or ``"unpowered"`` (the hands
+hold, the wheel motor gives no force), at the first of ``withdraw_time`` (s) and
+``withdraw_distance`` (m the CoM has moved forward), one of which must be finite; and
+``trolley_pull`` in [0, 1] (default 1) scaling Vtarget, the trolley's lead, to reduce the pull
+continuously (0: the trolley follows, never leads). The defaults leave every rollout as it was, bit
+for bit. Acroban's own defaults are :class:`AcrobanOptions`.
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ from typing import TYPE_CHECKING, Literal
 from .trolley import TrolleyParams
 
 if TYPE_CHECKING:
-    from .trolley_hooks import GripParams
+    from .trolley_hooks import GripParams, WithdrawParams
 
 _TROLLEY = TrolleyParams()
 
@@ -92,21 +99,34 @@ class TrolleyRolloutOptions(RolloutOptions):
     trolley_max_speed: float = _TROLLEY.max_speed
     grip_strength: float = float("inf")
     support_limit: float = 0.15
+    trolley_mode: Literal["hold", "absent"] = "hold"
+    withdraw: Literal["none", "release", "unpowered"] = "none"
+    withdraw_time: float = float("inf")
+    withdraw_distance: float = float("inf")
+    trolley_pull: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.trolley_params()  # each hook checks its own options
         self.grip_params()
+        self.withdraw_params()
 
     def trolley_params(self) -> TrolleyParams:
         """The options of the trolley's drive hook."""
-        return TrolleyParams(self.trolley_gain, self.trolley_speed, self.control_rate, self.trolley_max_speed)
+        return TrolleyParams(self.trolley_gain, self.trolley_speed, self.control_rate, self.trolley_max_speed,
+                             self.trolley_pull)
 
     def grip_params(self) -> GripParams:
         """The options of the grips' release hook."""
         from .trolley_hooks import GripParams  # with the hooks, which need mujoco
 
         return GripParams(self.grip_strength, self.support_limit)
+
+    def withdraw_params(self) -> WithdrawParams:
+        """The options of the withdrawal hook."""
+        from .trolley_hooks import WithdrawParams
+
+        return WithdrawParams(self.trolley_mode, self.withdraw, self.withdraw_time, self.withdraw_distance)
 
 
 @dataclass(frozen=True)

@@ -105,10 +105,15 @@ class Hook:
 
     Every method is optional. Hooks are called in their order, so a later hook sees, and may
     overwrite, the controls an earlier one wrote (a trolley being withdrawn can follow the drive).
-    ``binds`` names the :class:`mujoco.batch.Batch` fields the hook writes (bound before the first
-    step, handed to :meth:`start`)."""
+    ``binds`` names the :class:`mujoco.batch.Batch` data fields the hook writes (bound before the
+    first step, handed to :meth:`start`); ``expands`` the model fields it gives per-simulation
+    values (``Batch.expand``, after the reset; handed to :meth:`start` too): the model is shared by
+    the batch, so a change for some simulations only is a control, a bound state field or one of
+    these. A hook that writes an expanded field sets it for every simulation in :meth:`start` (a
+    lone ``MjData``'s caller may hand it the model's own array, reused across episodes)."""
 
     binds: tuple[str, ...] = ()
+    expands: tuple[str, ...] = ()
 
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
         """Called once with the sensors at t = 0 of every simulation, (n, nsensordata)."""
@@ -164,6 +169,7 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
     sensordata = b.bind("sensordata")  # bound before the first call, or it stays zero
     bound = {name: b.bind(name) for hook in hooks for name in hook.binds}
     b.reset(keyframe=stepping.keyframe)
+    bound.update({name: b.expand(name) for hook in hooks for name in hook.expands})
     last = np.array(sensordata)  # latest sensor row of every simulation; t = 0 after reset's mj_forward
     for hook in hooks:
         hook.start(last, bound)

@@ -26,6 +26,11 @@ Choices, all options of the oracle:
   time constant 1/k = 0.5 s); the oracle's ``control_rate`` sets it.
 * ``max_speed`` = 0.2 m/s: a clip of the command, so a robot that falls backwards does not make the
   trolley race away (the velocity actuator's own ctrlrange and force limit apply after it).
+* ``pull`` = 1 (in [0, 1]): scales Vtarget, the trolley's lead, so the pull can be reduced step by
+  step (a developmental withdrawal); 0 leaves ``k (d0 - d)``: the trolley follows the pelvis and
+  never leads. Only Vtarget is scaled, not the whole command: the follower term is what keeps the
+  handle where the passive arms reach it. ``pull * speed`` is ``speed`` exactly at 1, so the
+  default command is unchanged to the bit.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ class TrolleyParams:
     speed: float = 0.04
     rate: float = 50.0
     max_speed: float = 0.2
+    pull: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.gain) and self.gain >= 0):
@@ -56,6 +62,8 @@ class TrolleyParams:
             raise ConfigError("trolley rate", f"must be finite and > 0, got {self.rate!r}")
         if not (math.isfinite(self.max_speed) and self.max_speed > 0):
             raise ConfigError("trolley max_speed", f"must be finite and > 0, got {self.max_speed!r}")
+        if not 0.0 <= self.pull <= 1.0:
+            raise ConfigError("trolley_pull", f"must lie in [0, 1] (1: the full lead, 0: follow only), got {self.pull!r}")
 
     def period_steps(self, timestep: float) -> int:
         """Physics steps between two command updates (at least 1)."""
@@ -66,7 +74,7 @@ class TrolleyController:
     """Vectorised controller for a batch: ``command(front_x, follow_x)`` -> wheel velocities.
 
     ``reset(front_x, follow_x)`` records ``d(t0)`` per simulation; ``command`` then returns
-    ``clip(k (d0 - d) + Vtarget, -max_speed, max_speed)`` for the same simulations (rows).
+    ``clip(k (d0 - d) + pull * Vtarget, -max_speed, max_speed)`` for the same simulations (rows).
     """
 
     def __init__(self, params: TrolleyParams):
@@ -90,5 +98,5 @@ class TrolleyController:
         if d0 is None:
             d0 = self.d0 if rows is None else self.d0[rows]
         p = self.params
-        v = p.gain * (d0 - self.distance(front_x, follow_x)) + p.speed
+        v = p.gain * (d0 - self.distance(front_x, follow_x)) + p.pull * p.speed
         return np.clip(v, -p.max_speed, p.max_speed)

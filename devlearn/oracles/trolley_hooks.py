@@ -13,19 +13,45 @@ what compiling such a robot finds (actuator, sensor addresses, the equalities ho
   ``grip_released`` (s, NaN when no hand let go) and ``hand_support`` (mean upward force of the
   handle on the hands, as a fraction of the robot's weight).
 
-A later hook (withdrawing the trolley, say) is one more :class:`~devlearn.oracles.stepping.Hook`
-that writes the same actuator or switches the same equalities.
+* :class:`TrolleyWithdrawal` takes the trolley away (:class:`WithdrawParams`, issue #13): with
+  ``mode="absent"`` the robot walks alone from step 0 -- the grips' equalities off and the wheels
+  parked (command 0). Acroban's model has no contact pair between robot and trolley (only floor
+  pairs and foot-foot), so with the equalities off nothing couples the two kinematic trees: the
+  robot's motion is that of the robot without a trolley (the trolley's idle degrees of freedom stay
+  in the model, so only round-off may differ). ``withdraw`` takes the trolley away during a rollout,
+  at the first control update (every ``1/control_rate``) at which ``withdraw_time`` has passed or
+  the whole-body CoM has moved ``withdraw_distance`` forward since the start, and only during the
+  scored steps: ``"release"`` lets both hands go for good; ``"unpowered"`` keeps the hands on the
+  handle but takes the wheel motor's force away, so the trolley rolls freely and the robot must
+  push it. Unpowered is exact: the drive's gain and bias (``actuator_gainprm``/``biasprm``, given
+  per-simulation values with ``Batch.expand``) are set to 0 for that simulation, so the velocity
+  servo ``kv (ctrl - v)`` gives exactly 0 N, its implicit damping included; writing ``ctrl = v``
+  instead would leave ``kv (v(chunk start) - v)`` within each chunk and the implicit term
+  ``dt kv`` (0.24 kg against the trolley's 2 kg on Acroban). It reports ``trolley_free_at`` (s: the
+  time from which the robot is no longer guided -- no hand holds the handle, both having let go by
+  a withdrawal or by the grips' own rules, or the drive is off; 0 when absent, NaN when guided to
+  the end of the scored rollout or the fall) and ``free_distance`` (m: forward displacement of the
+  whole-body CoM from ``trolley_free_at`` to where the fitness is read, t_end or the fall; the
+  fitness when absent, 0 when never free, NaN when the rollout diverged).
+
+With ``mode="absent"`` the hands never hold: ``hand_force`` and ``hand_support`` are 0 and
+``grip_released`` 0 (a released hand's force sensor still reads the grip body's own load, 0.1 N for
+Acroban's 10 g grips, and the metrics of the other modes keep counting it, as they always have).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from .stepping import Hook, Window
 from .trolley import TrolleyController, TrolleyParams
+
+_NEVER = np.iinfo(np.int64).max  # free step of a robot guided to the end
+_DRIVE_PRM = ("actuator_gainprm", "actuator_biasprm")
 
 
 @dataclass(frozen=True)
@@ -46,6 +72,38 @@ class GripParams:
 
 
 @dataclass(frozen=True)
+class WithdrawParams:
+    """Whether the trolley is there, and when and how it is taken away (see the module docstring)."""
+
+    mode: Literal["hold", "absent"] = "hold"
+    withdraw: Literal["none", "release", "unpowered"] = "none"
+    time: float = float("inf")  # s into the rollout
+    distance: float = float("inf")  # m the whole-body CoM has moved forward
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("hold", "absent"):
+            raise ValueError(f"trolley_mode must be 'hold' or 'absent', got {self.mode!r}")
+        if self.withdraw not in ("none", "release", "unpowered"):
+            raise ValueError(f"withdraw must be 'none', 'release' or 'unpowered', got {self.withdraw!r}")
+        if not self.time >= 0:
+            raise ValueError(f"withdraw_time must be >= 0 s (inf: never), got {self.time}")
+        if not self.distance >= 0:
+            raise ValueError(f"withdraw_distance must be >= 0 m (inf: never), got {self.distance}")
+        timed = math.isfinite(self.time) or math.isfinite(self.distance)
+        if self.mode == "absent" and self.withdraw != "none":
+            raise ValueError(f"withdraw={self.withdraw!r} needs trolley_mode='hold': an absent trolley "
+                             "cannot be withdrawn")
+        if self.withdraw != "none" and not timed:
+            raise ValueError(f"withdraw={self.withdraw!r} needs a finite withdraw_time or withdraw_distance")
+        if self.withdraw == "none" and timed:
+            raise ValueError("withdraw_time and withdraw_distance need withdraw='release' or 'unpowered'")
+
+    def time_step(self, dt: float) -> int | float:
+        """The first physics step at or after ``time`` (inf: never)."""
+        return math.ceil(self.time / dt - 1e-9) if math.isfinite(self.time) else math.inf
+
+
+@dataclass(frozen=True)
 class TrolleyRig:
     """The trolley of a compiled model: its parts and the parameters of its two hooks."""
 
@@ -58,9 +116,17 @@ class TrolleyRig:
     release: GripParams
     robot_weight: float  # N
     last_step: int  # the grips act on the scored steps only (before t_end)
+    com: int  # sensordata address of the robot's whole-body CoM (subtreecom, 3)
+    timestep: float  # s
+    withdrawal: WithdrawParams
+    drive_prm: tuple[tuple[float, ...], tuple[float, ...]]  # the drive's gainprm and biasprm
 
-    def hooks(self, n: int) -> tuple[TrolleyDrive, GripRelease]:
-        return TrolleyDrive(self), GripRelease(self, n)
+    def hooks(self, n: int, monitor: Hook | None = None) -> tuple[TrolleyDrive, GripRelease, TrolleyWithdrawal]:
+        """The block's hooks, in their order. ``monitor``, the task's, gives ``free_distance`` its end
+        point when it has ``com_scored`` ((n, 3), the CoM the fitness is read at: the walk task's);
+        without it ``free_distance`` is NaN."""
+        grips = GripRelease(self, n)
+        return TrolleyDrive(self), grips, TrolleyWithdrawal(self, n, grips, monitor)
 
 
 class TrolleyDrive(Hook):
@@ -75,6 +141,9 @@ class TrolleyDrive(Hook):
 
     def control(self, rows: np.ndarray, ctrl: np.ndarray, sensors: np.ndarray) -> None:
         r = self.rig
+        if r.withdrawal.mode == "absent":  # parked
+            ctrl[:, :, r.actuator] = 0.0
+            return
         ctrl[:, :, r.actuator] = self.controller.command(sensors[:, r.front], sensors[:, r.follow], rows)[:, None]
 
 
@@ -92,9 +161,23 @@ class GripRelease(Hook):
 
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
         self.eq_active = bound.get("eq_active")
+        if self.rig.withdrawal.mode == "absent":  # the hands never hold
+            self.let_go(np.arange(len(self.released_at)), 0.0)
+
+    def let_go(self, sims: np.ndarray, t: float, hands: range | tuple[int, ...] | None = None) -> None:
+        """Hands ``hands`` (all when None) of simulations ``sims`` let go at ``t``, for good; a hand
+        already free keeps its time."""
+        for g in range(len(self.rig.grips)) if hands is None else hands:
+            new = sims[np.isnan(self.released_at[sims, g])]
+            self.released_at[new, g] = t
+            if self.eq_active is not None and g < len(self.rig.grip_equalities):
+                for e in self.rig.grip_equalities[g]:
+                    self.eq_active[new, e] = 0.0
 
     def window(self, w: Window) -> None:
         r, rec, rows = self.rig, w.sensors, w.rows
+        if r.withdrawal.mode == "absent":
+            return
         valid = w.valid & ((w.s0 + np.arange(w.k))[None, :] < r.last_step)
         wt = valid.astype(float)
         for a in r.grips:
@@ -113,10 +196,7 @@ class GripRelease(Hook):
             force = np.linalg.norm(rec[:, :, a:a + 3], axis=2)
             over = (np.any((force > r.release.strength) & valid, axis=1) | carried) & np.isnan(self.released_at[rows, g])
             if over.any():
-                sims = rows[over]
-                self.released_at[sims, g] = t
-                for e in r.grip_equalities[g]:
-                    self.eq_active[sims, e] = 0.0
+                self.let_go(rows[over], t, (g,))
 
     def metrics(self, scored_steps: np.ndarray) -> dict[str, np.ndarray]:
         if not self.rig.grips:
@@ -125,4 +205,71 @@ class GripRelease(Hook):
             "hand_force": self.force / scored_steps,
             "grip_released": np.fmin.reduce(self.released_at, axis=1),
             "hand_support": self.up / scored_steps / self.rig.robot_weight,
+        }
+
+
+class TrolleyWithdrawal(Hook):
+    """Takes the trolley away at a time or a distance (see the module docstring) and reports when
+    the robot was last guided and how far it walked alone from then."""
+
+    def __init__(self, rig: TrolleyRig, n: int, grips: GripRelease, monitor: Hook | None = None):
+        self.rig, self.grips, self.monitor = rig, grips, monitor
+        p = rig.withdrawal
+        self.expands = _DRIVE_PRM if p.withdraw == "unpowered" else ()
+        self.due_step = p.time_step(rig.timestep)
+        self.step = 0  # physics steps before the next chunk (the same for every running simulation)
+        self.withdrawn = np.zeros(n, dtype=bool)
+        self.free_step = np.full(n, _NEVER, dtype=np.int64)  # first step not guided
+        self.x0 = np.zeros(n)
+        self.x_free = np.full(n, np.nan)  # CoM x at that step
+        self.prm: tuple[np.ndarray, ...] = ()
+
+    def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
+        self.x0 = sensors[:, self.rig.com].copy()
+        if self.expands:
+            self.prm = tuple(bound[name] for name in self.expands)
+            for field, value in zip(self.prm, self.rig.drive_prm):
+                field[:, self.rig.actuator] = value  # powered until withdrawn
+        if self.rig.withdrawal.mode == "absent":
+            self.free_step[:] = 0
+            self.x_free = self.x0.copy()
+
+    def control(self, rows: np.ndarray, ctrl: np.ndarray, sensors: np.ndarray) -> None:
+        s = self.step
+        self.step += ctrl.shape[1]
+        r, p = self.rig, self.rig.withdrawal
+        if p.withdraw == "none" or s >= r.last_step:
+            return
+        x = sensors[:, r.com]
+        due = ~self.withdrawn[rows] & ((s >= self.due_step) | (x - self.x0[rows] >= p.distance))
+        if not due.any():
+            return
+        sims = rows[due]
+        self.withdrawn[sims] = True
+        if p.withdraw == "release":
+            self.grips.let_go(sims, s * r.timestep)
+        else:
+            for field in self.prm:
+                field[sims, r.actuator] = 0.0  # kv (ctrl - v) with kv = 0: no force, no implicit damping
+        self._free(rows[due], s, x[due])
+
+    def window(self, w: Window) -> None:
+        if not self.rig.grips:
+            return
+        held = np.isnan(self.grips.released_at[w.rows]).any(axis=1)
+        new = ~held & (self.free_step[w.rows] == _NEVER)  # both hands let go in this window
+        self._free(w.rows[new], w.s0 + w.k, w.sensors[new, -1, self.rig.com])
+
+    def _free(self, sims: np.ndarray, step: int, x: np.ndarray) -> None:
+        new = self.free_step[sims] == _NEVER
+        self.free_step[sims[new]] = step
+        self.x_free[sims[new]] = x[new]
+
+    def metrics(self, scored_steps: np.ndarray) -> dict[str, np.ndarray]:
+        free = self.free_step < scored_steps  # a step of the scored rollout was not guided
+        scored = getattr(self.monitor, "com_scored", None)
+        end = scored[:, 0] if scored is not None else np.full(len(free), np.nan)
+        return {
+            "trolley_free_at": np.where(free, self.free_step * self.rig.timestep, np.nan),
+            "free_distance": np.where(free, end - self.x_free, 0.0),
         }

@@ -11,7 +11,11 @@ Metrics, integrated over the physics steps up to the fall or ``t_end``: ``energy
 servos and steps of |torque x joint velocity| dt), ``torso_oscillation`` (rad/s, RMS angular
 velocity at the torso site), ``head_oscillation`` (m, RMS deviation of the head site's lateral and
 vertical position from their means), ``time_to_fall`` (s, NaN when it did not fall), ``lateral``
-(m, sideways CoM displacement) and ``com_height`` (m, at the end); the hooks add their own.
+(m, sideways CoM displacement), ``com_height`` (m, at the end) and ``cost_of_transport``
+(dimensionless: ``energy / (m g max(fitness, d_floor))``, ``m`` the robot's mass -- the root
+body's subtree, without a trolley -- ``g = |gravity|`` and ``d_floor`` a tenth of the standing CoM
+height, so a gait that goes nowhere or backwards gets a large but finite cost instead of a division
+by ~0 or a negative one; NaN when the rollout diverged); the hooks add their own.
 """
 
 from __future__ import annotations
@@ -49,6 +53,8 @@ class WalkForward:
     fall_fraction: float
     end_step: int  # physics step of t_end
     settle_steps: int  # steps simulated after t_end, only to find falls
+    robot_weight: float = math.nan  # N: m g of the robot, for the cost of transport
+    distance_floor: float = math.nan  # m: the least distance the cost of transport divides by
 
     @property
     def n_steps(self) -> int:
@@ -70,6 +76,7 @@ class WalkMonitor(TaskMonitor):
         self.com_end = np.zeros((n, 3))  # CoM at the fall
         self.com_at_end = np.full((n, 3), np.nan)  # CoM at t_end, for the rollouts still up then
         self.z_fall = np.zeros(n)
+        self.com_scored = np.full((n, 3), np.nan)  # the CoM the fitness is read at (NaN: diverged)
 
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
         c = self.task.probes.com
@@ -111,7 +118,8 @@ class WalkMonitor(TaskMonitor):
         com_end = self.com_end.copy()
         com_end[ran_out] = self.com_at_end[ran_out]
         scored = np.maximum(np.minimum(steps, end_step), 1)
-        extra = [h.metrics(scored) for h in hooks]
+        self.com_scored = np.where((stepped.ends == DIVERGED)[:, None], np.nan, com_end)
+        extra = [h.metrics(scored) for h in hooks]  # after com_scored: a hook may read it
         out = []
         for i in range(len(stepped.ends)):
             status = _STATUS[str(stepped.ends[i])]
@@ -127,11 +135,14 @@ class WalkMonitor(TaskMonitor):
                 "lateral": float(com_end[i, 1] - self.com0[i, 1]),
                 "com_height": float(com_end[i, 2]),
             }
+            fitness = float(com_end[i, 0] - self.com0[i, 0]) if status is not Status.DIVERGED else math.nan
+            metrics["cost_of_transport"] = (
+                float(acc["energy"][i] / (self.task.robot_weight * max(fitness, self.task.distance_floor)))
+                if status is not Status.DIVERGED else math.nan)
             for m in extra:
                 metrics.update({k: float(v[i]) for k, v in m.items()})
             if i in stepped.errors:
                 metrics["error"] = stepped.errors[i]
-            fitness = float(com_end[i, 0] - self.com0[i, 0]) if status is not Status.DIVERGED else math.nan
             out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics))
         return out
 
