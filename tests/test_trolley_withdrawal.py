@@ -187,3 +187,26 @@ def test_records_do_not_depend_on_the_batch_or_the_threads(walk):
                 assert other.metrics.keys() == rec.metrics.keys()
                 for k, v in rec.metrics.items():
                     assert other.metrics[k] == v or (math.isnan(v) and math.isnan(other.metrics[k])), k
+
+
+@pytest.mark.parametrize("options", [{"trolley_mode": "absent"}, {"withdraw": "release", "withdraw_time": 0.5},
+                                     {"withdraw": "unpowered", "withdraw_distance": 0.01}])
+def test_the_gym_env_withdraws_the_trolley_as_the_oracle_does(walk, options):
+    gymnasium = pytest.importorskip("gymnasium")
+    import devlearn.gym  # noqa: F401  (registration)
+    from devlearn.gym import CPGPolicy
+
+    options = {"threads": 1, "settle_time": 0.0, "t_end": 1.5, **options}
+    record = registry.oracles.get("acroban")(options).evaluate(walk[None], evaluation_seeds(0, 0, 1))[0]
+    env = gymnasium.make("devlearn/Acroban-v0", **options)
+    policy = CPGPolicy(env, walk)
+    for _ in range(2):  # a second episode starts powered and held again
+        obs, info = env.reset(seed=0)
+        ret = 0.0
+        while True:
+            obs, reward, terminated, truncated, info = env.step(policy(obs, info["time"]))
+            ret += reward
+            if terminated or truncated:
+                break
+        assert info["status"] == record.status.value and info["time"] == record.sim_time
+        assert abs(ret - record.fitness) < 1e-9
