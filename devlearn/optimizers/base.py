@@ -171,7 +171,7 @@ class Optimizer(ABC):
             raise ValueError("losses told to an optimizer must be finite (see LossPolicy)")
         self._tell(feedback)
 
-    def objectives_changed(self) -> None:
+    def objectives_changed(self) -> None:  # noqa: B027 - optional hook, empty by design
         """The losses told from now on are not comparable with those told before (an objective
         schedule moved to another stage: another objective, or the trolley withdrawn). An optimizer
         that keeps losses across batches (an incumbent, a baseline, personal bests) forgets them
