@@ -210,3 +210,42 @@ def test_the_gym_env_withdraws_the_trolley_as_the_oracle_does(walk, options):
                 break
         assert info["status"] == record.status.value and info["time"] == record.sim_time
         assert abs(ret - record.fitness) < 1e-9
+
+
+def test_absent_is_the_robot_without_a_trolley(walk):
+    import mujoco
+
+    o = oracle(trolley_mode="absent", t_end=1.0, settle_time=0.0)
+    targets, c = o.targets(walk[None])[0], o.compiled
+
+    def com_path(model, servos, grips_off):
+        d = mujoco.MjData(model)
+        mujoco.mj_forward(model, d)
+        if grips_off:
+            d.eq_active[:] = 0
+        path = []
+        for target in targets:
+            d.ctrl[:] = 0.0
+            d.ctrl[servos] = target
+            mujoco.mj_step(model, d)
+            path.append(d.subtree_com[model.body("pelvis").id].copy())
+        return np.array(path)
+
+    spec = mujoco.MjSpec.from_file(str(models_dir() / "acroban" / "acroban.xml"))
+    spec.delete(spec.body("trolley"))
+    for e in list(spec.equalities):
+        spec.delete(e)
+    for act in [a for a in spec.actuators if a.name == "trolley_drive"]:  # gone with its joint's body?
+        spec.delete(act)
+    alone = spec.compile()
+    servos = np.array([alone.actuator(c.model.actuator(int(a)).name).id for a in c.servo_actuators])
+    # no contact pair joins robot and trolley: without the grips they do not interact (round-off only)
+    assert np.abs(com_path(c.model, c.servo_actuators, True) - com_path(alone, servos, False)).max() < 1e-12
+
+
+def test_hands_let_go_by_the_grip_rules_free_the_robot():
+    o = oracle(support_limit=0.002, t_end=1.0)  # a standing robot rests 0.5-1 % of its weight on the handle
+    rec = o.evaluate(o.layout.neutral()[None], evaluation_seeds(0, 0, 1))[0]
+    m = rec.metrics
+    assert m["grip_released"] < rec.sim_time and m["trolley_free_at"] >= m["grip_released"]
+    assert math.isfinite(m["free_distance"]) and m["free_distance"] != 0.0
