@@ -1,8 +1,8 @@
-"""The guiding trolley as stepping hooks: its wheel drive and the grips that let go.
+"""The guiding trolley as stepping hooks: its wheel drive, the grips that let go, and its withdrawal.
 
-Both exist only for a robot whose joint table has a ``[trolley]`` section. :class:`TrolleyRig` is
+They exist only for a robot whose joint table has a ``[trolley]`` section. :class:`TrolleyRig` is
 what compiling such a robot finds (actuator, sensor addresses, the equalities holding each hand);
-:meth:`TrolleyRig.hooks` makes the two per-block hooks:
+:meth:`TrolleyRig.hooks` makes the three per-block hooks, in this order:
 
 * :class:`TrolleyDrive` writes the wheel command of :class:`~devlearn.oracles.trolley.TrolleyController`
   (the paper's one-way P-controller) before every chunk;
@@ -106,7 +106,7 @@ class WithdrawParams:
 
 @dataclass(frozen=True)
 class TrolleyRig:
-    """The trolley of a compiled model: its parts and the parameters of its two hooks."""
+    """The trolley of a compiled model: its parts and the parameters of its hooks."""
 
     actuator: int  # velocity actuator of the wheels
     front: int  # sensordata address of the front wheel point W (framepos, 3)
