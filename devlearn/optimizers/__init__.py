@@ -9,5 +9,6 @@ from . import cma_es  # noqa: F401
 from . import nevergrad_adapter  # noqa: F401
 from . import pi_bb  # noqa: F401
 from . import pgpe  # noqa: F401
+from . import nsga2  # noqa: F401
 
 __all__ = ["Feedback", "NoOptions", "Optimizer"]

@@ -38,6 +38,39 @@ Batches and seeding
     batch_size``), told back in ask order: an ordered ask/tell sequence, hence reproducible (unlike
     ``minimize(executor=...)``). The parametrization's ``random_state`` is seeded from the loop's
     generator; the whole optimizer pickles.
+Several objectives (``multi_objective = True``)
+    Why nevergrad for this job: any of its ~540 optimizers becomes a multi-objective one, through
+    the same adapter (bounds, seeding, batches) as the single-objective runs -- a like-for-like
+    comparison with ``nsga2``. When the feedback has m > 1 objectives, each candidate is told its
+    loss vector (``optimizer.tell(candidate, [l1, ..., lm])``); nevergrad then minimises minus the
+    hypervolume of its Pareto front with respect to an upper-bound reference point
+    (``HypervolumePareto``; optimizers such as DE use the front directly) and keeps the front,
+    ``optimizer.pareto_front()``. With one objective nothing changes: ``loss`` is told.
+
+    * Reference point: option ``reference`` (one upper bound per objective, in the losses' units);
+      by default it is taken once from the first multi-objective batch: per objective, the maximum
+      over the candidates that stood (over all when none did) plus a tenth of their range (of
+      ``max(|max|, 1)`` when the range is 0), so the first batch's extremes add volume. nevergrad's
+      own default (the maximum of the first 15 losses, which are told 0) is not used: it would seed
+      its front from a fresh unseeded ``RandomState``; the reference is told explicitly, through
+      ``ng.p.MultiobjectiveReference``, before the first loss vector.
+    * A fallen candidate (``violation > 0``) is told the point ``max(losses, reference) + (1 +
+      violation) * max(|reference|, 1)``, beyond the reference in every objective -- it adds no
+      hypervolume, and nevergrad's scalar for it (the summed excess) grows with its violation, so
+      fallen gaits are ranked by how far they were from standing, and below the front -- and its
+      violation is passed as ``constraint_violation``, which keeps it out of nevergrad's archive of
+      bests. :meth:`NevergradOptimizer.pareto_front` reports
+      only points inside the reference, so a fall never appears on the front.
+    * With ``bounds=projection`` the projection penalty is added to every objective told.
+:meth:`objectives_changed`
+    nevergrad cannot forget: its archive, its front (hypervolume reference included) and its
+    search state (population, step sizes) were all built on the old losses, and none of them can be
+    reset in place. So the adapter rebuilds the nevergrad optimizer at the next ask, in the same
+    coordinates (the same projection), with the best candidate of the last batch told (lowest
+    ``loss``, a candidate that stood first) as the parametrization's initial value: one-point
+    methods restart there, population methods on nevergrad's bounds restart uniformly (nevergrad's
+    rule). The search state is lost; the announced ``budget`` becomes what is left of it; a default
+    reference is taken again from the next batch.
 """
 
 from __future__ import annotations
@@ -49,6 +82,7 @@ import numpy as np
 
 from ..box import Box
 from ..errors import ConfigError
+from ..pareto import nondominated
 from ..registry import optimizers
 from ._bounds import FixedScaleProjection
 from ._rng import random_state
@@ -65,7 +99,9 @@ class NevergradOptions:
     ``bounds``: ``nevergrad`` or ``projection`` (module docstring). With ``projection`` only:
     ``bound_penalty``, the loss added per unit of projected distance (in the loss's units per
     first-box half-width), and ``frozen_scale``, the coordinate scale of parameters frozen in the
-    first box (default: the mean half-width of its free ones).
+    first box (default: the mean half-width of its free ones). ``reference``: with several
+    objectives, the hypervolume's upper-bound reference point, one value per objective (None: from
+    the first batch, see the module docstring).
     """
 
     batch_size: int = 30
@@ -74,8 +110,11 @@ class NevergradOptions:
     bounds: Literal["nevergrad", "projection"] = "nevergrad"
     bound_penalty: float = 1.0
     frozen_scale: float | None = None
+    reference: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.reference is not None and not (len(self.reference) >= 2 and np.all(np.isfinite(self.reference))):
+            raise ValueError(f"reference must be finite, one value per objective (>= 2), got {self.reference}")
         if self.bounds not in ("nevergrad", "projection"):
             raise ValueError(f"bounds must be nevergrad or projection, got {self.bounds!r}")
         if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
@@ -136,6 +175,7 @@ class NevergradOptimizer(Optimizer):
 
     Options = NevergradOptions
     name = "ng"
+    multi_objective = True  # loss vectors when the feedback has several objectives (module docstring)
 
     def __init__(self, dim, rng, options=None, *, method: str, name: str | None = None):
         self.name = name or f"ng:{method}"  # before super(): option errors name the optimizer
@@ -154,17 +194,25 @@ class NevergradOptimizer(Optimizer):
         self.projection: FixedScaleProjection | None = None  # with bounds="projection"
         self._asked: Any = None  # the nevergrad candidates of the pending ask
         self._moved: np.ndarray | None = None
+        self.reference: np.ndarray | None = None  # with several objectives (module docstring)
+        self._reference_told = False
+        self._front: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # uid -> (parameters, objectives) on the front
+        self._best_z: np.ndarray | None = None  # nevergrad's value of the last batch's best candidate
+        self._rebuild = False
+        self.n_told = 0
 
-    def _build(self, box: Box) -> None:
+    def _build(self, box: Box, start_z: np.ndarray | None = None) -> None:
         ng = _nevergrad()
 
         o = self.options
         x0 = self.start_point(box)
+        budget = o.budget if o.budget is None else max(1, o.budget - self.n_told)
         # building an Array draws a throw-away seed from np.random: restored, the global RNG is untouched
         state = np.random.get_state()
         try:
             if o.bounds == "projection":
-                self.projection = FixedScaleProjection(box, o.frozen_scale)
+                if self.projection is None:  # fixed at the first box, kept by a rebuild
+                    self.projection = FixedScaleProjection(box, o.frozen_scale)
                 param = ng.p.Array(shape=(self.dim,))
                 start = (x0 - self.projection.center) / self.projection.scale
             else:  # exactly nevergrad's own bounded array (uniform first samples, sigma 1/6)
@@ -173,12 +221,16 @@ class NevergradOptimizer(Optimizer):
         finally:
             np.random.set_state(state)
         param.random_state = random_state(self.rng)
-        param.value = start
-        self.ng_optimizer = ng.optimizers.registry[self.method](param, budget=o.budget, num_workers=o.batch_size)
+        param.value = start if start_z is None else start_z
+        self.ng_optimizer = ng.optimizers.registry[self.method](param, budget=budget, num_workers=o.batch_size)
+        self.reference = None if o.reference is None else np.array(o.reference, dtype=float)
+        self._reference_told = False
+        self._front = {}
+        self._rebuild = False
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
-        if self.ng_optimizer is None:
-            self._build(box)
+        if self.ng_optimizer is None or self._rebuild:
+            self._build(box, None if self.ng_optimizer is None else self._best_z)
         try:
             self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
         except AssertionError:
@@ -196,10 +248,63 @@ class NevergradOptimizer(Optimizer):
         return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
-        told = feedback.loss if self._moved is None else feedback.loss + self.options.bound_penalty * self._moved
-        for candidate, loss in zip(self._asked, told):
-            self.ng_optimizer.tell(candidate, float(loss))
+        penalty = 0.0 if self._moved is None else self.options.bound_penalty * self._moved
+        if feedback.objective_losses.shape[1] > 1:
+            self._tell_objectives(feedback, penalty)
+        else:
+            for candidate, loss in zip(self._asked, feedback.loss + penalty):
+                self.ng_optimizer.tell(candidate, float(loss))
+        stood = feedback.constraint_violation <= 0
+        best = int(np.lexsort((feedback.loss, ~stood))[0])  # lowest loss, a candidate that stood first
+        self._best_z = np.array(self._asked[best].value, dtype=float)
+        self.n_told += len(feedback)
         self._asked = self._moved = None
+
+    def _tell_objectives(self, feedback: Feedback, penalty: Any) -> None:
+        """Loss vectors, the reference point and fallen candidates (module docstring)."""
+        ng = _nevergrad()
+        raw = feedback.objective_losses
+        f = raw + np.reshape(penalty, (-1, 1))
+        v = feedback.constraint_violation
+        if self.reference is None:
+            pool = f[v <= 0] if np.any(v <= 0) else f
+            hi, lo = pool.max(axis=0), pool.min(axis=0)
+            span = np.where(hi > lo, hi - lo, np.maximum(np.abs(hi), 1.0))
+            self.reference = hi + 0.1 * span
+        ref = self.reference
+        if ref.size != f.shape[1]:
+            raise ConfigError(f"optimizer {self.name!r} option 'reference'",
+                              f"has {ref.size} values for {f.shape[1]} objectives")
+        if not self._reference_told:
+            self.ng_optimizer.tell(ng.p.MultiobjectiveReference(), ref)
+            self._reference_told = True
+        beyond = np.maximum(np.abs(ref), 1.0)
+        x = np.asarray(feedback.candidates, dtype=float)
+        for i, candidate in enumerate(self._asked):
+            if v[i] > 0:
+                self.ng_optimizer.tell(candidate, np.maximum(f[i], ref) + (1.0 + v[i]) * beyond,
+                                       constraint_violation=[float(v[i])])
+            else:
+                self.ng_optimizer.tell(candidate, f[i])
+                if np.all(f[i] < ref):
+                    self._front[candidate.uid] = (x[i].copy(), raw[i].copy())
+        on_front = {c.uid for c in self.ng_optimizer.pareto_front()}
+        self._front = {uid: point for uid, point in self._front.items() if uid in on_front}
+
+    def objectives_changed(self) -> None:
+        """nevergrad cannot forget its archive and front: it is rebuilt at the next ask, around the
+        last batch's best candidate (module docstring)."""
+        if self.ng_optimizer is not None:
+            self._rebuild = True
+
+    def pareto_front(self) -> tuple[np.ndarray, np.ndarray]:
+        """nevergrad's Pareto front inside the reference: the parameters each point was evaluated at
+        (k, dim) and its objectives as the loop gave them (k, m); empty with one objective."""
+        if not self._front:
+            return np.empty((0, self.dim)), np.empty((0, 0 if self.reference is None else self.reference.size))
+        x, f = (np.array(a) for a in zip(*self._front.values()))
+        keep = nondominated(f)  # the objectives as given (nevergrad's front saw the projection penalty too)
+        return x[keep], f[keep]
 
 
 @optimizers.register("pso")
