@@ -28,7 +28,7 @@ def scalar_sphere(x):
     return float(np.sum((np.asarray(x) - 1.0) ** 2))
 
 
-@pytest.mark.parametrize("name", ["cma", "hill-climber", "random-search", "pi2", "pgpe", "pso", "ng:TwoPointsDE"])
+@pytest.mark.parametrize("name", ["cma", "hill-climber", "random-search", "pi2", "pgpe", "pso", "ng:TwoPointsDE", "nsga2"])
 def test_minimize_takes_a_scalar_function_and_meets_the_budget_exactly(name):
     res = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=4, optimizer=name, budget=97, seed=3)
     assert res.evaluations == 97 and res.history.x.shape == (97, 4) and res.history.loss.shape == (97,)

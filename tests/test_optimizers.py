@@ -33,6 +33,8 @@ VARIANTS = [
     ("pgpe", {"pairs": 3}),
     ("pgpe", {"pairs": 2, "normalization": "none", "positive_sigma": False}),
     ("random-search", {"batch_size": 5}),
+    ("nsga2", {"pop_size": 6}),
+    ("nsga2", {"pop_size": 4, "eliminate_duplicates": False}),
 ]
 IDS = [f"{n}{'-' + '-'.join(f'{k}={v}' for k, v in o.items()) if o else ''}" for n, o in VARIANTS]
 
@@ -241,7 +243,7 @@ def test_devlearn_list_shows_every_optimizer_with_a_description(capsys):
 
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    for name in ("cma", "pso", "pi2", "pgpe", "random-search", "hill-climber", "ng:<Name>"):
+    for name in ("cma", "pso", "pi2", "pgpe", "random-search", "hill-climber", "nsga2", "ng:<Name>"):
         line = next(line for line in out.splitlines() if line.strip().startswith(name + " "))
         assert len(line.split()) > 3, line
 

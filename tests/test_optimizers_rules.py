@@ -101,6 +101,7 @@ def test_covariance_limits_keep_correlations_and_use_the_current_width():
 LOOP_VARIANTS = [
     ("cma", {}), ("pso", {"batch_size": 10}), ("ng:TwoPointsDE", {"batch_size": 10}),
     ("pi2", {"batch_size": 10}), ("pgpe", {"pairs": 5}), ("random-search", {"batch_size": 10}),
+    ("nsga2", {"pop_size": 10}),
 ]
 
 

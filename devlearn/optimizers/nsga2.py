@@ -111,8 +111,9 @@ def reexpress(u: np.ndarray, old: Box, new: Box) -> np.ndarray:
 
 @optimizers.register("nsga2")
 class NSGA2(Optimizer):
-    """NSGA-II (pymoo): non-dominated sorting + crowding, a Pareto front in one run, falls by
-    constraint-domination; a fixed unit cube mapped onto the growing box."""
+    """NSGA-II (pymoo): non-dominated sorting and crowding, a Pareto front in one run, falls ranked last.
+
+    Falls by constraint-domination; pymoo's fixed unit cube mapped onto the growing box (module docstring)."""
 
     Options = NSGA2Options
     name = "nsga2"
