@@ -176,7 +176,6 @@ class Optimizer(ABC):
         schedule moved to another stage: another objective, or the trolley withdrawn). An optimizer
         that keeps losses across batches (an incumbent, a baseline, personal bests) forgets them
         here and keeps its search distribution; one that reads each batch alone needs nothing."""
-        return None  # the default: nothing kept (a non-empty body: ruff's B027 reads an empty one as a missing abstract)
 
     def next_batch_size(self) -> int | None:
         """How many candidates the next ``ask(box)`` returns (None: unknown), so that a caller with a
