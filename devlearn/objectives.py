@@ -73,16 +73,17 @@ class Objective:
 # The built-in objectives (paper VI). References: 0 m for distances (no progress); the grips'
 # limits for the trolley's share (support_limit 0.15, grip_strength 15 N: beyond them the hands let
 # go); for energy, cost of transport and oscillations the 99th percentile of the 69,095 rollouts
-# that stood in the Fig. 7 campaign (benchmarks/results/objectives.md), a property of Acroban's
+# that stood in the Fig. 7 campaign (benchmarks/objective_references.py and its output in
+# benchmarks/results/objective_references.txt), a property of Acroban's
 # motor space, not of any learning result. Set ``references`` for another robot.
 OBJECTIVES: dict[str, Objective] = {o.name: o for o in (
     Objective("distance", "fitness", True, "m", 0.0,
               "forward displacement of the whole-body CoM in t_end (the paper's fitness)"),
     Objective("free_distance", "free_distance", True, "m", 0.0,
               "forward CoM displacement while no hand holds the trolley (walking without it)"),
-    Objective("energy", "energy", False, "J", 85.0,
+    Objective("energy", "energy", False, "J", 83.0,
               "mechanical work of the servos, sum of |torque x velocity| dt"),
-    Objective("cost_of_transport", "cost_of_transport", False, "1", 60.0,
+    Objective("cost_of_transport", "cost_of_transport", False, "1", 30.0,
               "energy / (weight x distance), the distance floored at a tenth of the standing height"),
     Objective("head_stability", "head_oscillation", False, "m", 0.062,
               "RMS lateral and vertical excursion of the head"),
