@@ -17,18 +17,14 @@ Rendering needs an offscreen OpenGL (``MUJOCO_GL=egl``, set here when unset).
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
+import pandas as pd
 
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from devlearn import registry  # noqa: E402
-from devlearn.render import View, render_strip  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _gaits import GAIT_HEADER, GAIT_RULE, best_run, check_gait, gait_row  # noqa: E402
 
 # What the paper says of each case (V-B, Fig. 7), in the table's columns.
 PAPER = {
@@ -90,23 +86,12 @@ def main() -> None:
               f"{p[2]} | {hits(t10, len(r))} | {hits(t30, len(r))} | {p[4]} |")
 
     print()
-    print("| case | best run | status | distance (m) | trolley support (weight) | CoM height at the end (m) | "
-          "sideways (m) | frames |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(GAIT_HEADER.format(label="case"))
+    print(GAIT_RULE)
     for case in cases:
-        r = runs[runs["case"].astype(str) == case].sort_values("best_fitness", ascending=False)
-        r = r[np.isfinite(r["best_fitness"].to_numpy(dtype=float))]
-        if r.empty:
-            print(f"| {case} | - | no run stood | | | | | |")
-            continue
-        run_id = r["run_id"].iloc[0]
-        best = json.loads((root / "runs" / run_id / "best.json").read_text())
-        oracle = registry.oracles.get(best["oracle"])(best.get("oracle_options") or {})
-        png = out / f"gait_{case}.png"
-        rec = render_strip(oracle, np.array(best["params"]), png, args.frames, View(320, 360))
-        m = rec.metrics
-        print(f"| {case} | {run_id} | {rec.status.value} | {rec.fitness:.3f} | {m.get('hand_support', float('nan')):.3f} | "
-              f"{m['com_height']:.3f} | {m['lateral']:+.3f} | [{png.name}]({png.name}) |")
+        run_id = best_run(runs[runs["case"].astype(str) == case])
+        g = None if run_id is None else check_gait(root, run_id, out / f"gait_{case}.png", args.frames)
+        print(gait_row(case, g))
 
 
 if __name__ == "__main__":
