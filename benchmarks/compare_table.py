@@ -349,7 +349,8 @@ def main() -> None:
                 png.write_bytes((out / done[run_id]["frames"]).read_bytes())
             else:
                 g = done[run_id] = check_gait(root, run_id, png, args.frames)
-            gaits.append({"of": kind, "label": label, **g})
+            recorded = float(rs.loc[rs["run_id"] == run_id, "best_fitness"].iloc[0])
+            gaits.append({"of": kind, "label": label, **g, "recorded_distance": recorded})
             return g
 
         lines += ["### Each optimizer's best gait (over all its runs and cases), checked as walking", "",
