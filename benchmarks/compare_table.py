@@ -326,7 +326,14 @@ def main() -> None:
     tests.to_csv(out / "tests.csv", index=False)
 
     n_complete, n_total = len(data.runs), data.expected_runs
-    lines = [f"Complete runs: {n_complete} of {n_total}"
+    commits = sorted({mf.get("provenance", {}).get("git_commit", "?")[:7] for mf in data.manifests.values()})
+    nodes = sorted({mf.get("provenance", {}).get("machine", {}).get("node", "?") for mf in data.manifests.values()})
+    wall = [sm.get("wall_time_s", math.nan) for sm in data.summaries.values()]
+    lines = [f"Runs made at commit {', '.join(commits)} on {', '.join(nodes)}; wall time per run: median "
+             f"{np.nanmedian(wall) / 60:.1f} min [{np.nanmin(wall) / 60:.1f}, {np.nanmax(wall) / 60:.1f}]; "
+             f"seeds {', '.join(str(x) for x in data.record['grid']['seeds'])}; budget "
+             f"{data.record['grid']['evaluations']} rollouts per run.",
+             f"Complete runs: {n_complete} of {n_total}"
              + ("" if n_complete == n_total else " (**partial campaign**: cells are missing or short of seeds)") + ".",
              f"Bootstrap: {args.resamples} percentile resamples of the median over seeds, numpy Generator seed "
              f"{args.seed}; with 3 seeds the interval can only span the three values, so it is wide.", ""]
