@@ -52,6 +52,7 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -97,9 +98,12 @@ def order_statistics(evaluations: np.ndarray, spread: np.ndarray) -> dict:
     s = np.asarray(spread, dtype=float)
     G = s.shape[1]
     order = np.arange(1, G + 1)
-    rel = s / s[0]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a group frozen at the start (a gated --case): NaN
+        rel = np.where(s[0] > 0, s / np.where(s[0] > 0, s[0], 1.0), np.nan)
     tail = ev >= ev[-1] - TAIL * (ev[-1] - ev[0])
-    end = np.nanmean(rel[tail], axis=0)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN group stays NaN
+        end = np.nanmean(rel[tail], axis=0)
     half = np.array([ev[np.flatnonzero(rel[:, g] <= 0.5)[0]] if (rel[:, g] <= 0.5).any() else ev[-1] + 1
                      for g in range(G)])
     out = {"end_rel": end, "half_rollouts": half}
