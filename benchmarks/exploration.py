@@ -64,6 +64,7 @@ from devlearn.primitives import KEYPOINTS, PARAMS_PER_JOINT, PERIOD, PHASE
 PARAMS = {"keypoints": list(range(PARAMS_PER_JOINT))[KEYPOINTS], "all": list(range(PARAMS_PER_JOINT)),
           "period": [PERIOD], "phase": [PHASE]}
 UNIFORM = 1.0 / math.sqrt(12.0)
+NULLS = ("random-search", "hill-climber")  # exploration that cannot adapt per joint
 TAIL = 0.10  # the end: the last 10 % of a run's rollouts
 
 
@@ -274,6 +275,8 @@ def main() -> None:
             verdict = "the reverse order (distal groups keep more spread) in every run"
         else:
             verdict = "no consistent order across seeds"
+        if opt in NULLS:
+            verdict += "; a null by construction (its exploration does not adapt), so this is chance"
         lines.append(f"- {opt} ({part}): median rho_end {np.median(rho) if len(rho) else math.nan:+.2f}; {verdict}.")
     text = "\n".join(lines) + "\n"
     (out / "exploration.md").write_text(text)
