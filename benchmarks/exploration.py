@@ -276,7 +276,8 @@ def main() -> None:
         else:
             verdict = "no consistent order across seeds"
         if opt in NULLS:
-            verdict += "; a null by construction (its exploration does not adapt), so this is chance"
+            verdict += ("; a null by construction (its exploration does not adapt), so any order is chance or "
+                        "where the best sits against the bounds")
         lines.append(f"- {opt} ({part}): median rho_end {np.median(rho) if len(rho) else math.nan:+.2f}; {verdict}.")
     text = "\n".join(lines) + "\n"
     (out / "exploration.md").write_text(text)
