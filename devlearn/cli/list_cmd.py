@@ -1,13 +1,14 @@
-"""``devlearn list``: every optimizer, schedule, oracle and maturation case, one line each."""
+"""``devlearn list``: every optimizer, schedule, oracle, curriculum, objective and maturation case, one line each."""
 
 from __future__ import annotations
 
 from .. import registry
 from ..maturation import CASES
+from ..objectives import OBJECTIVES
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("list", help="list optimizers, schedules, oracles and maturation cases",
+    p = sub.add_parser("list", help="list optimizers, schedules, oracles, curricula, objectives and maturation cases",
                        description="List every optimizer, schedule, oracle and maturation case, one line each.",
                        epilog="example:\n  devlearn list --all | grep ng:")
     p.add_argument("--all", action="store_true", help="also list every member of prefix families (ng:<Name>)")
@@ -15,7 +16,8 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    for title, reg in (("optimizers", registry.optimizers), ("schedules", registry.schedules), ("oracles", registry.oracles)):
+    for title, reg in (("optimizers", registry.optimizers), ("schedules", registry.schedules), ("oracles", registry.oracles),
+                       ("curricula", registry.curricula)):
         print(f"{title}:")
         for e in reg.entries():
             origin = "" if e.origin == "builtin" else f"  [plugin: {e.origin}]"
@@ -25,6 +27,10 @@ def main(args) -> int:
             if args.all:
                 for n in names:
                     print(f"    {prefix}{n}")
+    print("objectives:")
+    for o in OBJECTIVES.values():
+        print(f"  {o.name:<22} {'max' if o.maximize else 'min'} {o.unit}: {o.description}")
+    print(f"  {'max:<metric>':<22} any metric an oracle reports, as an objective (min:<metric> likewise)")
     print("cases:")
     for c in CASES.values():
         params = f"alpha={c.alpha}, beta={c.beta}, D={c.D:g}" if c.gated else "ungated"

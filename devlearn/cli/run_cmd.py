@@ -7,12 +7,15 @@ import sys
 
 from ..errors import ConfigError
 from ..executors import default_workers
+from ..objectives import OBJECTIVES
 from ..run import RunConfig, run
 from .common import add_component_args, opts
 
 EXAMPLE = """example:
   devlearn run --case case1 --iterations 30 --out runs/quickstart   # Acroban, 200 + 30 x 30 rollouts
   devlearn run --oracle synthetic --iterations 30 --out runs/try    # the analytic stand-in: seconds
+  devlearn run --case case3 --curriculum trolley-withdrawal --out runs/alone   # then without the trolley
+  devlearn run --objective distance --objective cost_of_transport --combine pareto --optimizer nsga2 --out runs/mo
 
 --iterations counts learning iterations after iteration 0 (the optimizer's first batch): the
 summary reports the number asked, and "batches" counts iteration 0 too."""
@@ -29,6 +32,16 @@ def add_parser(sub) -> None:
     p.add_argument("--schedule", default="gradient", help="maturational clock (see devlearn list)")
     p.add_argument("--schedule-opt", action="append", metavar="KEY=VALUE", default=[],
                    help="schedule option (repeatable)")
+    p.add_argument("--objective", action="append", metavar="NAME", default=[],
+                   help="an objective, the first the primary one (repeatable; default: distance). Built in: "
+                        + ", ".join(OBJECTIVES) + "; or max:METRIC / min:METRIC")
+    p.add_argument("--combine", default=None, choices=("weighted", "lexicographic", "pareto"),
+                   help="how several objectives are combined (default weighted; pareto needs a multi-objective optimizer)")
+    p.add_argument("--weights", default=None, metavar="W1,W2,...", help="weighted: one per objective, the first 1")
+    p.add_argument("--tolerances", default=None, metavar="T1,...", help="lexicographic: one per objective but the last")
+    p.add_argument("--curriculum", default="fixed", help="objective schedule (see devlearn list; default: one fixed task)")
+    p.add_argument("--curriculum-opt", action="append", metavar="KEY=VALUE", default=[],
+                   help="curriculum option (repeatable)")
     p.add_argument("--case", default="case1", help="maturation case: case1..case4, none, or alpha=A,beta=B,D=N")
     p.add_argument("--iterations", type=int, default=None,
                    help="learning iterations after iteration 0 (default: 300 when --evaluations is not given)")
@@ -46,6 +59,17 @@ def add_parser(sub) -> None:
     p.set_defaults(func=main)
 
 
+def objective_args(args) -> dict:
+    """The ``objectives`` options of the command line ({} when none given: the distance alone)."""
+    out: dict = {}
+    if args.objective:
+        out["names"] = args.objective
+    for key in ("combine", "weights", "tolerances"):
+        if getattr(args, key) is not None:
+            out[key] = getattr(args, key)
+    return out
+
+
 def main(args) -> int:
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
@@ -60,6 +84,8 @@ def main(args) -> int:
         optimizer_options=opts(args.optimizer_opt, "--optimizer-opt"),
         schedule_options=opts(args.schedule_opt, "--schedule-opt"),
         fall_penalty=args.fall_penalty,
+        objectives=objective_args(args), curriculum=args.curriculum,
+        curriculum_options=opts(args.curriculum_opt, "--curriculum-opt"),
     )
     progress = not args.no_progress and sys.stderr.isatty()
     rd = run(config, args.out, workers=workers, resume=args.resume, progress=progress)
