@@ -10,9 +10,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import warnings
+
 import numpy as np
 import pandas as pd
 
+from ..objectives import Objective, ObjectiveOptions
+from ..pareto import hypervolume, nondominated
 from .data import CampaignData, final_best
 from .stats import bootstrap_median_ci, ecdf_of_hits, ert, first_hits, pairwise_tests
 
@@ -186,6 +190,199 @@ def power_limit(t: pd.DataFrame) -> tuple[float, float, int] | None:
         return None
     best = min(2.0 / math.comb(int(a) + int(b), int(a)) for a, b in zip(ok["n_A"], ok["n_B"]))
     return best, min(1.0, best * len(ok)), len(ok)
+
+
+# -- several objectives: Pareto fronts and hypervolume ------------------------------------------------
+
+
+def objective_column(o: Objective) -> str:
+    """The dataset column an objective reads (``Objective.value`` on a record)."""
+    return "fitness" if o.metric == "fitness" else f"metric.{o.metric}"
+
+
+def objective_values(evs: pd.DataFrame, objectives: Sequence[Objective]) -> np.ndarray:
+    """(n, m) each objective's value in its own units; NaN where the dataset has no such column."""
+    cols = [pd.to_numeric(evs[objective_column(o)], errors="coerce").to_numpy(dtype=float)
+            if objective_column(o) in evs.columns else np.full(len(evs), np.nan) for o in objectives]
+    return np.column_stack(cols) if cols else np.zeros((len(evs), 0))
+
+
+def objective_losses(values: np.ndarray, objectives: Sequence[Objective]) -> np.ndarray:
+    """Natural units to losses (lower is better: a maximised objective negated)."""
+    return np.column_stack([np.asarray(objectives[j].loss(values[:, j]), dtype=float)
+                            for j in range(len(objectives))])
+
+
+def pareto_points(data: CampaignData, opts: ObjectiveOptions) -> pd.DataFrame:
+    """Every rollout that stood (status ok, every objective finite), with its objective values and
+    whether it is on its cell's front pooled over seeds (``front``) and on its run's (``seed_front``)."""
+    objs = opts.objectives
+    names = [o.name for o in objs]
+    evs = data.evaluations
+    vals = objective_values(evs, objs)
+    keep = (evs["status"] == "ok").to_numpy() & np.all(np.isfinite(vals), axis=1)
+    pts = evs.loc[keep, ["algorithm", "case", "seed", "run_id", "evaluation"]].reset_index(drop=True)
+    for j, n in enumerate(names):
+        pts[n] = vals[keep, j]
+    pts["front"] = False
+    pts["seed_front"] = False
+    if pts.empty:
+        return pts
+    loss = objective_losses(pts[names].to_numpy(dtype=float), objs)
+    for _, idx in pts.groupby(["algorithm", "case"], sort=False).groups.items():
+        ix = np.asarray(idx)
+        pts.loc[ix[nondominated(loss[ix])], "front"] = True
+    for _, idx in pts.groupby("run_id", sort=False).groups.items():
+        ix = np.asarray(idx)
+        pts.loc[ix[nondominated(loss[ix])], "seed_front"] = True
+    return pts
+
+
+def hypervolume_trace(ev_run: pd.DataFrame, objectives: Sequence[Objective], reference: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, int]:
+    """One run's hypervolume of the rollouts that stood so far, where it changes: (rollouts spent,
+    hypervolume from then on, rollouts in all). Starts at (1, hypervolume after the first rollout)."""
+    g = ev_run.sort_values("evaluation")
+    loss = objective_losses(objective_values(g, objectives), objectives)
+    stood = (g["status"] == "ok").to_numpy() & np.all(np.isfinite(loss), axis=1) & np.all(loss < reference, axis=1)
+    spent = g["evaluation"].to_numpy(dtype=float) + 1.0  # the evaluation index counts from 0
+    front = np.zeros((0, len(objectives)))
+    xs, hv = [1.0], [0.0]
+    for k in np.flatnonzero(stood):
+        p = loss[k]
+        if len(front) and np.any(np.all(front <= p, axis=1)):  # weakly dominated: the volume is the same
+            continue
+        front = np.vstack([front[~np.all(p <= front, axis=1)], p])
+        value = hypervolume(front, reference)
+        if spent[k] == xs[-1]:
+            hv[-1] = value
+        else:
+            xs.append(float(spent[k]))
+            hv.append(value)
+    return np.asarray(xs), np.asarray(hv), int(spent[-1]) if len(spent) else 0
+
+
+def _min_max_series(panel: str, line: str, x: np.ndarray, m: np.ndarray) -> Series:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a column with no value: NaN, not drawn
+        return Series(panel, line, np.asarray(x, dtype=float), np.nanmedian(m, axis=0), np.nanmin(m, axis=0),
+                      np.nanmax(m, axis=0), m.shape[0])
+
+
+def hypervolume_curves(data: CampaignData, opts: ObjectiveOptions) -> tuple[list[Series], pd.DataFrame]:
+    """Per optimizer x case: the hypervolume (loss space, the grid's reference) of the rollouts that
+    stood so far against rollouts spent, median and min-max over seeds up to the shortest run's
+    budget; and one row per cell with the final hypervolume (median, min, max over runs) and that of
+    the front pooled over seeds."""
+    objs, ref = opts.objectives, opts.reference_point
+    series, rows = [], []
+    for alg in data.algorithms:
+        for case in data.cases:
+            cell = data.evaluations[(data.evaluations["algorithm"] == alg) & (data.evaluations["case"] == case)]
+            if cell.empty:
+                continue
+            traces = [hypervolume_trace(g, objs, ref) for _, g in cell.groupby("run_id", sort=True)]
+            end = min(n for *_, n in traces)
+            grid = np.unique(np.concatenate([[1.0, float(end)]] + [x[x <= end] for x, _, _ in traces]))
+            m = np.vstack([h[np.searchsorted(x, grid, side="right") - 1] for x, h, _ in traces])
+            series.append(_min_max_series(case, alg, grid, m))
+            final = np.array([h[-1] for _, h, _ in traces])
+            loss = objective_losses(objective_values(cell, objs), objs)
+            ok = (cell["status"] == "ok").to_numpy() & np.all(np.isfinite(loss), axis=1)
+            rows.append({"case": case, "algorithm": alg, "runs": len(traces), "hv_median": float(np.median(final)),
+                         "hv_min": float(final.min()), "hv_max": float(final.max()),
+                         "hv_pooled": hypervolume(loss[ok], ref) if ok.any() else 0.0,
+                         "stood": int(ok.sum()), "rollouts_median": float(np.median([n for *_, n in traces]))})
+    return series, pd.DataFrame(rows)
+
+
+# -- curricula: stages and the trolley ----------------------------------------------------------------
+
+
+def group_labels(data: CampaignData, df: pd.DataFrame) -> pd.Series:
+    """The line a row belongs to: its curriculum (after its optimizer when there are several), or its
+    optimizer when the grid has no curriculum axis."""
+    if not data.curricula or "curriculum" not in df.columns:
+        return df["algorithm"].astype(str)
+    cur = df["curriculum"].astype(str)
+    return df["algorithm"].astype(str) + "/" + cur if len(data.algorithms) > 1 else cur
+
+
+def group_order(data: CampaignData) -> list[str]:
+    if not data.curricula:
+        return data.algorithms
+    if len(data.algorithms) == 1:
+        return data.curricula
+    return [f"{a}/{c}" for a in data.algorithms for c in data.curricula]
+
+
+def stage_segments(data: CampaignData) -> pd.DataFrame:
+    """Per run, its stages in the order it went through them: the first and last iteration of each
+    (a stage change is the first iteration of the next), and the best distance of a rollout that
+    stood in it (``-inf``: none stood). The fixed task has one stage, named ``fixed``."""
+    its = data.iterations
+    rows = []
+    stage_col = its["stage"] if "stage" in its.columns else pd.Series(np.nan, index=its.index)
+    for run_id, g in its.assign(_stage=stage_col.astype(object).where(stage_col.notna(), "fixed")).groupby(
+            "run_id", sort=False):
+        g = g.sort_values("iteration")
+        seg = (g["_stage"] != g["_stage"].shift()).cumsum()
+        for _, s in g.groupby(seg, sort=True):
+            best = s["best_fitness"].to_numpy(dtype=float)
+            rows.append({"group": group_labels(data, s.iloc[:1]).iloc[0], "case": s["case"].iloc[0],
+                         "seed": int(s["seed"].iloc[0]), "run_id": run_id, "stage": str(s["_stage"].iloc[0]),
+                         "stage_level": float(s["stage_level"].iloc[0]) if "stage_level" in s.columns else math.nan,
+                         "first_iteration": int(s["iteration"].iloc[0]), "last_iteration": int(s["iteration"].iloc[-1]),
+                         "best_in_stage": float(np.nanmax(best)) if np.isfinite(best).any() else -math.inf})
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    gkey = {g: i for i, g in enumerate(group_order(data))}
+    ckey = {c: i for i, c in enumerate(data.cases)}
+    return out.sort_values(["group", "case", "seed", "first_iteration"], kind="stable",
+                           key=lambda s: s.map(gkey) if s.name == "group" else s.map(ckey) if s.name == "case" else s
+                           ).reset_index(drop=True)
+
+
+def stage_curves(data: CampaignData) -> pd.DataFrame:
+    """The iterations drawn per curriculum x case: best of the iteration and best so far in its stage."""
+    its = data.iterations
+    cols = ["case", "seed", "run_id", "iteration", "stage", "best_fitness", "global_best_fitness"]
+    out = its.reindex(columns=cols).copy()
+    out.insert(0, "group", group_labels(data, its).to_numpy())
+    return out
+
+
+def support_curves(data: CampaignData) -> tuple[list[Series], list[Series]]:
+    """Per case x line (curriculum, or optimizer): each run's median ``hand_support`` over the
+    iteration's rollouts that stood, and its share of rollouts (fallen ones too) whose hands were free
+    of the handle at some time (``trolley_free_at`` finite); median and min-max over runs. Either list
+    is empty when the dataset lacks the metric."""
+    evs = data.evaluations
+    support, free = [], []
+    has_support, has_free = "metric.hand_support" in evs.columns, "metric.trolley_free_at" in evs.columns
+    if not (has_support or has_free):
+        return support, free
+    lines = group_labels(data, evs)
+    for case in data.cases:
+        for line in group_order(data):
+            cell = evs[(evs["case"] == case) & (lines == line)]
+            if cell.empty:
+                continue
+            if has_support:
+                stood = cell[(cell["status"] == "ok") & cell["metric.hand_support"].notna()]
+                piv = pd.DataFrame(np.nan, index=sorted(cell["run_id"].unique()),
+                                   columns=sorted(cell["iteration"].unique()))
+                if not stood.empty:
+                    piv = stood.pivot_table(index="run_id", columns="iteration", values="metric.hand_support",
+                                            aggfunc="median").reindex(index=piv.index, columns=piv.columns)
+                support.append(_min_max_series(case, line, piv.columns.to_numpy(), piv.to_numpy(dtype=float)))
+            if has_free:
+                f = cell.assign(_free=np.isfinite(pd.to_numeric(cell["metric.trolley_free_at"], errors="coerce")
+                                                  .to_numpy(dtype=float)).astype(float))
+                piv = f.pivot_table(index="run_id", columns="iteration", values="_free", aggfunc="mean")
+                free.append(_min_max_series(case, line, piv.columns.to_numpy(), piv.to_numpy(dtype=float)))
+    return support, free
 
 
 def runs_table(data: CampaignData) -> pd.DataFrame:

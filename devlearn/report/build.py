@@ -14,6 +14,13 @@ What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` write
 * fall rate per iteration (each run's share of fallen rollouts, moving average over ``smooth``
   iterations, then median and band over runs); psi and the number of released joints;
 * the runtime ECDF to distance ``targets`` (COCO style, unsuccessful runs never counted);
+* several objectives (grid ``objectives`` with several names): per case, each optimizer's
+  non-dominated rollouts that stood (pooled over seeds and per seed); the hypervolume of the rollouts
+  that stood so far against rollouts spent (median, min-max over seeds) and its final value;
+* a curriculum axis: best distance per iteration per curriculum x case with the stage changes, and
+  each run's stages (entered at which iteration, best distance in each);
+* the trolley (``hand_support`` / ``trolley_free_at`` metrics in the dataset): median support of the
+  rollouts that stood and share of rollouts whose hands came free, per iteration;
 * per case: final best distance (median, 95 % CI), fall rate, psi reached, expected rollouts to each
   target; pairwise two-sided Mann-Whitney U tests with Holm's correction and A12 effect sizes
   between cases (per optimizer) and between optimizers (per case).
@@ -85,11 +92,24 @@ def make_report(
     optimizer_tests = [(case, analysis.optimizer_tests(data, case, alpha)) for case in data.cases
                        ] if len(data.algorithms) > 1 else []
     runs = analysis.runs_table(data)
+    opts = data.objectives
+    if opts is not None:
+        points = analysis.pareto_points(data, opts)
+        hv_series, hv_table = (analysis.hypervolume_curves(data, opts) if np.all(np.isfinite(opts.reference_point))
+                               else ([], pd.DataFrame()))
+    segments = analysis.stage_segments(data) if data.curricula else pd.DataFrame()
+    support, free = analysis.support_curves(data)
 
     doc = Document(f"Campaign report: {data.record['name']}")
     sections.intro(doc, data)
     sections.overview(doc, summary)
     res.files.update(sections.figures(doc, data, curves, out / "figures", targets, smooth))
+    if opts is not None:
+        res.files.update(sections.objectives(doc, data, opts, points, hv_series, hv_table, out / "figures"))
+    if not segments.empty:
+        res.files.update(sections.stages(doc, data, segments, analysis.stage_curves(data), out / "figures"))
+    if support or free:
+        res.files.update(sections.trolley_support(doc, data, support, free, out / "figures"))
     sections.results_per_case(doc, data, summary, targets)
     if case_tests:
         sections.case_comparisons(doc, case_tests, alpha)
@@ -101,6 +121,10 @@ def make_report(
     tests = [t for *_, t in case_tests] + [t for _, t in optimizer_tests]
     tables = {"summary": summary, "tests": pd.concat(tests, ignore_index=True) if tests else pd.DataFrame(),
               "first_hits": curves.hits, "runs": runs}
+    if opts is not None and not hv_table.empty:
+        tables["hypervolume"] = hv_table
+    if not segments.empty:
+        tables["stages"] = segments
     for name, table in tables.items():
         write_csv(table, out / "tables" / f"{name}.csv")
         res.files[f"tables/{name}.csv"] = out / "tables" / f"{name}.csv"

@@ -12,6 +12,7 @@ import pandas as pd
 from ..campaign.dataset import load_table
 from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
 from ..errors import ConfigError
+from ..objectives import ObjectiveOptions
 from ..rundir import RunDirectory
 
 
@@ -38,6 +39,28 @@ class CampaignData:
     @property
     def expected_runs(self) -> int:
         return len(self.record.get("runs", []))
+
+    @property
+    def curricula(self) -> list[str]:
+        """The curriculum labels, in the campaign file's order; [] when the grid has no curriculum axis."""
+        if "curriculum" not in self.runs.columns:
+            return []
+        present = list(dict.fromkeys(self.runs["curriculum"].astype(str)))
+        order = self.record.get("order", {}).get("curricula")
+        if order is None:  # the campaign record's run list is in grid order (optimizer, schedule, curriculum, ...)
+            labels = list(self.record["grid"].get("curricula") or {})
+            order = []
+            for run_id in self.record.get("runs", []):
+                order += [c for c in labels if f"__{c}__" in run_id and c not in order]
+        return [c for c in order if c in present] + [c for c in present if c not in order]
+
+    @property
+    def objectives(self) -> ObjectiveOptions | None:
+        """The grid's objectives when it names several (None: the distance alone, as in the paper)."""
+        spec = self.record["grid"].get("objectives") or {}
+        if len(spec.get("names") or ()) < 2:
+            return None
+        return ObjectiveOptions(**{k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()})
 
 
 def _algorithm_labels(df: pd.DataFrame, one_schedule: bool) -> pd.Series:

@@ -87,3 +87,29 @@ def runs_shown(table: pd.DataFrame) -> pd.DataFrame:
         "psi": [f"{v:.2f}" for v in table["psi_final"]], "rollouts": table["evaluations"].astype(str),
         "wall (s)": [("—" if v is None or math.isnan(v) else f"{v:.1f}") for v in table["wall_time_s"]],
     })
+
+
+def number(v: float) -> str:
+    return "—" if v is None or math.isnan(v) else f"{v:.4g}"
+
+
+def hypervolume_table(t: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "optimizer": t["algorithm"], "case": t["case"], "runs": t["runs"].astype(str),
+        "final hypervolume, median [min, max]": [f"{number(a)} [{number(b)}, {number(c)}]" if n > 1 else number(a)
+                                                 for a, b, c, n in zip(t["hv_median"], t["hv_min"], t["hv_max"],
+                                                                       t["runs"])],
+        "pooled over seeds": [number(v) for v in t["hv_pooled"]],
+        "rollouts that stood": t["stood"].astype(str),
+    })
+
+
+def stages_table(seg: pd.DataFrame) -> pd.DataFrame:
+    first = seg["first_iteration"] == seg.groupby("run_id")["first_iteration"].transform("min")
+    return pd.DataFrame({
+        "curriculum": seg["group"], "case": seg["case"], "seed": seg["seed"].astype(str), "stage": seg["stage"],
+        "level": [("—" if math.isnan(v) else f"{v:g}") for v in seg["stage_level"]],
+        "entered at iteration": ["start" if f else str(i) for f, i in zip(first, seg["first_iteration"])],
+        "iterations": [f"{a}–{b}" for a, b in zip(seg["first_iteration"], seg["last_iteration"])],
+        "best distance in stage (m)": [metres(v) for v in seg["best_in_stage"]],
+    })

@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 
 from . import formatting as fmt
-from .analysis import Curves, Series, power_limit
+from ..objectives import Objective, ObjectiveOptions
+from .analysis import Curves, Series, group_order, power_limit
 from .data import CampaignData
 from .document import Bullets, Document, Figure, Heading, Paragraph, Table
-from .figures import panel_figure
+from .figures import panel_figure, pareto_figure, stage_figure
 
 
 def _ordered(components: dict, order: list | None) -> list[dict]:
@@ -179,3 +180,98 @@ def provenance(doc: Document, data: CampaignData, runs: pd.DataFrame) -> None:
     doc.add(Heading("Appendix: runs"), Table(fmt.runs_shown(runs),
                                              "Every completed run: seed, config hash (of its run manifest), final "
                                              "best distance, fall rate, psi reached, rollouts, wall time."))
+
+
+def _unit(o: Objective) -> str:
+    return o.unit or "1"
+
+
+def objectives(doc: Document, data: CampaignData, opts: ObjectiveOptions, points: pd.DataFrame, hv_series: list[Series],
+               hv_table: pd.DataFrame, figdir: Path) -> dict[str, Path]:
+    """Pareto fronts per case, the hypervolume against rollouts and its final values per cell."""
+    objs = opts.objectives
+    names = [o.name for o in objs]
+    senses = ", ".join(f"{o.name} ({_unit(o)}, {'more' if o.maximize else 'less'} is better)" for o in objs)
+    ref = opts.references or tuple(o.reference for o in objs)
+    ref_text = ", ".join(f"{o.name} {r:g}" for o, r in zip(objs, ref))
+    files: dict[str, Path] = {}
+    doc.add(Heading("Several objectives"),
+            Paragraph(f"The grid's objectives: {senses}, combined `{opts.combine}`. Only rollouts that stood "
+                      "(status ok) and have a value for every objective count; falls are infeasible."))
+    path = pareto_figure(points, figdir / "pareto_fronts.png", panels=data.cases, lines=data.algorithms,
+                         axes_of=[(o.name, _unit(o), o.maximize) for o in objs[:2]],
+                         title="Non-dominated rollouts per case")
+    files["figures/pareto_fronts.png"], files["figures/pareto_fronts.csv"] = path, path.with_suffix(".csv")
+    more = (f" With {len(objs)} objectives the fronts are non-dominated in all of them and drawn in the first "
+            "two only, so points may look dominated.") if len(objs) > 2 else ""
+    doc.add(Heading("Pareto fronts", 3), Figure(
+        "figures/pareto_fronts.png",
+        f"Per case: every rollout that stood (grey) and, per optimizer, the non-dominated set of those rollouts "
+        f"pooled over seeds (dark) and of each seed (light), in the objectives' own units ({', '.join(names)}). "
+        "A front says which trade-offs were found, not how often: one lucky rollout makes a point." + more))
+    if hv_table.empty:
+        doc.add(Heading("Hypervolume", 3),
+                Paragraph("No hypervolume: some objective has no finite reference (set `references`)."))
+        return files
+    path = panel_figure(hv_series, figdir / "hypervolume.png", panels=data.cases, lines=data.algorithms,
+                        xlabel="rollouts", ylabel="hypervolume", title="Hypervolume vs rollouts", step=True,
+                        legend_title="optimizer")
+    files["figures/hypervolume.png"], files["figures/hypervolume.csv"] = path, path.with_suffix(".csv")
+    hv_unit = " x ".join(_unit(o) for o in objs)
+    doc.add(Heading("Hypervolume", 3), Figure(
+        "figures/hypervolume.png",
+        f"Hypervolume ({hv_unit}) dominated by the rollouts that stood so far, against rollouts spent, per "
+        f"optimizer: median over seeds and min-max band (not a confidence interval), up to the shortest run. "
+        f"Reference point: {ref_text} (natural units); a rollout no better than it in every objective adds "
+        "nothing. The value depends on the reference, so compare cells of this report only."),
+        Table(fmt.hypervolume_table(hv_table),
+              f"Final hypervolume ({hv_unit}) of each run's rollouts that stood: median [min, max] over seeds; "
+              "pooled: of all seeds' rollouts together (at least each seed's)."))
+    return files
+
+
+def stages(doc: Document, data: CampaignData, segments: pd.DataFrame, curves: pd.DataFrame,
+           figdir: Path) -> dict[str, Path]:
+    """Learning curves per curriculum x case with the stage changes, and the stages per run."""
+    panels = list(dict.fromkeys(zip(segments["group"], segments["case"])))
+    panels.sort(key=lambda p: (data.cases.index(p[1]) if p[1] in data.cases else 0))
+    path = stage_figure(curves, segments, figdir / "stage_curves.png", panels=panels,
+                        title="Best distance per iteration and curriculum stage")
+    doc.add(Heading("Curriculum stages"), Figure(
+        "figures/stage_curves.png",
+        "Per curriculum x case, each seed: the best distance of the iteration's rollouts that stood (dots) and "
+        "the best so far (line; it restarts when a stage begins, because the task changed); a dashed line "
+        "before the first iteration of each new stage, labelled with its name. Distances of different stages "
+        "are different tasks (with and without the trolley) and are not comparable as progress."),
+        Table(fmt.stages_table(segments),
+              "Every run's stages in order: the iteration it entered each (the stage changes), the iterations "
+              "spent in it and the best distance of a rollout that stood there ('none stood' if none did)."))
+    return {"figures/stage_curves.png": path, "figures/stage_curves.csv": path.with_suffix(".csv")}
+
+
+def trolley_support(doc: Document, data: CampaignData, support: list[Series], free: list[Series],
+                    figdir: Path) -> dict[str, Path]:
+    lines = group_order(data)
+    what = "curriculum" if data.curricula else "optimizer"
+    files: dict[str, Path] = {}
+    doc.add(Heading("The trolley's support"))
+    if support:
+        path = panel_figure(support, figdir / "trolley_support.png", panels=data.cases, lines=lines,
+                            xlabel="iteration", ylabel="hand support (share of weight)",
+                            title="Trolley support vs iteration", legend_title=what, marker="o")
+        files["figures/trolley_support.png"], files["figures/trolley_support.csv"] = path, path.with_suffix(".csv")
+        doc.add(Figure("figures/trolley_support.png",
+                       f"Per case and {what}: each run's median over the iteration's rollouts that stood of the "
+                       "handle's mean upward force on the hands, as a share of the robot's weight (negative: the "
+                       "hands pulled down); median over seeds, min-max band. A mean over a rollout: it cannot "
+                       "show when in the rollout the robot leaned on the handle."))
+    if free:
+        path = panel_figure(free, figdir / "hands_free.png", panels=data.cases, lines=lines, xlabel="iteration",
+                            ylabel="rollouts with hands free (%)", scale=100.0, ylim=(-2, 102),
+                            title="Rollouts whose hands came free", legend_title=what, marker="o")
+        files["figures/hands_free.png"], files["figures/hands_free.csv"] = path, path.with_suffix(".csv")
+        doc.add(Figure("figures/hands_free.png",
+                       f"Per case and {what}: each run's share of the iteration's rollouts (fallen ones included) "
+                       "whose hands were free of the handle at some time (the trolley absent, withdrawn, or the "
+                       "grip let go); median over seeds, min-max band. It does not say why the hands came free."))
+    return files
