@@ -359,7 +359,8 @@ def support_curves(data: CampaignData) -> tuple[list[Series], list[Series]]:
     of the handle at some time (``trolley_free_at`` finite); median and min-max over runs. Either list
     is empty when the dataset lacks the metric."""
     evs = data.evaluations
-    support, free = [], []
+    support: list[Series] = []
+    free: list[Series] = []
     has_support, has_free = "metric.hand_support" in evs.columns, "metric.trolley_free_at" in evs.columns
     if not (has_support or has_free):
         return support, free

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -60,7 +61,8 @@ class CampaignData:
         spec = self.record["grid"].get("objectives") or {}
         if len(spec.get("names") or ()) < 2:
             return None
-        return ObjectiveOptions(**{k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()})
+        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()}
+        return ObjectiveOptions(**kwargs)
 
 
 def _algorithm_labels(df: pd.DataFrame, one_schedule: bool) -> pd.Series:

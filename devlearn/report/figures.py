@@ -54,7 +54,7 @@ def panel_figure(
             for s in series:
                 if s.panel != panel or s.line != line:
                     continue
-                kw = {"where": "post"} if step else {}
+                kw: dict[str, object] = {"where": "post"} if step else {}
                 draw = ax.step if step else ax.plot
                 med, low, high = (np.where(np.isfinite(v), v * scale, np.nan) for v in (s.median, s.low, s.high))
                 if marker:  # an isolated value (between gaps) still shows
