@@ -89,7 +89,7 @@ class IterationRecord:
 
     def to_json(self) -> dict[str, Any]:
         first = self.evaluations - len(self.results)
-        note = {"clock_note": self.clock_note} if self.clock_note else {}
+        note: dict[str, Any] = {"clock_note": self.clock_note} if self.clock_note else {}
         if self.stage is not None:
             note["stage"] = self.stage
         if self.stage_note:
