@@ -116,7 +116,8 @@ class CampaignDirectory:
             **campaign.to_json(), "grid_hash": config_hash(grid), "runs": [r.run_id for r in campaign.runs()],
             # JSON objects are written with sorted keys: keep the file's order for reports
             "order": {"optimizers": [c.label for c in campaign.optimizers],
-                      "schedules": [c.label for c in campaign.schedules]},
+                      "schedules": [c.label for c in campaign.schedules],
+                      **({"curricula": [c.label for c in campaign.curricula]} if campaign.curricula is not None else {})},
             "source_text": source_text, "provenance": provenance(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         })

@@ -47,12 +47,7 @@ class CampaignData:
         if "curriculum" not in self.runs.columns:
             return []
         present = list(dict.fromkeys(self.runs["curriculum"].astype(str)))
-        order = self.record.get("order", {}).get("curricula")
-        if order is None:  # the campaign record's run list is in grid order (optimizer, schedule, curriculum, ...)
-            labels = list(self.record["grid"].get("curricula") or {})
-            order = []
-            for run_id in self.record.get("runs", []):
-                order += [c for c in labels if f"__{c}__" in run_id and c not in order]
+        order = _curriculum_order(self.record)
         return [c for c in order if c in present] + [c for c in present if c not in order]
 
     @property
@@ -65,10 +60,27 @@ class CampaignData:
         return ObjectiveOptions(**kwargs)
 
 
-def _algorithm_labels(df: pd.DataFrame, one_schedule: bool) -> pd.Series:
-    if one_schedule:
-        return df["optimizer"].astype(str)
-    return df["optimizer"].astype(str) + "/" + df["schedule"].astype(str)
+def _curriculum_order(record: dict) -> list[str]:
+    """The curriculum labels in the campaign file's order (campaign.json's objects have sorted keys:
+    its ``order``, or else its run list, which is in grid order)."""
+    order = record.get("order", {}).get("curricula")
+    if order is None:
+        labels = list(record["grid"].get("curricula") or {})
+        order = []
+        for run_id in record.get("runs", []):
+            order += [c for c in labels if f"__{c}__" in run_id and c not in order]
+    return list(order)
+
+
+def _algorithm_labels(df: pd.DataFrame, one_schedule: bool, curricula: bool) -> pd.Series:
+    """What the report compares: the optimizer, with the schedule when the grid has several and the
+    curriculum when it has a curriculum axis (its runs are different tasks, never pooled)."""
+    label = df["optimizer"].astype(str)
+    if not one_schedule:
+        label = label + "/" + df["schedule"].astype(str)
+    if curricula and "curriculum" in df.columns:
+        label = label + "/" + df["curriculum"].astype(str)
+    return label
 
 
 def load_campaign_data(path: str | Path) -> CampaignData:
@@ -87,16 +99,19 @@ def load_campaign_data(path: str | Path) -> CampaignData:
     opt_order = order.get("optimizers", list(record["grid"]["optimizers"]))
     sch_order = order.get("schedules", list(record["grid"]["schedules"]))
     case_order = record["grid"]["cases"]
+    curricula = "curricula" in record["grid"]
     for df in (runs, its, evs):
-        df["algorithm"] = _algorithm_labels(df, one_schedule)
+        df["algorithm"] = _algorithm_labels(df, one_schedule, curricula)
     key = {
         "optimizer": {k: i for i, k in enumerate(opt_order)},
         "schedule": {k: i for i, k in enumerate(sch_order)},
+        "curriculum": {k: i for i, k in enumerate(_curriculum_order(record))},
         "case": {k: i for i, k in enumerate(case_order)},
     }
 
     def in_order(df: pd.DataFrame) -> pd.DataFrame:
-        cols = [c for c in ("optimizer", "schedule", "case", "seed", "iteration", "evaluation") if c in df.columns]
+        cols = [c for c in ("optimizer", "schedule", "curriculum", "case", "seed", "iteration", "evaluation")
+                if c in df.columns]
         return df.sort_values(cols, key=lambda s: s.map(key[s.name]) if s.name in key else s,
                               kind="stable").reset_index(drop=True)
 
