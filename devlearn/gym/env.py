@@ -34,6 +34,8 @@ a trolley its lead ``d - d0`` (m), its wheel command (m/s) and one held flag per
 
 from __future__ import annotations
 
+import copy
+
 from typing import Any
 
 import gymnasium as gym
@@ -65,7 +67,7 @@ class WalkEnv(gym.Env):
         if not isinstance(robot.task, WalkForward):
             raise TypeError(f"WalkEnv needs the walk-forward task, oracle {oracle!r} has {type(robot.task).__name__}")
         self.task: WalkForward = robot.task
-        self.model = robot.model
+        self.model = copy.deepcopy(robot.model)  # its own: a withdrawal writes model fields, and the compiled robot is shared
         self.data = mujoco.MjData(self.model)
         self.q_init = robot.q_init
         self.timestep = float(self.model.opt.timestep)

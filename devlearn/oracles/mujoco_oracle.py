@@ -22,6 +22,7 @@ import dataclasses
 import math
 import os
 from abc import abstractmethod
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -97,11 +98,11 @@ class MujocoOracle(Oracle):
 
     @property
     def compiled(self) -> CompiledRobot:
-        """The compiled robot (model, stepping, task, trolley) of this process."""
+        """The compiled robot (model, stepping, task, trolley) of this process, shared by every
+        oracle of the process with the same table, options and MJCF file (:func:`_compiled_robot`):
+        copy its model before changing it."""
         if self._compiled is None:
-            from .mjcf_build import compile_robot
-
-            self._compiled = compile_robot(self.table, self.options)
+            self._compiled = _compiled_robot(self.table, self.options)
         return self._compiled
 
     @property
@@ -152,6 +153,33 @@ class MujocoOracle(Oracle):
         records, qpos = self.compiled.rollout(self.targets(x[None, :]), record_qpos=True)
         assert qpos is not None
         return records[0], qpos[0]
+
+
+_COMPILED: OrderedDict[tuple, CompiledRobot] = OrderedDict()
+_COMPILED_KEEP = 8  # robots kept per process: a curriculum's stages, a few campaigns' oracles
+
+
+def _compiled_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
+    """The compiled robot of (table, options), built once per process and kept.
+
+    The loop ships a fresh copy of the oracle (options only) with every chunk of every batch, and
+    compiling Acroban costs about as much as one rollout (50-100 ms): a worker would compile it
+    again each iteration. The key holds everything compiling reads: the table, the options and the
+    MJCF file's path, size and modification time."""
+    assert table.mjcf is not None
+    st = os.stat(table.mjcf)
+    key = (repr(table), repr(options), str(table.mjcf), st.st_size, st.st_mtime_ns)
+    robot = _COMPILED.get(key)
+    if robot is None:
+        from .mjcf_build import compile_robot
+
+        robot = compile_robot(table, options)
+        _COMPILED[key] = robot
+        while len(_COMPILED) > _COMPILED_KEEP:
+            _COMPILED.popitem(last=False)
+    else:
+        _COMPILED.move_to_end(key)
+    return robot
 
 
 def _joints_option(options: Any) -> str:
