@@ -35,6 +35,30 @@ def diff(old: Any, new: Any, prefix: str = "") -> list[str]:
     return [] if old == new else [f"{prefix.rstrip('.')}: {old!r} -> {new!r}"]
 
 
+_AXES = ("optimizers", "schedules", "curricula", "cases", "seeds")
+
+
+def extends(old: dict, new: dict) -> list[str] | None:
+    """What ``new`` adds to ``old`` (optimizers, schedules, curricula, cases, seeds: each old entry
+    kept unchanged), or None when it changes anything else: then it is another grid. A cell's random
+    streams depend on the cell alone (:mod:`devlearn.campaign.spec`), so adding cells changes no
+    finished run's records."""
+    if diff({k: v for k, v in old.items() if k not in _AXES}, {k: v for k, v in new.items() if k not in _AXES}):
+        return None
+    added = []
+    for axis in _AXES:
+        a, b = old.get(axis), new.get(axis)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict) and all(k in b and b[k] == v for k, v in a.items()):
+            added += [f"{axis} {k}" for k in b if k not in a]
+        elif isinstance(a, list) and isinstance(b, list) and all(v in b for v in a):
+            added += [f"{axis} {v}" for v in b if v not in a]
+        else:
+            return None
+    return added
+
+
 class CampaignDirectory:
     """The files of one campaign (see the module docstring)."""
 
@@ -106,22 +130,36 @@ class CampaignDirectory:
             old = self.record()
             changes = diff(old["grid"], campaign.grid())
             if changes:
-                raise ConfigError(
-                    "--out", f"{p} holds campaign {old.get('name')!r} (profile {old.get('profile')!r}) with another grid: "
-                    + "; ".join(changes), "the same campaign file and profile, or a new --out")
+                added = extends(old["grid"], campaign.grid())
+                if added is None:
+                    raise ConfigError(
+                        "--out", f"{p} holds campaign {old.get('name')!r} (profile {old.get('profile')!r}) with another "
+                        "grid: " + "; ".join(changes), "the same campaign file and profile, a grid that only adds "
+                        "optimizers, schedules, curricula, cases or seeds, or a new --out")
+                self._write_record(campaign, source_text, old.get("created"),
+                                   [*old.get("extended", []), {"added": added, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                                                               "provenance": provenance()}], old.get("provenance"))
+                self.added = added
             return True
         p.mkdir(parents=True, exist_ok=True)
+        self._write_record(campaign, source_text)
+        return False
+
+    added: list[str] = []  # what the last prepare added to an existing grid
+
+    def _write_record(self, campaign: Campaign, source_text: str | None, created: str | None = None,
+                      extended: list | None = None, first_provenance: dict | None = None) -> None:
         grid = campaign.grid()
-        atomic_write_json(p / CAMPAIGN_FILE, {
+        atomic_write_json(self.path / CAMPAIGN_FILE, {
             **campaign.to_json(), "grid_hash": config_hash(grid), "runs": [r.run_id for r in campaign.runs()],
             # JSON objects are written with sorted keys: keep the file's order for reports
             "order": {"optimizers": [c.label for c in campaign.optimizers],
                       "schedules": [c.label for c in campaign.schedules],
                       **({"curricula": [c.label for c in campaign.curricula]} if campaign.curricula is not None else {})},
-            "source_text": source_text, "provenance": provenance(),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "source_text": source_text, "provenance": first_provenance or provenance(),
+            "created": created or time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            **({"extended": extended} if extended else {}),
         })
-        return False
 
 
 LOCK_FILE = ".campaign.lock"

@@ -29,6 +29,7 @@ process, sharing that executor. Results are gathered in ask order.
 from __future__ import annotations
 
 import queue
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -114,9 +115,20 @@ def run_campaign(
     cd = CampaignDirectory(out)
     # the executor first: an unreachable scheduler leaves no directory behind
     with open_executor(execution) as (executor, chunks):
+        if (cd.path / CAMPAIGN_FILE).is_file():  # an existing campaign: checked (and extended) under its lock
+            with campaign_lock(cd.path):
+                cd.prepare(campaign, source_text)
+                _say_added(cd)
+                return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
         cd.prepare(campaign, source_text)
         with campaign_lock(cd.path):
             return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+
+
+def _say_added(cd: CampaignDirectory) -> None:
+    if cd.added:
+        print(f"devlearn: {cd.path}: the grid is extended by {', '.join(cd.added)}; finished runs are kept",
+              file=sys.stderr)
 
 
 def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
