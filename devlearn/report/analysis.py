@@ -299,21 +299,24 @@ def hypervolume_curves(data: CampaignData, opts: ObjectiveOptions) -> tuple[list
 # -- curricula: stages and the trolley ----------------------------------------------------------------
 
 
+def _one_search(data: CampaignData) -> bool:
+    """One optimizer and schedule: a curriculum campaign's lines are then named by curriculum alone."""
+    cols = [c for c in ("optimizer", "schedule") if c in data.runs.columns]
+    return not cols or data.runs.groupby(cols).ngroups == 1
+
+
 def group_labels(data: CampaignData, df: pd.DataFrame) -> pd.Series:
-    """The line a row belongs to: its curriculum (after its optimizer when there are several), or its
-    optimizer when the grid has no curriculum axis."""
-    if not data.curricula or "curriculum" not in df.columns:
-        return df["algorithm"].astype(str)
-    cur = df["curriculum"].astype(str)
-    return df["algorithm"].astype(str) + "/" + cur if len(data.algorithms) > 1 else cur
+    """The line a row belongs to: its algorithm (which names the curriculum when the grid has a
+    curriculum axis), or the curriculum alone when the campaign has one optimizer and schedule."""
+    if data.curricula and "curriculum" in df.columns and _one_search(data):
+        return df["curriculum"].astype(str)
+    return df["algorithm"].astype(str)
 
 
 def group_order(data: CampaignData) -> list[str]:
-    if not data.curricula:
-        return data.algorithms
-    if len(data.algorithms) == 1:
+    if data.curricula and _one_search(data):
         return data.curricula
-    return [f"{a}/{c}" for a in data.algorithms for c in data.curricula]
+    return data.algorithms
 
 
 def stage_segments(data: CampaignData) -> pd.DataFrame:
