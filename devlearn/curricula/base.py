@@ -145,5 +145,24 @@ class Curriculum(ABC):
         self.note = f"stage {before.name!r} -> {self.stage.name!r} after iteration {summary.iteration}" if changed else ""
         return changed
 
-    @abstractmethod
-    def _update(self, summary: StageSummary) -> None: ...
+    def _update(self, summary: StageSummary) -> None:  # noqa: B027 - optional hook, empty by design
+        """Move on when the summary says so; a curriculum of one stage never does."""
+
+
+class OneStage(Curriculum):
+    """A curriculum of one stage, the class's ``STAGE``, for the whole run."""
+
+    Options = NoOptions
+    STAGE: ClassVar[Stage]
+
+    @property
+    def stage(self) -> Stage:
+        return self.STAGE
+
+
+class Staged(Curriculum):
+    """A curriculum that moves on when its :class:`Success` rule holds (options: SuccessOptions)."""
+
+    def __init__(self, options: Any = None):
+        super().__init__(options)
+        self.success = Success(self.options)

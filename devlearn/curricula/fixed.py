@@ -3,34 +3,20 @@
 from __future__ import annotations
 
 from ..registry import curricula
-from .base import Curriculum, NoOptions, Stage, StageSummary
+from .base import OneStage, Stage
 
 
 @curricula.register("fixed")
-class Fixed(Curriculum):
+class Fixed(OneStage):
     """One task for the whole run: the run's objectives and oracle options (the paper's)."""
 
-    Options = NoOptions
     name = "fixed"
-
-    @property
-    def stage(self) -> Stage:
-        return Stage("fixed")
-
-    def _update(self, summary: StageSummary) -> None:
-        pass
+    STAGE = Stage("fixed")
 
 
 @curricula.register("no-trolley")
-class NoTrolley(Curriculum):
+class NoTrolley(OneStage):
     """No trolley from the start: the robot walks alone (oracle trolley_mode = "absent")."""
 
-    Options = NoOptions
     name = "no-trolley"
-
-    @property
-    def stage(self) -> Stage:
-        return Stage("no-trolley", {"trolley_mode": "absent"}, level=1.0)
-
-    def _update(self, summary: StageSummary) -> None:
-        pass
+    STAGE = Stage("no-trolley", {"trolley_mode": "absent"}, level=1.0)

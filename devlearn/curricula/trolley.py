@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ..registry import curricula
-from .base import Curriculum, Stage, StageSummary, Success, SuccessOptions
+from .base import Stage, StageSummary, Staged, SuccessOptions
 
 
 @dataclass(frozen=True)
@@ -39,16 +39,12 @@ class WithdrawalOptions(SuccessOptions):
 
 
 @curricula.register("trolley-withdrawal")
-class TrolleyWithdrawal(Curriculum):
+class TrolleyWithdrawal(Staged):
     """Go forward with the trolley; once that succeeds, go forward without it (paper VI)."""
 
     Options = WithdrawalOptions
     name = "trolley-withdrawal"
     options: WithdrawalOptions
-
-    def __init__(self, options=None):
-        super().__init__(options)
-        self.success = Success(self.options)
 
     @property
     def stage(self) -> Stage:
@@ -79,16 +75,12 @@ class FadingOptions(SuccessOptions):
 
 
 @curricula.register("trolley-fading")
-class TrolleyFading(Curriculum):
+class TrolleyFading(Staged):
     """The trolley's pull and the support it may give fade by steps as each level succeeds."""
 
     Options = FadingOptions
     name = "trolley-fading"
     options: FadingOptions
-
-    def __init__(self, options=None):
-        super().__init__(options)
-        self.success = Success(self.options)
 
     @property
     def levels(self) -> int:

@@ -138,7 +138,7 @@ class NSGA2(Optimizer):
         from pymoo.operators.mutation.pm import PM
 
         o = self.options
-        # n_obj is a placeholder until the first tell says how many objectives the run has
+        # pymoo needs an objective count to build the problem; the first tell sets the run's own
         problem = Problem(n_var=self.dim, n_obj=2, n_ieq_constr=1, xl=0.0, xu=1.0)
         self.algorithm = PymooNSGA2(
             pop_size=o.pop_size, crossover=SBX(eta=o.crossover_eta, prob=o.crossover_prob),
