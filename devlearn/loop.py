@@ -116,6 +116,18 @@ def _evaluate_chunk(oracle: Oracle, params: np.ndarray, seeds: list) -> list[Eva
     return oracle.evaluate(params, seeds)
 
 
+def _prepare(oracle: Oracle) -> None:
+    oracle.prepare()
+
+
+def prepare_workers(oracle: Oracle, executor: Executor, workers: int) -> None:
+    """Ask each of ``workers`` processes to build the oracle (:meth:`Oracle.prepare`) now, without
+    waiting: the first batch then finds its model compiled. Nothing is awaited, so a failure shows
+    where it would have anyway, at the first batch."""
+    for _ in range(workers if workers > 1 else 0):
+        executor.submit(_prepare, oracle)
+
+
 def evaluate_batch(
     oracle: Oracle, params: np.ndarray, seeds: list, executor: Executor, chunks: int, retries: int = 2
 ) -> list[Evaluation]:

@@ -19,7 +19,7 @@ from typing import Any, Callable
 from . import registry
 from .errors import ConfigError
 from .executors import cap_workers, make_executor
-from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState
+from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare_workers
 from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
 from .objectives import Goal, ObjectiveOptions
@@ -182,6 +182,10 @@ def run(
     campaign stacks one bar per concurrent run under its own); they change nothing else."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError("workers", f"must be an integer >= 1, got {workers!r}")
+    own_executor = executor is None
+    if own_executor:  # first: the pool's processes start while the run is built
+        workers = cap_workers(workers)
+        executor = make_executor(workers)
     comps = build(config)
     rd = RunDirectory(out)
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
@@ -197,10 +201,7 @@ def run(
         comps.optimizer, comps.schedule, state = ck["optimizer"], ck["schedule"], ck["state"]
         comps.curriculum = ck.get("curriculum", comps.curriculum)
     cursor = rd.restore_log(ck)
-    if executor is None:
-        workers = cap_workers(workers)
-    own_executor = executor is None
-    executor = executor or make_executor(workers)
+    prepare_workers(comps.oracle, executor, workers)
     loop = DevelopmentalLoop(
         comps.oracle, comps.optimizer, comps.schedule, comps.motor_space, comps.budget, config.seed,
         loss_policy=comps.loss_policy, executor=executor, workers=workers, run_key=config.run_key, state=state,

@@ -94,6 +94,37 @@ def test_failed_chunk_is_retried_then_reported():
         evaluate_batch(oracle, x, evaluation_seeds(0, 0, 4), Flaky(10), 1, retries=2)
 
 
+def test_prepare_workers_asks_each_worker_to_build_the_oracle_without_waiting():
+    from devlearn.loop import prepare_workers
+
+    class Recorder:
+        def __init__(self):
+            self.calls = []
+
+        def submit(self, fn, *args):
+            self.calls.append(args)  # never run: nothing may wait on these
+
+    class Prepared(SyntheticOracle):
+        def prepare(self):
+            raise AssertionError("prepared in the caller's process")
+
+    oracle, pool = Prepared(), Recorder()
+    prepare_workers(oracle, pool, 2)
+    assert pool.calls == [(oracle,), (oracle,)]
+    serial = Recorder()
+    prepare_workers(oracle, serial, 1)  # one worker is this process: it builds at its first batch
+    assert serial.calls == []
+
+
+def test_a_mujoco_oracle_prepares_its_compiled_robot():
+    from devlearn import registry
+
+    oracle = pickle.loads(pickle.dumps(registry.oracles.get("acroban")()))  # as a worker receives it
+    assert oracle._compiled is None
+    oracle.prepare()
+    assert oracle._compiled is not None and oracle.compiled.n_steps > 0
+
+
 def test_interrupted_run_resumes_to_identical_records(run_interrupted, tmp_path):
     cfg = RunConfig(oracle="synthetic", iterations=12, seed=5, optimizer_options=SMALL)
     ref = run(cfg, tmp_path / "ref")

@@ -64,6 +64,12 @@ class Oracle(ABC):
         (:data:`~devlearn.outcome.FALL_PENALTY_SCALES` of them). A walking oracle declares the
         robot's standing CoM height, so distances are read in body sizes."""
 
+    def prepare(self) -> None:
+        """Build, in this process, what :meth:`evaluate` builds lazily (a compiled model), so a
+        worker can do it while the run is still being set up; it changes no record. The default
+        has nothing to build."""
+        return None
+
     @abstractmethod
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         """Evaluate ``params`` (n, dim), one seed per row; return n records in order."""

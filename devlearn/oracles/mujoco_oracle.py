@@ -105,6 +105,9 @@ class MujocoOracle(Oracle):
             self._compiled = _compiled_robot(self.table, self.options)
         return self._compiled
 
+    def prepare(self) -> None:
+        self.compiled  # noqa: B018 - compiles (or finds) this process's robot
+
     @property
     def model(self) -> mujoco.MjModel:
         """The ``mujoco.MjModel`` this oracle simulates (sensors added, auto-reset disabled)."""
