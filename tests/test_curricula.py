@@ -67,6 +67,23 @@ def test_success_needs_patience_iterations_in_a_row_and_falls_never_count():
         Success(SuccessOptions()).threshold(math.nan)
 
 
+def test_a_stage_ends_after_max_stage_iterations_success_or_not():
+    c = registry.curricula.get("trolley-withdrawal")({"max_stage_iterations": 3})
+    assert not c.update(summary(0.1)) and not c.update(summary(0.9, status="fell"))
+    assert c.update(summary(0.1)) and c.stage.name == "without-trolley"  # the third iteration of the stage
+    f = registry.curricula.get("trolley-fading")({"step": 0.5, "patience": 1, "success_distance": 0.2,
+                                                  "max_stage_iterations": 2})
+    assert f.update(summary(0.3)) and f.stage.name == "pull-0.50"  # success first: the count restarts
+    assert not f.update(summary(0.1))
+    assert f.update(summary(0.1)) and f.stage.name == "without-trolley"
+
+
+def test_a_checkpointed_success_from_before_the_stage_limit_resumes():
+    s = Success(SuccessOptions())
+    del s.__dict__["in_stage"]  # as unpickled from an older checkpoint
+    assert not s.update(summary(0.5)) and s.in_stage == 1
+
+
 def test_trolley_withdrawal_stages_are_the_papers_example():
     c = registry.curricula.get("trolley-withdrawal")()
     assert [s.name for s in c.stages()] == ["with-trolley", "without-trolley"]
@@ -90,6 +107,7 @@ def test_trolley_fading_lowers_the_pull_and_the_support_by_steps_then_removes_it
     ("trolley-fading", {"step": 0}, "step must lie in"),
     ("trolley-withdrawal", {"without": "away"}, "invalid value 'away'"),
     ("trolley-withdrawal", {"patience": 0}, "patience must be >= 1"),
+    ("trolley-withdrawal", {"max_stage_iterations": 0}, "max_stage_iterations must be >= 1"),
     ("trolley-withdrawal", {"succes_distance": 1}, "succes_distance"),
 ])
 def test_bad_curriculum_options_are_one_clear_error(name, options, message):

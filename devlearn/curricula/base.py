@@ -17,7 +17,9 @@ What *succeeds* means is :class:`Success`: the iteration's best rollout that sto
 ``success_distance`` (default one fitness scale, the robot's standing CoM height: 0.38 m on
 Acroban, twenty-five times the 1.4 cm a standing robot drifts, and only reachable by stepping:
 a lunge that far falls, and a fall never counts), in ``patience`` (3) iterations in a row, so that
-one lucky rollout does not end a stage.
+one lucky rollout does not end a stage. ``max_stage_iterations`` (default None: never) also ends a
+stage after that many iterations in it, success or not: a caregiver who lets go at a set age, for a
+budget split between stages fixed in advance.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ class SuccessOptions:
 
     success_distance: float | None = None
     patience: int = 3
+    max_stage_iterations: int | None = None  # a stage ends after this many iterations at the latest
 
     def __post_init__(self) -> None:
         if self.success_distance is not None and not (math.isfinite(self.success_distance)
@@ -89,14 +92,20 @@ class SuccessOptions:
             raise ValueError(f"success_distance must be finite and > 0 (m), got {self.success_distance}")
         if self.patience < 1:
             raise ValueError(f"patience must be >= 1 iteration, got {self.patience}")
+        if self.max_stage_iterations is not None and self.max_stage_iterations < 1:
+            raise ValueError(f"max_stage_iterations must be >= 1 iteration or None, got {self.max_stage_iterations}")
 
 
 class Success:
-    """Counts the iterations in a row whose best standing rollout walked ``success_distance``."""
+    """Counts the iterations in a row whose best standing rollout walked ``success_distance``, and
+    the iterations of the stage (for ``max_stage_iterations``)."""
+
+    in_stage = 0  # a class default: checkpoints written before the option existed resume
 
     def __init__(self, options: SuccessOptions):
         self.options = options
         self.streak = 0
+        self.in_stage = 0
 
     def threshold(self, fitness_scale: float) -> float:
         d = self.options.success_distance
@@ -108,11 +117,14 @@ class Success:
         return float(fitness_scale)
 
     def update(self, summary: StageSummary) -> bool:
-        """True once ``patience`` successful iterations in a row are reached (the count restarts)."""
+        """True once ``patience`` successful iterations in a row are reached, or the stage has run
+        ``max_stage_iterations`` (both counts restart)."""
         best = summary.best_distance
         self.streak = self.streak + 1 if np.isfinite(best) and best >= self.threshold(summary.fitness_scale) else 0
-        if self.streak >= self.options.patience:
-            self.streak = 0
+        self.in_stage += 1
+        limit = self.options.max_stage_iterations
+        if self.streak >= self.options.patience or (limit is not None and self.in_stage >= limit):
+            self.streak = self.in_stage = 0
             return True
         return False
 
