@@ -12,9 +12,10 @@ so the machine's load cancels out as far as it can:
    oracle's own compiled model through its precomputed targets, the trolley's command held at
    Vtarget -- no fall checks, trolley feedback or metrics; one thread; CPU time;
 4. two cores against one: a hill-climber batch (30 gaits) through ``evaluate_batch`` with the
-   default layout (a loky pool of one process per CPU, one MuJoCo thread each) against one process
-   on one thread, wall time; for comparison one process with two MuJoCo batch threads, and bare
-   MuJoCo's own two-thread speedup (the ceiling);
+   default layout (a loky pool of one process per CPU, one MuJoCo thread each, one chunk each)
+   against one process on one thread, wall time; for comparison the same pool with two chunks per
+   process (finer load balancing, but the stepping's per-window cost is shared by fewer rollouts),
+   one process with two MuJoCo batch threads, and bare MuJoCo's own two-thread speedup (the ceiling);
 5. the projected wall time of the paper's run (9,200 rollouts, all full length: an upper bound,
    falls are cheaper) at the two-core throughput;
 6. with ``--quickstart``: the README's first command (``devlearn run``, 30 iterations) with its
@@ -171,9 +172,9 @@ def main() -> None:
     pooled = registry.oracles.get("acroban")()  # threads = 0: one thread in each pool process
     evaluate_batch(pooled, batch, bseeds, pool, cpus)  # start the processes, compile the model there
     threaded.evaluate(batch[:2], bseeds[:2])
-    w1 = wp = wt = float("inf")
+    w1 = wp = wc = wt = float("inf")
     for _ in range(args.repeat):
-        for which in ("one", "pool", "threads"):
+        for which in ("one", "pool", "chunks", "threads"):
             t0 = time.perf_counter()
             if which == "one":
                 evaluate_batch(new, batch, bseeds, serial, 1)
@@ -181,6 +182,9 @@ def main() -> None:
             elif which == "pool":
                 evaluate_batch(pooled, batch, bseeds, pool, cpus)
                 wp = min(wp, time.perf_counter() - t0)
+            elif which == "chunks":
+                evaluate_batch(pooled, batch, bseeds, pool, 2 * cpus)
+                wc = min(wc, time.perf_counter() - t0)
             else:
                 evaluate_batch(threaded, batch, bseeds, serial, 1)
                 wt = min(wt, time.perf_counter() - t0)
@@ -197,6 +201,7 @@ def main() -> None:
     say(f"4. {cpus} cores against one, a batch of 30 (wall time)")
     say(f"  one process, one thread              {w1:6.2f} s")
     say(f"  default: {cpus} processes x 1 thread      {wp:6.2f} s   -> {w1 / wp:.2f}x (target >= 1.85)")
+    say(f"  {cpus} processes, {2 * cpus} chunks (balancing)   {wc:6.2f} s   -> {w1 / wc:.2f}x")
     say(f"  one process, {cpus} MuJoCo threads       {wt:6.2f} s   -> {w1 / wt:.2f}x")
     say(f"  bare MuJoCo, {cpus} threads vs 1         {m2:6.2f} s   -> {m1 / m2:.2f}x (the ceiling)")
     per_rollout = wp / 30

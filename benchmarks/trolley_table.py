@@ -5,11 +5,15 @@ Every run's best gait (its ``best.json``: the best of the run's last stage) is r
 Acroban: *alone* (``trolley_mode = "absent"``) and *held* (the trolley as in Fig. 7). Per curriculum
 and case the table gives the distance walked alone (median, min, max over seeds), how many best gaits
 stay up alone, the iteration each staged run moved on, and the share of rollouts that fell in the
-run's last stage. One-sided exact Mann-Whitney tests ask whether the staged curriculum's gaits walk
-further alone than those of each other condition (Holm-adjusted per case). The best gait of each
+run's last stage, and the best distance walked alone within the first ``--practice`` iterations
+without the trolley (equal practice alone: a staged run's last stage against the first iterations of
+a run alone from the start). One-sided Mann-Whitney tests (exact permutation p) ask whether each staged
+curriculum's (``--staged``) gaits walk further alone than those of each other condition
+(Holm-adjusted per case). The best gait of each
 curriculum and case is drawn alone as a strip of frames (``gait_<curriculum>_<case>.png``).
 
     python benchmarks/trolley_table.py CAMPAIGN_DIR --out benchmarks/results/trolley_stage [--frames 8] [--no-gaits]
+        [--staged staged,staged-at-150] [--practice 150]
 """
 
 from __future__ import annotations
@@ -76,7 +80,20 @@ def stage_changes(its: pd.DataFrame) -> list[int]:
     return [int(it[k - 1]) for k in range(1, len(s)) if s[k] != s[k - 1]]
 
 
-def run_table(root: Path, out: Path, frames: int, gaits: bool) -> pd.DataFrame:
+_FELL = -1e9  # the rank of a fall, below any distance
+ALONE_STAGES = ("no-trolley", "without-trolley")  # the stage names of rollouts without the trolley
+
+
+def practice_best(e: pd.DataFrame, n: int) -> float:
+    """Best distance of a rollout that stood within a run's first ``n`` iterations without the
+    trolley (NaN when it had none, or none stood)."""
+    alone = e[e["stage"].isin(ALONE_STAGES)] if "stage" in e.columns else e.iloc[:0]
+    first = np.sort(alone["iteration"].unique())[:n]
+    up = alone[alone["iteration"].isin(first) & (alone["status"] == "ok")]
+    return float(up["fitness"].max()) if len(up) else np.nan
+
+
+def run_table(root: Path, out: Path, frames: int, gaits: bool, practice: int) -> pd.DataFrame:
     runs = load_table(root / "dataset", "runs")
     its = load_table(root / "dataset", "iterations")
     ev = load_table(root / "dataset", "evaluations")
@@ -90,7 +107,7 @@ def run_table(root: Path, out: Path, frames: int, gaits: bool) -> pd.DataFrame:
         row = {"curriculum": r.curriculum, "case": r.case, "seed": int(r.seed), "run_id": r.run_id,
                "stage_changes": " ".join(str(k) for k in stage_changes(it)),
                "last_stage_fall_rate": float((last["status"] != "ok").mean()),
-               "best_fitness": float(r.best_fitness)}
+               "best_fitness": float(r.best_fitness), "practice_best": practice_best(e, practice)}
         if (root / "runs" / r.run_id / "best.json").exists():
             row.update(check_run(root, r.run_id, None, frames))
         rows.append(row)
@@ -107,32 +124,46 @@ def run_table(root: Path, out: Path, frames: int, gaits: bool) -> pd.DataFrame:
     return df
 
 
+def alone_score(g: pd.DataFrame) -> pd.Series:
+    """The distance a best gait walked alone, -inf when it fell or has none (a fall ranks last)."""
+    return g["alone_distance"].where(g["alone_status"] == "ok", -np.inf).fillna(-np.inf)
+
+
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     out = []
     for (cur, case), g in df.groupby(["curriculum", "case"], sort=False):
-        d = g["alone_distance"].to_numpy(dtype=float)
+        d = alone_score(g).to_numpy(dtype=float)
+        d = d[np.isfinite(d)]  # the gaits that stood alone: a fall's displacement is not a distance walked
         walks = int(((g["alone_status"] == "ok") & (g["alone_distance"] >= WALKS)).sum())
         out.append({"curriculum": cur, "case": case, "runs": len(g),
-                    "alone_median": float(np.nanmedian(d)) if np.isfinite(d).any() else np.nan,
-                    "alone_min": float(np.nanmin(d)) if np.isfinite(d).any() else np.nan,
-                    "alone_max": float(np.nanmax(d)) if np.isfinite(d).any() else np.nan,
+                    "alone_median": float(np.median(d)) if len(d) else np.nan,
+                    "alone_min": float(np.min(d)) if len(d) else np.nan,
+                    "alone_max": float(np.max(d)) if len(d) else np.nan,
                     "alone_stays_up": int((g["alone_status"] == "ok").sum()), "walks_alone": walks,
                     "held_median": float(np.nanmedian(g["held_distance"])) if g["held_distance"].notna().any() else np.nan,
+                    "held_stays_up": int((g["held_status"] == "ok").sum()),
+                    "practice_median": float(np.nanmedian(g["practice_best"])) if g["practice_best"].notna().any() else np.nan,
                     "switched": int((g["stage_changes"] != "").sum()),
                     "last_stage_fall_rate": float(g["last_stage_fall_rate"].median())})
     return pd.DataFrame(out)
 
 
-def tests(df: pd.DataFrame, staged: str = "staged") -> pd.DataFrame:
-    """One-sided exact MWU: the staged curriculum's best gaits walk further alone than each other's."""
+def tests(df: pd.DataFrame, staged: tuple[str, ...] = ("staged",)) -> pd.DataFrame:
+    """One-sided exact MWU: each staged curriculum's best gaits walk further alone than those of
+    each condition that is not staged. A gait that falls alone ranks below every one that stood, so
+    falls tie; the p-value is the exact permutation distribution of U (every split is enumerated at
+    these sample sizes), which is valid with ties."""
     rows = []
     for case, g in df.groupby("case", sort=False):
-        a = g[g["curriculum"] == staged]["alone_distance"].fillna(-np.inf).to_numpy()
-        for other in [c for c in g["curriculum"].unique() if c != staged]:
-            b = g[g["curriculum"] == other]["alone_distance"].fillna(-np.inf).to_numpy()
-            if len(a) and len(b):
-                p = float(stats.mannwhitneyu(a, b, alternative="greater", method="exact").pvalue)
-                rows.append({"case": case, "a": staged, "b": other, "n_a": len(a), "n_b": len(b), "p": p})
+        others = [c for c in g["curriculum"].unique() if c not in staged]
+        for label in [c for c in staged if c in set(g["curriculum"])]:
+            a = alone_score(g[g["curriculum"] == label]).to_numpy()
+            for other in others:
+                b = alone_score(g[g["curriculum"] == other]).to_numpy()
+                if len(a) and len(b):
+                    p = float(stats.mannwhitneyu(np.maximum(a, _FELL), np.maximum(b, _FELL), alternative="greater",
+                                                 method=stats.PermutationMethod(random_state=0)).pvalue)
+                    rows.append({"case": case, "a": label, "b": other, "n_a": len(a), "n_b": len(b), "p": p})
     t = pd.DataFrame(rows)
     if not t.empty:
         t["p_holm"] = np.nan
@@ -145,17 +176,20 @@ def tests(df: pd.DataFrame, staged: str = "staged") -> pd.DataFrame:
     return t
 
 
-def markdown(s: pd.DataFrame, t: pd.DataFrame, df: pd.DataFrame) -> str:
+def markdown(s: pd.DataFrame, t: pd.DataFrame, df: pd.DataFrame, practice: int) -> str:
     f = lambda v: "-" if not np.isfinite(v) else f"{v:.3f}"  # noqa: E731
-    lines = ["| curriculum | case | runs | distance alone, median [min, max] (m) | best gaits up alone | walk alone "
-             f"(>= {WALKS} m) | distance held, median (m) | runs that withdrew | falls in the last stage |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| curriculum | case | runs | distance alone of the gaits that stood, median [min, max] (m) "
+             f"| best gaits up alone | walk alone (>= {WALKS} m) | distance held, median (m) | up held "
+             f"| best alone in {practice} iterations alone, median (m) | runs that withdrew | falls in the last stage |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in s.itertuples():
         lines.append(f"| {r.curriculum} | {r.case} | {r.runs} | {f(r.alone_median)} [{f(r.alone_min)}, {f(r.alone_max)}] | "
-                     f"{r.alone_stays_up} | {r.walks_alone} | {f(r.held_median)} | {r.switched} | {r.last_stage_fall_rate:.0%} |")
-    lines += ["", "| case | staged vs | p (one-sided, exact) | p Holm |", "|---|---|---|---|"]
+                     f"{r.alone_stays_up} | {r.walks_alone} | {f(r.held_median)} | {r.held_stays_up} | {f(r.practice_median)} | "
+                     f"{r.switched} | "
+                     f"{r.last_stage_fall_rate:.0%} |")
+    lines += ["", "| case | staged | against | p (one-sided, exact permutation) | p Holm |", "|---|---|---|---|---|"]
     for r in t.itertuples():
-        lines.append(f"| {r.case} | {r.b} | {r.p:.3f} | {r.p_holm:.3f} |")
+        lines.append(f"| {r.case} | {r.a} | {r.b} | {r.p:.3f} | {r.p_holm:.3f} |")
     lines += ["", "| run | last stage changes after iteration | best recorded (m) in stage | alone: status, distance (m), "
               "CoM height (m) | held: status, distance (m), support | frames |", "|---|---|---|---|---|---|"]
     for r in df.itertuples():
@@ -176,14 +210,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--no-gaits", action="store_true", help="skip the rendered strips")
+    ap.add_argument("--staged", default="staged,staged-at-150", help="labels of the staged curricula, comma-separated")
+    ap.add_argument("--practice", type=int, default=150, help="iterations without the trolley for the equal-practice column")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    df = run_table(args.campaign, args.out, args.frames, not args.no_gaits)
-    s, t = summary(df), tests(df)
+    df = run_table(args.campaign, args.out, args.frames, not args.no_gaits, args.practice)
+    s, t = summary(df), tests(df, tuple(x for x in args.staged.split(",") if x))
     df.to_csv(args.out / "runs.csv", index=False)
     s.to_csv(args.out / "summary.csv", index=False)
     t.to_csv(args.out / "tests.csv", index=False)
-    text = markdown(s, t, df)
+    text = markdown(s, t, df, args.practice)
     (args.out / "table.md").write_text(text)
     print(text)
     return 0
