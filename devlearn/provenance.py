@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -21,8 +22,12 @@ def _version(dist: str) -> str | None:
         return None
 
 
+@functools.cache
 def git_commit() -> str | None:
-    """The commit of the devlearn source tree, if it is a git checkout (with ``-dirty`` if modified)."""
+    """The commit of the devlearn source tree, if it is a git checkout (with ``-dirty`` if modified).
+
+    Read once per process, at its first manifest: a campaign that runs for hours keeps running the
+    code it imported, so a commit made meanwhile must not be credited with its later runs."""
     root = Path(__file__).resolve().parent.parent
     try:
         commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)

@@ -125,6 +125,19 @@ def test_a_mujoco_oracle_prepares_its_compiled_robot():
     assert oracle._compiled is not None and oracle.compiled.n_steps > 0
 
 
+def test_the_git_commit_is_read_once_per_process(monkeypatch):
+    import subprocess
+
+    from devlearn import provenance
+
+    provenance.git_commit.cache_clear()
+    first = provenance.git_commit()
+    calls = []
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: calls.append(a) or subprocess.CompletedProcess(a, 0, "f" * 40, ""))
+    assert provenance.git_commit() == first and calls == []  # a commit made after the first manifest is not read
+    provenance.git_commit.cache_clear()
+
+
 def test_interrupted_run_resumes_to_identical_records(run_interrupted, tmp_path):
     cfg = RunConfig(oracle="synthetic", iterations=12, seed=5, optimizer_options=SMALL)
     ref = run(cfg, tmp_path / "ref")
