@@ -33,6 +33,7 @@ from scipy import stats  # noqa: E402
 from devlearn import registry  # noqa: E402
 from devlearn.campaign.dataset import load_table  # noqa: E402
 from devlearn.render import View, render_strip  # noqa: E402
+from devlearn.report.stats import holm  # noqa: E402
 
 _WITHDRAWAL_KEYS = ("trolley_mode", "withdraw", "withdraw_time", "withdraw_distance", "trolley_pull", "support_limit")
 _ORACLES: dict[str, object] = {}
@@ -166,13 +167,7 @@ def tests(df: pd.DataFrame, staged: tuple[str, ...] = ("staged",)) -> pd.DataFra
                     rows.append({"case": case, "a": label, "b": other, "n_a": len(a), "n_b": len(b), "p": p})
     t = pd.DataFrame(rows)
     if not t.empty:
-        t["p_holm"] = np.nan
-        for _case, g in t.groupby("case"):
-            order = g["p"].sort_values().index
-            m, running = len(order), 0.0
-            for i, k in enumerate(order):
-                running = max(running, min(1.0, (m - i) * t.loc[k, "p"]))
-                t.loc[k, "p_holm"] = running
+        t["p_holm"] = t.groupby("case")["p"].transform(lambda p: holm(p.to_numpy()))
     return t
 
 
