@@ -126,15 +126,15 @@ def run_table(root: Path, out: Path, frames: int, gaits: bool, practice: int) ->
 
 
 def alone_score(g: pd.DataFrame) -> pd.Series:
-    """The distance a best gait walked alone, -inf when it fell or has none (a fall ranks last)."""
-    return g["alone_distance"].where(g["alone_status"] == "ok", -np.inf).fillna(-np.inf)
+    """The distance a best gait walked alone, ``_FELL`` when it fell or has none (a fall ranks last)."""
+    return g["alone_distance"].where(g["alone_status"] == "ok", _FELL).fillna(_FELL)
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     out = []
     for (cur, case), g in df.groupby(["curriculum", "case"], sort=False):
         d = alone_score(g).to_numpy(dtype=float)
-        d = d[np.isfinite(d)]  # the gaits that stood alone: a fall's displacement is not a distance walked
+        d = d[d > _FELL]  # the gaits that stood alone: a fall's displacement is not a distance walked
         walks = int(((g["alone_status"] == "ok") & (g["alone_distance"] >= WALKS)).sum())
         out.append({"curriculum": cur, "case": case, "runs": len(g),
                     "alone_median": float(np.median(d)) if len(d) else np.nan,
@@ -162,7 +162,7 @@ def tests(df: pd.DataFrame, staged: tuple[str, ...] = ("staged",)) -> pd.DataFra
             for other in others:
                 b = alone_score(g[g["curriculum"] == other]).to_numpy()
                 if len(a) and len(b):
-                    p = float(stats.mannwhitneyu(np.maximum(a, _FELL), np.maximum(b, _FELL), alternative="greater",
+                    p = float(stats.mannwhitneyu(a, b, alternative="greater",
                                                  method=stats.PermutationMethod(random_state=0)).pvalue)
                     rows.append({"case": case, "a": label, "b": other, "n_a": len(a), "n_b": len(b), "p": p})
     t = pd.DataFrame(rows)
