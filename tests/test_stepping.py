@@ -45,3 +45,31 @@ def test_hooks_write_controls_and_end_simulations(tmp_path):
     assert np.all(qknee[:, 121:] == qknee[:, 120:121])  # after the end the last simulated step repeats
     free = step_batch(robot.stepping, targets, robot.servo_actuators, [])
     assert list(free.ends) == ["ok", "ok"] and list(free.steps) == [robot.n_steps] * 2
+
+
+def test_window_valid_is_shared_read_only_and_follows_ends():
+    w = Window(0, np.arange(3), np.zeros((3, 4, 2)), np.array([False, False, True]), 0.004)
+    v = w.valid
+    assert v is w.valid and not v.flags.writeable  # one array for every hook of the window
+    assert v.tolist() == [[True] * 4, [True] * 4, [False] * 4]
+    w.end(np.array([True, False, True]), np.array([1, 1, 1]), "stopped")  # a diverged row is not ended
+    assert w.valid.tolist() == [[True, True, False, False], [True] * 4, [False] * 4]
+    assert w.reason.tolist() == ["stopped", "", ""]
+
+
+class Counts(Hook):
+    """Counts the calls of the one method it overrides."""
+
+    calls = 0
+
+    def window(self, w: Window) -> None:
+        Counts.calls += 1
+
+
+def test_a_hook_is_called_for_what_it_overrides(tmp_path):
+    oracle = registry.oracles.get("mjcf")({"joints": str(write_robot(tmp_path)), "t_end": 0.2, "threads": 1})
+    robot = oracle.compiled
+    targets = oracle.targets(oracle.layout.neutral()[None])
+    Counts.calls = 0
+    step_batch(robot.stepping, targets, robot.servo_actuators, [Counts()])
+    assert Counts.calls == -(-robot.n_steps // robot.stepping.window)  # one call per window

@@ -71,6 +71,7 @@ class Window:
     dt: float
     last: np.ndarray = field(init=False)  # (rows,) index of the last step kept
     reason: np.ndarray = field(init=False)  # (rows,) why a row ended ("" while it runs)
+    _valid: np.ndarray | None = field(init=False, default=None, repr=False)  # valid, until an end
 
     def __post_init__(self) -> None:
         k = self.sensors.shape[1]
@@ -88,16 +89,22 @@ class Window:
 
     @property
     def valid(self) -> np.ndarray:
-        """(rows, k) mask of the steps simulated and kept: up to each end, none of a diverged row."""
-        v = np.arange(self.k)[None, :] <= self.last[:, None]
-        v[self.diverged] = False
-        return v
+        """(rows, k) mask of the steps simulated and kept: up to each end, none of a diverged row
+        (read-only: every hook of the window reads the same array, until one ends rows)."""
+        if self._valid is None:
+            v = np.arange(self.k)[None, :] <= self.last[:, None]
+            v[self.diverged] = False
+            v.flags.writeable = False
+            self._valid = v
+        return self._valid
 
     def end(self, mask: np.ndarray, last: np.ndarray, reason: str) -> None:
         """End the rows of ``mask`` after their step ``last`` (window index), for ``reason``."""
         new = mask & (self.reason == "") & ~self.diverged
-        self.last = np.where(new, last, self.last)
-        self.reason[new] = reason
+        if new.any():
+            self.last = np.where(new, last, self.last)
+            self.reason[new] = reason
+            self._valid = None
 
 
 class Hook:
@@ -159,6 +166,11 @@ class Task(Protocol):
     def monitor(self, n: int) -> TaskMonitor: ...
 
 
+def _overrides(hook: Hook, name: str) -> bool:
+    """Whether ``hook`` has its own ``name`` method (the base class's do nothing, and are not called)."""
+    return getattr(type(hook), name) is not getattr(Hook, name)
+
+
 def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.ndarray,
                hooks: Sequence[Hook], record_qpos: bool = False) -> Stepped:
     """Step ``servo_ctrl`` (n, n_steps, J), the controls of ``servo_actuators``, through ``hooks``."""
@@ -173,6 +185,10 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
     last = np.array(sensordata)  # latest sensor row of every simulation; t = 0 after reset's mj_forward
     for hook in hooks:
         hook.start(last, bound)
+    controllers = [hook for hook in hooks if _overrides(hook, "control")]
+    watchers = [hook for hook in hooks if _overrides(hook, "window")]
+    ctrl = np.zeros((n, n_steps, m.nu))  # every control of the block; the hooks add theirs chunk by chunk
+    ctrl[:, :, servo_actuators] = servo_ctrl
 
     ends = np.array([RAN_OUT] * n, dtype=object)
     steps = np.zeros(n, dtype=int)
@@ -185,23 +201,22 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
     s0 = 0
     while s0 < n_steps and alive.size:
         k = min(stepping.window, n_steps - s0)
-        ctrl = np.zeros((alive.size, k, m.nu))
-        ctrl[:, :, servo_actuators] = servo_ctrl[alive, s0:s0 + k, :]
-        rec, failed = _run_window(b, stepping, hooks, alive, ctrl, last, errors, qpos_log, s0)
+        rec, failed = _run_window(b, stepping, controllers, alive, ctrl, k, last, errors, qpos_log, s0)
         last[alive] = rec[:, -1, :]
-        bad = failed | diverged(np.asarray(b.warning)[alive][:, :, 1], rec)
+        bad = failed | diverged(b.warning[alive, :, 1], rec)
         w = Window(s0, alive, rec, bad, dt)
-        for hook in hooks:
+        for hook in watchers:
             hook.window(w)
-        ended = w.ended
+        stop = w.ended | bad
         steps[alive] = s0 + np.where(bad, 0, w.last + 1)
-        ends[alive[ended]] = w.reason[ended]
-        ends[alive[bad]] = DIVERGED
-        if qpos_log is not None:
-            stop = ended | bad
-            for i, st in zip(alive[stop], np.where(bad, s0, s0 + w.last)[stop]):
-                qpos_log[i, st + 1:] = qpos_log[i, st]
-        alive = alive[~(ended | bad)]
+        if stop.any():
+            ended = w.ended
+            ends[alive[ended]] = w.reason[ended]
+            ends[alive[bad]] = DIVERGED
+            if qpos_log is not None:
+                for i, st in zip(alive[stop], np.where(bad, s0, s0 + w.last)[stop]):
+                    qpos_log[i, st + 1:] = qpos_log[i, st]
+            alive = alive[~stop]
         s0 += k
     if alive.size:
         b.forward(ids=alive)
@@ -211,13 +226,15 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
     return Stepped(ends, steps, errors, qpos_log)
 
 
-def _run_window(b, stepping: Stepping, hooks: Sequence[Hook], alive: np.ndarray, ctrl: np.ndarray,
-                last: np.ndarray, errors: dict[int, str], qpos_log: np.ndarray | None,
+def _run_window(b, stepping: Stepping, controllers: Sequence[Hook], alive: np.ndarray, ctrl: np.ndarray,
+                k: int, last: np.ndarray, errors: dict[int, str], qpos_log: np.ndarray | None,
                 s0: int) -> tuple[np.ndarray, np.ndarray]:
-    """Step the ``alive`` simulations through ``ctrl`` (n, k, nu), letting the hooks write their
-    controls every ``stepping.chunk`` steps. Returns the sensors of every step and the mask of the
-    simulations MuJoCo raised in (their records are NaN)."""
-    n, k, _ = ctrl.shape
+    """Step the ``alive`` simulations through steps ``s0`` to ``s0 + k`` of ``ctrl`` (n, n_steps, nu),
+    letting the hooks write their controls every ``stepping.chunk`` steps. Returns the sensors of
+    every step and the mask of the simulations MuJoCo raised in (their records are NaN)."""
+    n = alive.size
+    everyone = n == b.nsim  # no ids to pass: MuJoCo steps every simulation
+    ids = None if everyone else alive
     nsd = stepping.model.nsensordata
     rec = np.empty((n, k, nsd))
     failed = np.zeros(n, dtype=bool)
@@ -226,11 +243,13 @@ def _run_window(b, stepping: Stepping, hooks: Sequence[Hook], alive: np.ndarray,
     j = 0
     while j < k:
         c = min(stepping.chunk, k - j)
-        for hook in hooks:
-            hook.control(alive, ctrl[:, j:j + c], latest)
+        a = s0 + j
+        chunk = np.ascontiguousarray(ctrl[:, a:a + c]) if everyone else ctrl[alive, a:a + c]
+        for hook in controllers:
+            hook.control(alive, chunk, latest)
         buf = np.empty((n, c, nsd))
         try:
-            got = b.rollout(c, control=ctrl[:, j:j + c], record=record, ids=alive, out={"sensordata": buf})
+            got = b.rollout(c, control=chunk, record=record, ids=ids, out={"sensordata": buf})
         except mjbatch.SimulationError as exc:  # MuJoCo raised in some simulations; the others ran
             new = np.isin(alive, exc.ids) & ~failed
             for i in alive[new]:
@@ -238,8 +257,9 @@ def _run_window(b, stepping: Stepping, hooks: Sequence[Hook], alive: np.ndarray,
             failed |= new
         else:
             if qpos_log is not None:
-                qpos_log[alive, s0 + j:s0 + j + c] = got["qpos"]
-        buf[failed] = np.nan
+                qpos_log[alive, a:a + c] = got["qpos"]
+        if failed.any():
+            buf[failed] = np.nan
         rec[:, j:j + c] = buf
         latest = buf[:, -1]
         j += c

@@ -181,10 +181,10 @@ class GripRelease(Hook):
             return
         valid = w.valid & ((w.s0 + np.arange(w.k))[None, :] < r.last_step)
         wt = valid.astype(float)
-        for a in r.grips:
-            fg = rec[:, :, a:a + 3]
-            self.force[rows] += (wt * np.linalg.norm(fg, axis=2)).sum(axis=1)
-            self.up[rows] += (wt * fg[:, :, 2]).sum(axis=1)
+        forces = [np.linalg.norm(rec[:, :, a:a + 3], axis=2) for a in r.grips]  # (n, k) per hand
+        for a, force in zip(r.grips, forces):
+            self.force[rows] += (wt * force).sum(axis=1)
+            self.up[rows] += (wt * rec[:, :, a + 2]).sum(axis=1)
         if self.eq_active is None or not r.grip_equalities:
             return
         up = sum(rec[:, :, a + 2] for a in r.grips) / r.robot_weight  # (n, k)
@@ -193,8 +193,7 @@ class GripRelease(Hook):
         self.support[rows] += alpha * (mean_up - self.support[rows])
         carried = self.support[rows] > r.release.support_limit
         t = (w.s0 + w.k) * w.dt
-        for g, a in enumerate(r.grips):
-            force = np.linalg.norm(rec[:, :, a:a + 3], axis=2)
+        for g, force in enumerate(forces):
             over = (np.any((force > r.release.strength) & valid, axis=1) | carried) & np.isnan(self.released_at[rows, g])
             if over.any():
                 self.let_go(rows[over], t, (g,))
