@@ -16,14 +16,17 @@ so the machine's load cancels out as far as it can:
    against one process on one thread, wall time; for comparison the same pool with two chunks per
    process (finer load balancing, but the stepping's per-window cost is shared by fewer rollouts),
    one process with two MuJoCo batch threads, and bare MuJoCo's own two-thread speedup (the ceiling);
-5. the projected wall time of the paper's run (9,200 rollouts, all full length: an upper bound,
-   falls are cheaper) at the two-core throughput;
+5. the projected wall time of the paper's run (9,200 rollouts, all full length) at the two-core
+   throughput of a batch: a lower bound on what the run takes, since it leaves out the loop's own
+   work between batches (the optimizer, the log and the checkpoint) and a best-of timing;
 6. with ``--quickstart``: the README's first command (``devlearn run``, 30 iterations) with its
-   defaults against the same command pinned to one CPU (``taskset -c 0``), side by side.
+   defaults against the same command pinned to one CPU (``taskset -c 0``), side by side;
+7. with ``--paper-run``: the paper's run itself, end to end (``devlearn run --case case1``, 300
+   iterations, its defaults; about 7 minutes), the figure the goal is about.
 
 The last line is ``ratio=<oracle / bare MuJoCo>`` (target <= 1.10).
 
-    python benchmarks/rollout_speed.py [--n 30] [--repeat 3] [--quickstart] [--out FILE]
+    python benchmarks/rollout_speed.py [--n 30] [--repeat 3] [--quickstart] [--paper-run] [--out FILE]
 """
 
 from __future__ import annotations
@@ -103,11 +106,26 @@ def bare_rollout(oracle, x: np.ndarray, nthread: int):
     return lambda: pool.rollout(m, data, state0[None, :], ctrl, initial_warmstart=warm)
 
 
-def quickstart(iterations: int) -> tuple[float, float]:
-    """Wall time of the README's first command with its defaults, and pinned to one CPU."""
+def devlearn_exe(flag: str) -> str:
     exe = shutil.which("devlearn")
     if exe is None:
-        sys.exit("rollout_speed.py --quickstart: the devlearn command is not installed (pip install .)")
+        sys.exit(f"rollout_speed.py {flag}: the devlearn command is not installed (pip install .)")
+    return exe
+
+
+def paper_run() -> float:
+    """Wall time of the paper's run (case 1, 300 iterations, 9,200 rollouts) with the defaults."""
+    exe = devlearn_exe("--paper-run")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([exe, "run", "--oracle", "acroban", "--case", "case1", "--iterations", "300",
+                        "--out", str(Path(tmp) / "paper"), "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
+def quickstart(iterations: int) -> tuple[float, float]:
+    """Wall time of the README's first command with its defaults, and pinned to one CPU."""
+    exe = devlearn_exe("--quickstart")
     times = []
     with tempfile.TemporaryDirectory() as tmp:
         for tag, prefix in (("default", []), ("one CPU", ["taskset", "-c", "0"])):
@@ -125,6 +143,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quickstart", action="store_true", help="also time the README's first command (a few minutes)")
     ap.add_argument("--quickstart-iterations", type=int, default=30)
+    ap.add_argument("--paper-run", action="store_true", help="also time the paper's whole run (about 7 minutes)")
     ap.add_argument("--out", help="also write the report here")
     args = ap.parse_args()
     report = Report("rollout_speed.py")
@@ -206,11 +225,14 @@ def main() -> None:
     say(f"  bare MuJoCo, {cpus} threads vs 1         {m2:6.2f} s   -> {m1 / m2:.2f}x (the ceiling)")
     per_rollout = wp / 30
     say(f"5. the paper's run ({PAPER_ROLLOUTS} rollouts, full length) projected at {30 / wp:.1f} rollouts/s: "
-        f"{PAPER_ROLLOUTS * per_rollout / 60:.1f} min (goal <= 6 min)")
+        f"{PAPER_ROLLOUTS * per_rollout / 60:.1f} min, a lower bound (goal <= 6 min)")
     if args.quickstart:
         td, t1 = quickstart(args.quickstart_iterations)
         say(f"6. README quick start ({args.quickstart_iterations} iterations): default {td:.1f} s, "
             f"one CPU {t1:.1f} s -> {t1 / td:.2f}x (target >= 1.85)")
+    if args.paper_run:
+        say(f"7. the paper's run end to end (case 1, 300 iterations, {PAPER_ROLLOUTS} rollouts, defaults): "
+            f"{paper_run() / 60:.2f} min (goal <= 6 min)")
     say(f"ratio={t_new / t_bare:.3f}")
     report.save(args.out)
 
