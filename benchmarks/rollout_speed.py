@@ -17,8 +17,9 @@ so the machine's load cancels out as far as it can:
    process (finer load balancing, but the stepping's per-window cost is shared by fewer rollouts),
    one process with two MuJoCo batch threads, and bare MuJoCo's own two-thread speedup (the ceiling);
 5. the projected wall time of the paper's run (9,200 rollouts, all full length) at the two-core
-   throughput of a batch: a lower bound on what the run takes, since it leaves out the loop's own
-   work between batches (the optimizer, the log and the checkpoint) and a best-of timing;
+   throughput of a batch. It leaves out the loop's own work between batches (the optimizer, the
+   log, the checkpoint) and takes a best-of timing, so a run whose rollouts do not fall (case 1's)
+   takes longer; falls, which end rollouts early, make other cases shorter;
 6. with ``--quickstart``: the README's first command (``devlearn run``, 30 iterations) with its
    defaults against the same command pinned to one CPU (``taskset -c 0``), side by side;
 7. with ``--paper-run``: the paper's run itself, end to end (``devlearn run --case case1``, 300
@@ -225,7 +226,7 @@ def main() -> None:
     say(f"  bare MuJoCo, {cpus} threads vs 1         {m2:6.2f} s   -> {m1 / m2:.2f}x (the ceiling)")
     per_rollout = wp / 30
     say(f"5. the paper's run ({PAPER_ROLLOUTS} rollouts, full length) projected at {30 / wp:.1f} rollouts/s: "
-        f"{PAPER_ROLLOUTS * per_rollout / 60:.1f} min, a lower bound (goal <= 6 min)")
+        f"{PAPER_ROLLOUTS * per_rollout / 60:.1f} min, the loop's own work left out (goal <= 6 min)")
     if args.quickstart:
         td, t1 = quickstart(args.quickstart_iterations)
         say(f"6. README quick start ({args.quickstart_iterations} iterations): default {td:.1f} s, "
