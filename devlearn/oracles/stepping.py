@@ -207,10 +207,10 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
         w = Window(s0, alive, rec, bad, dt)
         for hook in watchers:
             hook.window(w)
-        stop = w.ended | bad
+        ended = w.ended
+        stop = ended | bad
         steps[alive] = s0 + np.where(bad, 0, w.last + 1)
         if stop.any():
-            ended = w.ended
             ends[alive[ended]] = w.reason[ended]
             ends[alive[bad]] = DIVERGED
             if qpos_log is not None:
