@@ -193,7 +193,8 @@ def models_dir() -> Path:
         raise DevlearnError("devlearn's shipped models are missing: reinstall devlearn") from None
 
 
-ACROBAN_TABLES = {"paper": "joints.toml", "eleven-groups": "joints-eleven-groups.toml"}
+ACROBAN_TABLES = {"paper": "joints.toml", "eleven-groups": "joints-eleven-groups.toml",
+                  "tip-first": "joints-tip-first.toml"}
 
 
 def acroban_joints(release_order: str = "paper") -> JointTable:

@@ -73,6 +73,17 @@ def test_the_eleven_group_order_is_the_named_variant_the_paper_contradicts():
     assert set(acroban_joints("eleven-groups").names) == set(acroban_joints().names)
 
 
+def test_the_tip_first_order_reverses_the_paper_groups_and_nothing_else():
+    paper, tip = acroban_joints(), acroban_joints("tip-first")
+    assert tip.names == paper.names  # same rows: a parameter vector means the same joints
+    assert [j.group for j in tip.joints] == [paper.n_groups + 1 - j.group for j in paper.joints]
+    assert [(j.neutral, j.low, j.high) for j in tip.joints] == [(j.neutral, j.low, j.high) for j in paper.joints]
+    _, f = _fractions("case1", order="tip-first")
+    assert [n for n in tip.names if f[n] > 0] == ["l_ankle_roll", "r_ankle_roll"]  # as the pelvis pair in paper order
+    _, f1 = _fractions("case1", order="paper")
+    assert sorted(f.values()) == sorted(f1.values())  # the same fractions, given to other joints
+
+
 def test_unknown_release_order_is_one_clear_error():
     with pytest.raises(ConfigError, match="release_order.*eleven-groups"):
         acroban_joints("alphabetical")

@@ -5,8 +5,9 @@ One configuration of :class:`~devlearn.oracles.mujoco_oracle.MujocoOracle`: the 
 joints in release order, 8 groups; passive arms holding the motorised trolley). Its options
 (:class:`~devlearn.oracles.rollout_options.AcrobanOptions`) are the rollout's and the trolley's,
 with Acroban's defaults, and ``release_order``: ``"paper"`` (``joints.toml``, the order that agrees
-with the paper's text) or ``"eleven-groups"`` (``joints-eleven-groups.toml``, devlearn's earlier
-order); the tables say why. Its fitness scale is the standing CoM height, as for any MuJoCo robot.
+with the paper's text), ``"eleven-groups"`` (``joints-eleven-groups.toml``, devlearn's earlier
+order) or ``"tip-first"`` (``joints-tip-first.toml``, the paper's groups released tip to trunk);
+the tables say why. Its fitness scale is the standing CoM height, as for any MuJoCo robot.
 """
 
 from __future__ import annotations

@@ -132,10 +132,11 @@ class TrolleyRolloutOptions(RolloutOptions):
 @dataclass(frozen=True)
 class AcrobanOptions(TrolleyRolloutOptions):
     """Acroban's: its trolley calibration, a hand lets go beyond 15 N (see the results file), and
-    the release order of its joint table (``"paper"`` or ``"eleven-groups"``)."""
+    the release order of its joint table (``"paper"``, ``"eleven-groups"`` or ``"tip-first"``, the
+    paper's order reversed: the control that separates the order of release from the clock)."""
 
     grip_strength: float = 15.0
-    release_order: Literal["paper", "eleven-groups"] = "paper"
+    release_order: Literal["paper", "eleven-groups", "tip-first"] = "paper"
 
 
 @dataclass(frozen=True)
