@@ -27,6 +27,7 @@ from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import build_options, options_as_dict
 from .outcome import LossPolicy
+from .progress import Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
 from .seeding import optimizer_rng
@@ -170,7 +171,7 @@ def run(
     workers: int = 1,
     resume: bool = False,
     executor=None,
-    progress: bool = False,
+    progress: bool | str = False,
     on_iteration: Callable[[IterationRecord], None] | None = None,
     progress_desc: str | None = None,
     progress_position: int | None = None,
@@ -178,10 +179,14 @@ def run(
 ) -> RunDirectory:
     """Run ``config`` into directory ``out`` (resuming it with ``resume=True``).
 
+    ``progress``: False for none, ``"bar"``, ``"lines"`` (a plain line every 30 s, for a log or a
+    pipe: :mod:`devlearn.progress`), or True for a bar on a terminal and lines elsewhere.
     ``progress_desc``, ``progress_position`` and ``progress_leave`` place the progress bar (a
     campaign stacks one bar per concurrent run under its own); they change nothing else."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError("workers", f"must be an integer >= 1, got {workers!r}")
+    if progress not in (False, True, "bar", "lines"):
+        raise ConfigError("progress", f"unknown progress mode {progress!r}", "False, True, 'bar', 'lines'")
     own_executor = executor is None
     if own_executor:  # first: the pool's processes start while the run is built
         workers = cap_workers(workers)
@@ -207,8 +212,8 @@ def run(
         loss_policy=comps.loss_policy, executor=executor, workers=workers, run_key=config.run_key, state=state,
         goal=comps.goal, curriculum=comps.curriculum,
     )
-    bar = _progress_bar(comps.budget, state, enabled=progress, desc=progress_desc or f"{config.optimizer}/{config.case}",
-                        position=progress_position, leave=progress_leave)
+    bar = _progress(comps, state, progress, desc=progress_desc or f"{config.optimizer}/{config.case}",
+                    position=progress_position, leave=progress_leave)
     t0 = time.perf_counter()
     try:
         for rec in loop.iterate():
@@ -219,9 +224,7 @@ def run(
             rd.save_checkpoint({"optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state,
                                 "curriculum": loop.curriculum}, cursor)
             if bar is not None:
-                bar.update(1)
-                bar.set_postfix(best=f"{rec.global_best_fitness:.3f}m", psi=f"{rec.psi_next:.2f}",
-                                falls=f"{rec.fall_rate:.0%}", refresh=False)
+                bar.update(rec.iteration, best=rec.global_best_fitness, psi=rec.psi_next, falls=rec.fall_rate)
             held = loop.schedule.held  # say it when the clock stalls, then every 50 stalled iterations
             if rec.clock_note and (held in (1, 10) or held % 50 == 0):
                 _warn(bar, f"devlearn: iteration {rec.iteration}: {rec.clock_note}")
@@ -243,20 +246,20 @@ def run(
 def _warn(bar, message: str) -> None:
     """One line on stderr, above the progress bar when there is one."""
     if bar is not None:
-        bar.write(message, file=sys.stderr)
+        bar.write(message)
     else:
         print(message, file=sys.stderr)
 
 
-def _progress_bar(budget: Budget, state: LoopState, *, enabled: bool, desc: str, position: int | None = None,
-                  leave: bool = True):
-    if not enabled:
+def _progress(comps, state: LoopState, progress: bool | str, *, desc: str, position: int | None = None,
+              leave: bool = True) -> Progress | None:
+    if progress is False:
         return None
-    from tqdm.auto import tqdm
-
+    mode = auto_mode() if progress is True else progress
+    budget: Budget = comps.budget
     total = budget.iterations + 1 if budget.iterations is not None else None
-    return tqdm(total=total, initial=state.next_iteration, desc=desc, unit="it", dynamic_ncols=True,
-                position=position, leave=leave)
+    return Progress(total, state.next_iteration, mode=mode, desc=desc, unit=comps.oracle.fitness_unit,
+                    position=position, leave=leave)
 
 
 __all__ = ["RunConfig", "RunDirectory", "build", "check_config", "run"]

@@ -186,3 +186,21 @@ def test_gradient_step_is_capped_by_max_step():
 def test_gradient_default_gain_is_the_paper_calibration():
     # psi 4 when case 1's best had risen from 1.4 cm to 30 cm on a robot of 0.381 m CoM height
     assert schedules.get("gradient")().options.gain * (0.30 - 0.014) / ACROBAN_SCALE == pytest.approx(4.0, abs=0.05)
+
+
+def test_fixed_clock_holds_its_psi_from_iteration_0():
+    s = schedules.get("fixed")({"psi": 1.5})
+    assert s.psi == 1.5
+    for it in range(5):
+        assert s.update(IterationSummary(it, 30 * (it + 1), 30, 0.1 * it, 0.1 * it, 0.0, 0.38)) == 1.5
+    assert s.note == ""
+    with pytest.raises(ConfigError, match="psi"):
+        schedules.get("fixed")({"psi": -1.0})
+
+
+def test_a_run_under_the_fixed_clock_samples_one_box(tmp_path):
+    from devlearn.run import RunConfig, run
+
+    rd = run(RunConfig(oracle="synthetic", schedule="fixed", schedule_options={"psi": 2.0}, case="case1",
+                       iterations=2, optimizer_options={"initial_samples": 6, "batch_size": 3}), tmp_path / "r")
+    assert {r["psi"] for r in rd.log_rows()} == {2.0} and rd.summary()["psi_final"] == 2.0

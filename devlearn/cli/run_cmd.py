@@ -8,7 +8,8 @@ import sys
 from ..errors import ConfigError
 from ..executors import default_workers
 from ..objectives import OBJECTIVES
-from ..run import RunConfig, run
+from ..narrative import describe
+from ..run import RunConfig, build, run
 from .common import add_component_args, opts
 
 EXAMPLE = """example:
@@ -55,7 +56,8 @@ def add_parser(sub) -> None:
                    help="loss of a fall = penalty - distance (default: 5 fitness scales of the oracle; 1.9 m on Acroban)")
     p.add_argument("--out", required=True, help="run directory (new or empty, or existing with --resume)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress (default: a bar on a terminal, a plain line every 30 s otherwise)")
     p.set_defaults(func=main)
 
 
@@ -87,13 +89,16 @@ def main(args) -> int:
         objectives=objective_args(args), curriculum=args.curriculum,
         curriculum_options=opts(args.curriculum_opt, "--curriculum-opt"),
     )
-    progress = not args.no_progress and sys.stderr.isatty()
-    rd = run(config, args.out, workers=workers, resume=args.resume, progress=progress)
+    rd = run(config, args.out, workers=workers, resume=args.resume, progress=not args.no_progress)
     if rd.rewritten:
         print(f"devlearn: {rd.path}: {', '.join(rd.rewritten)} did not read back; rewritten from the checkpoint",
               file=sys.stderr)
     if rd.was_complete:
         print(f"devlearn: {rd.path} was already complete: nothing was run; its summary follows "
               "(a new --out runs again)", file=sys.stderr)
-    print(json.dumps({"out": str(rd.path), **rd.summary()}, indent=2))
+    summary = rd.summary()
+    print(json.dumps({"out": str(rd.path), **summary}, indent=2))
+    comps = build(config)
+    for line in describe(summary, comps.oracle, comps.motor_space):
+        print(f"devlearn: {line}", file=sys.stderr)
     return 0

@@ -32,6 +32,7 @@ class Oracle(ABC):
 
     Options: ClassVar[type]
     name: ClassVar[str] = "oracle"
+    fitness_unit: ClassVar[str] = ""  # the fitness's unit as people read it ("m" for a distance); "" when it has none
     options: Any  # an instance of options_class(); subclasses narrow the type
 
     def __init__(self, options: Any = None):

@@ -52,6 +52,7 @@ class MujocoOracle(Oracle):
 
     Options = RolloutOptions
     name = "mujoco"
+    fitness_unit = "m"  # the forward displacement of the centre of mass
     options: RolloutOptions
 
     def __init__(self, options: Any = None):

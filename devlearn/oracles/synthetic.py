@@ -67,6 +67,7 @@ class SyntheticOracle(Oracle):
 
     Options = SyntheticOptions
     name = "synthetic"
+    fitness_unit = "m"  # a distance, standing in for the walk
     options: SyntheticOptions
 
     def __init__(self, options=None):

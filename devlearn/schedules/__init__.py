@@ -4,6 +4,6 @@ Importing this package registers the built-in schedules in :data:`devlearn.regis
 """
 
 from .base import IterationSummary, Schedule
-from . import competence_progress, gradient, linear  # noqa: F401  (registration)
+from . import competence_progress, fixed, gradient, linear  # noqa: F401  (registration)
 
 __all__ = ["IterationSummary", "Schedule"]

@@ -1,0 +1,96 @@
+"""A run's outcome in plain words: what a person should read after ``devlearn run``.
+
+The JSON summary on stdout is for programs. These few lines on stderr are for the person who
+typed the command: the best in the oracle's unit beside what the neutral posture scores, the final
+psi and the joints it released, the failures by name, and one sentence saying whether the run
+learned anything. A run that stays at the neutral posture's score must say so: a number alone
+(``0.0148``) does not tell a newcomer that nothing was learned.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .maturation import MotorSpace
+from .oracles.base import Oracle
+
+PROGRESS_SCALES = 0.05  # a run "learned" when its best beats the neutral posture by this many fitness scales
+
+_FAILURE_WORDS = {"fell": "fell", "diverged": "diverged", "error": "failed (the oracle raised or returned NaN)"}
+
+
+def format_value(value: float, unit: str) -> str:
+    """``0.0148, "m"`` -> ``"1.5 cm"``; other units as ``3 significant digits + unit``."""
+    if not math.isfinite(value):
+        return "none"
+    if unit == "m" and abs(value) < 1.0:
+        return f"{value * 100:.1f} cm"
+    return f"{value:.3g}" + (f" {unit}" if unit else "")
+
+
+def neutral_score(oracle: Oracle) -> float:
+    """The fitness of the neutral posture (every joint at its neutral angle, no motion): the score
+    a run must beat to have learned anything. NaN when the oracle cannot score it."""
+    x = oracle.layout.neutral()[None, :]
+    try:
+        ev = oracle.evaluate(x, [np.random.SeedSequence(0)])[0]
+    except Exception:  # noqa: BLE001 - a user's function may raise anything; the summary then says so
+        return math.nan
+    return float(ev.fitness) if ev.status.value == "ok" else math.nan
+
+
+def released_groups(motor_space: MotorSpace, psi: float) -> tuple[int, int, list[str], float, float]:
+    """(groups with any range open at ``psi``, all groups, names of the frozen joints, and the
+    smallest and largest fraction of a joint's range open among the released joints)."""
+    table = motor_space.layout.joints
+    frac = motor_space.fractions(psi)
+    groups = np.asarray(table.groups)
+    opened = {int(g) for g, f in zip(groups, frac) if f > 0}
+    frozen = [n for n, f in zip(table.names, frac) if f <= 0]
+    open_frac = frac[frac > 0]
+    lo, hi = (float(open_frac.min()), float(open_frac.max())) if open_frac.size else (0.0, 0.0)
+    return len(opened), table.n_groups, frozen, lo, hi
+
+
+def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral: float | None = None) -> list[str]:
+    """The lines to print after a run (see the module docstring). ``neutral`` is the neutral
+    posture's score when already known (else it is evaluated: one rollout)."""
+    unit = oracle.fitness_unit
+    best = summary.get("best_fitness")
+    best = math.nan if best is None else float(best)
+    ref = neutral_score(oracle) if neutral is None else neutral
+    psi = float(summary.get("psi_final", math.nan))
+    n_open, n_groups, frozen, lo, hi = released_groups(motor_space, psi) if math.isfinite(psi) else (0, 0, [], 0, 0)
+    counts: dict[str, int] = summary.get("status_counts", {})
+    total = sum(counts.values())
+    lines = [f"best {format_value(best, unit)}; the neutral posture scores {format_value(ref, unit)}"]
+    frozen_text = "every joint released" if not frozen else (
+        f"{len(frozen)} of {len(motor_space.layout.joints)} joints still frozen")
+    share = f"{lo:.0%}" if round(lo, 2) == round(hi, 2) else f"{lo:.0%}-{hi:.0%}"
+    opened = f" at {share} of their ranges" if n_open else ""
+    lines.append(f"psi ended at {psi:.2f}: {n_open} of {n_groups} release groups open{opened}, {frozen_text}")
+    failed = [f"{counts[s]:,} {_FAILURE_WORDS[s]}" for s in ("fell", "diverged", "error") if counts.get(s)]
+    lines.append(f"of {total:,} evaluations: " + (", ".join(failed) if failed else "none failed"))
+    lines.append(verdict(best, ref, oracle.fitness_scale, unit, n_open, n_groups, frozen, summary.get("best_note", "")))
+    return lines
+
+
+def verdict(best: float, ref: float, scale: float, unit: str, n_open: int, n_groups: int,
+            frozen: Sequence[str], best_note: str = "") -> str:
+    """One plain sentence: did the run learn, and if not, the likeliest reason the record shows."""
+    if not math.isfinite(best):
+        return f"nothing to show: {best_note or 'no evaluation succeeded'}"
+    margin = PROGRESS_SCALES * scale
+    if math.isfinite(ref) and best - ref <= margin:
+        why = (f"the clock opened only {n_open} of {n_groups} release groups" if frozen
+               else "although every joint was released")
+        return (f"no progress beyond the neutral posture (less than {format_value(margin, unit)} better): {why}")
+    if math.isfinite(ref) and ref > 0:
+        return f"learned: the best scores {best / ref:.1f} times what the neutral posture scores"
+    return f"learned: the best beats the neutral posture by {format_value(best - ref, unit)}"
+
+
+__all__ = ["PROGRESS_SCALES", "describe", "format_value", "neutral_score", "released_groups", "verdict"]
