@@ -1,0 +1,122 @@
+"""Can the paper's gradient clock start from case 1? A map over its calibration, replayed offline.
+
+Case 1's recorded learning curves (the iteration best and the global best of every iteration, from a
+Fig. 7 campaign under the gradient clock) are fed back into :class:`GradientSchedule` with other
+options: gain (the calibrated 5.3 per body height, x10, x100, x1000), the significance gate ``z``
+(0: the paper's literal rule, 2: the default) and the signal (iteration best: the paper's fitBest;
+global best). For each cell: the final psi, and the iteration at which psi first passes 0.5 (or
+never), median over the campaign's seeds.
+
+Why an offline replay answers the question. psi = 0.5 is where case 1 starts opening the legs (hip
+roll opens at psi = tan(0.5) = 0.546, IV-A2). Below it the box is case 1's trunk box at 9-18 % of
+the pelvis range and under 9 % of the spine's: below the amplitude threshold that
+``benchmarks/threshold.py`` measures, where the robot drifts with the trolley whatever the gait.
+So until psi passes 0.5 the curve the clock would see is the same noise around the same drift as
+the recorded one (taken at psi ~ 0.01): the first passage of 0.5 depends on the recorded part of
+the curve only. After the passage the feedback matters (the box grows, the curve changes): the
+final psi of a cell that passes 0.5 is marked "closed loop needed" and is not a prediction.
+
+A control tells learning from noise: the same replay on the curve with its iterations shuffled
+(the same values, no trend; 20 shuffles per seed). A calibration whose clock passes 0.5 as often on
+the shuffled curves moves on noise, not on learning.
+
+    python benchmarks/clock_start_map.py                                   # the committed Fig. 7 campaign
+    python benchmarks/clock_start_map.py --campaign out/fig7 --out benchmarks/results/clock_start_map.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from devlearn.registry import schedules
+from devlearn.schedules.base import IterationSummary
+
+ROOT = Path(__file__).resolve().parent
+DEFAULT_CAMPAIGN = ROOT / "results" / "fig7_paper_acroban" / "campaign"
+CALIBRATED_GAIN = 5.3
+GAINS = (1, 10, 100, 1000)  # multiples of the calibrated gain
+ZS = (0.0, 2.0)
+SIGNALS = ("iteration-best", "global-best")
+LEGS_OPEN_PSI = 0.5  # case 1 opens the hip roll at psi = tan(0.5) = 0.546
+SHUFFLES = 20
+
+
+def case1_curves(campaign: Path) -> dict[int, pd.DataFrame]:
+    """seed -> the iterations table of case 1 under the gradient clock."""
+    files = sorted((campaign / "dataset" / "iterations").rglob("*gradient__case1__seed*.parquet"))
+    if not files:
+        raise SystemExit(f"{campaign}: no case 1 iterations under the gradient clock (dataset/iterations/...)")
+    out = {}
+    for f in files:
+        df = pd.read_parquet(f).sort_values("iteration")
+        out[int(df["seed"].iloc[0])] = df
+    return out
+
+
+def replay(best: np.ndarray, global_best: np.ndarray, evaluations: np.ndarray, scale: float, *,
+           gain: float, z: float, signal: str) -> tuple[float, int | None]:
+    """(final psi, first iteration at which psi passes LEGS_OPEN_PSI or None) of the gradient clock
+    fed the recorded curve."""
+    s = schedules.get("gradient")({"gain": gain, "z": z, "signal": signal})
+    passed = None
+    for it in range(len(best)):
+        psi = s.update(IterationSummary(it, int(evaluations[it]), 30, float(best[it]), float(global_best[it]),
+                                        0.0, scale))
+        if passed is None and psi > LEGS_OPEN_PSI:
+            passed = it
+    return s.psi, passed
+
+
+def shuffled_global_best(best: np.ndarray) -> np.ndarray:
+    return np.fmax.accumulate(np.where(np.isfinite(best), best, -np.inf))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--campaign", type=Path, default=DEFAULT_CAMPAIGN, help="a Fig. 7 campaign directory")
+    ap.add_argument("--scale", type=float, default=0.381, help="the oracle's fitness scale (Acroban: its CoM height, m)")
+    ap.add_argument("--out", type=Path, default=None, help="write the table as CSV here")
+    args = ap.parse_args()
+    curves = case1_curves(args.campaign)
+    rng = np.random.default_rng(20261216)
+    rows = []
+    for mult in GAINS:
+        for z in ZS:
+            for signal in SIGNALS:
+                finals, passes, control = [], [], []
+                for seed, df in curves.items():
+                    best = df["best_fitness"].to_numpy(float)
+                    gbest = df["global_best_fitness"].to_numpy(float)
+                    evs = df["evaluations"].to_numpy(int)
+                    opts = dict(gain=CALIBRATED_GAIN * mult, z=z, signal=signal)
+                    psi, passed = replay(best, gbest, evs, args.scale, **opts)
+                    finals.append(psi)
+                    passes.append(passed)
+                    for _ in range(SHUFFLES):
+                        b = rng.permutation(best)
+                        control.append(replay(b, shuffled_global_best(b), evs, args.scale, **opts)[1] is not None)
+                n_pass = sum(p is not None for p in passes)
+                rows.append({
+                    "gain": CALIBRATED_GAIN * mult, "gain_x": mult, "z": z, "signal": signal,
+                    "seeds": len(curves), "seeds_passing_0.5": n_pass,
+                    "first_pass_iteration_median": (float(np.median([p for p in passes if p is not None]))
+                                                    if n_pass else math.nan),
+                    "psi_final_median": float(np.median(finals)),
+                    "psi_final_is": "closed loop needed" if n_pass else "offline replay (below the legs)",
+                    "shuffled_pass_rate": float(np.mean(control)),
+                })
+    table = pd.DataFrame(rows)
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        table.to_csv(args.out, index=False, float_format="%.6g")
+
+
+if __name__ == "__main__":
+    main()
