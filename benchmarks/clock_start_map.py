@@ -89,7 +89,7 @@ def main() -> None:
         for z in ZS:
             for signal in SIGNALS:
                 finals, passes, control = [], [], []
-                for seed, df in curves.items():
+                for df in curves.values():
                     best = df["best_fitness"].to_numpy(float)
                     gbest = df["global_best_fitness"].to_numpy(float)
                     evs = df["evaluations"].to_numpy(int)
