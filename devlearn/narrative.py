@@ -17,6 +17,7 @@ import numpy as np
 from .maturation import MotorSpace
 from .oracles.base import Oracle
 
+OUTCOME_PREFIX = "devlearn: outcome: "  # how ``devlearn run`` prefixes these lines on stderr
 PROGRESS_SCALES = 0.05  # a run "learned" when its best beats the neutral posture by this many fitness scales
 
 _FAILURE_WORDS = {"fell": "fell", "diverged": "diverged", "error": "failed (the oracle raised or returned NaN)"}
@@ -93,4 +94,4 @@ def verdict(best: float, ref: float, scale: float, unit: str, n_open: int, n_gro
     return f"learned: the best beats the neutral posture by {format_value(best - ref, unit)}"
 
 
-__all__ = ["PROGRESS_SCALES", "describe", "format_value", "neutral_score", "released_groups", "verdict"]
+__all__ = ["OUTCOME_PREFIX", "PROGRESS_SCALES", "describe", "format_value", "neutral_score", "released_groups", "verdict"]

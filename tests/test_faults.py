@@ -11,6 +11,8 @@ import shutil
 
 import pytest
 
+from devlearn.narrative import OUTCOME_PREFIX
+
 from devlearn.cli import main
 from devlearn.run import RunConfig, run
 from devlearn.storage import JsonlLog
@@ -37,7 +39,7 @@ def resume(path, capsys):
 
 
 def one_line(err: str) -> str:
-    line = err.strip()
+    line = "\n".join(ln for ln in err.splitlines() if not ln.startswith(OUTCOME_PREFIX)).strip()
     assert line and "\n" not in line and "Traceback" not in line, err
     return line
 

@@ -11,6 +11,8 @@ import time
 
 import pytest
 
+from devlearn.narrative import OUTCOME_PREFIX
+
 from devlearn.campaign import load_campaign, run_campaign
 from devlearn.cli import main
 from devlearn.storage import JsonlLog
@@ -45,7 +47,7 @@ def cli(args, capsys):
 
 
 def one_line(err: str) -> str:
-    line = err.strip()
+    line = "\n".join(ln for ln in err.splitlines() if not ln.startswith(OUTCOME_PREFIX)).strip()
     assert line and "\n" not in line and "Traceback" not in line, err
     return line
 

@@ -52,8 +52,8 @@ def test_a_piped_run_prints_progress_and_its_outcome_in_words(tmp_path):
     err = proc.stderr.splitlines()
     assert any(ln.startswith("hill-climber/case1: iteration 3/3, best ") for ln in err), proc.stderr
     assert any("the neutral posture scores 0.0 cm" in ln for ln in err), proc.stderr
-    assert any(ln.startswith("devlearn: psi ended at ") and "release groups open" in ln for ln in err)
-    assert any(ln.startswith("devlearn: learned: ") or ln.startswith("devlearn: no progress") for ln in err)
+    assert any(ln.startswith("devlearn: outcome: psi ended at ") and "release groups open" in ln for ln in err)
+    assert any(ln.startswith("devlearn: outcome: learned: ") or ln.startswith("devlearn: outcome: no progress") for ln in err)
 
 
 def test_no_progress_silences_the_progress_but_not_the_outcome(tmp_path):
@@ -62,7 +62,7 @@ def test_no_progress_silences_the_progress_but_not_the_outcome(tmp_path):
          "--optimizer-opt", "initial_samples=10", "--optimizer-opt", "batch_size=5", "--out", str(tmp_path / "r")],
         capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "iteration 2/2" not in proc.stderr and "devlearn: psi ended at" in proc.stderr
+    assert "iteration 2/2" not in proc.stderr and "devlearn: outcome: psi ended at" in proc.stderr
 
 
 def test_a_run_that_stays_at_the_neutral_score_says_no_progress_and_why():

@@ -8,12 +8,12 @@ import sys
 from ..errors import ConfigError
 from ..executors import default_workers
 from ..objectives import OBJECTIVES
-from ..narrative import describe
+from ..narrative import OUTCOME_PREFIX, describe
 from ..run import RunConfig, build, run
 from .common import add_component_args, opts
 
 EXAMPLE = """example:
-  devlearn run --case case1 --iterations 30 --out runs/quickstart   # Acroban, 200 + 30 x 30 rollouts
+  devlearn run --case case4 --iterations 30 --out runs/quickstart   # Acroban, 200 + 30 x 30 rollouts
   devlearn run --oracle synthetic --iterations 30 --out runs/try    # the analytic stand-in: seconds
   devlearn run --case case3 --curriculum trolley-withdrawal --out runs/alone   # then without the trolley
   devlearn run --objective distance --objective cost_of_transport --combine pareto --optimizer nsga2 --out runs/mo
@@ -100,5 +100,5 @@ def main(args) -> int:
     print(json.dumps({"out": str(rd.path), **summary}, indent=2))
     comps = build(config)
     for line in describe(summary, comps.oracle, comps.motor_space):
-        print(f"devlearn: {line}", file=sys.stderr)
+        print(f"{OUTCOME_PREFIX}{line}", file=sys.stderr)
     return 0
