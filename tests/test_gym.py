@@ -15,6 +15,7 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 
 import devlearn.gym  # noqa: E402,F401  (registration)
+from devlearn.errors import ConfigError  # noqa: E402
 from devlearn.gym import CPGPolicy, WalkEnv  # noqa: E402
 from devlearn.joints import models_dir  # noqa: E402
 from devlearn.maturation import MotorSpace, get_case  # noqa: E402
@@ -151,3 +152,61 @@ def test_one_env_step_is_one_servo_update_of_3_or_2_physics_steps():
         sizes.append(env.steps - s0)
         assert set(robot.update_of_step[s0:env.steps]) == {env.update - 1}
     assert sizes == [3, 2] * 5 and env.steps == env.end_step == 25
+
+
+# -- actions: shape, finiteness, the normalised space -------------------------------------------------------------
+
+
+def stickbot(tmp_path, **robot):
+    """The two-legged stickbot of tests/test_mjcf_oracle.py (no trolley): its joint table's path."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    try:
+        from test_mjcf_oracle import write_robot
+    finally:
+        sys.path.pop(0)
+    return str(write_robot(tmp_path, **robot))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_action_is_refused_and_the_episode_goes_on(bad):
+    """MuJoCo would zero every control and warn, and the step would report 'ok' with a reward."""
+    env = WalkEnv(t_end=0.1, threads=1)
+    obs, _ = env.reset(seed=0)
+    action = env.q_init.copy()
+    action[3] = bad
+    with pytest.raises(ConfigError, match=r"^action: .*not finite.*chest_pitch"):
+        env.step(action)
+    assert env.steps == 0 and env.update == 0 and env.status == "ok"  # nothing was simulated
+    obs, reward, terminated, truncated, info = env.step(env.q_init)
+    assert info["status"] == "ok" and env.steps == 3 and np.isfinite(reward)
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((17, 1)), np.zeros((1, 17)), 0.0, np.zeros(18)])
+def test_a_misshaped_action_names_the_expected_shape(bad):
+    env = WalkEnv(t_end=0.1, threads=1)
+    env.reset()
+    with pytest.raises(ConfigError, match=r"^action: has shape .*; accepted: shape \(17,\)"):
+        env.step(bad)
+    with pytest.raises(ConfigError, match=r"^action: must be numbers"):
+        env.step(["a"] * 17)
+    assert env.steps == 0
+
+
+def test_a_blow_up_from_a_finite_action_ends_the_episode_as_diverged_not_a_number(tmp_path):
+    """The stiff Euler stickbot blows up under a constant finite action: terminated, 'diverged', reward
+    0, no distance (the oracle's fitness is NaN), and the last observation before the blow-up."""
+    env = WalkEnv("mjcf", joints=stickbot(tmp_path, dt=0.02, integrator="Euler", kp=1e6, frc=1e6), t_end=2.0,
+                  threads=1, settle_time=0.0)
+    obs, _ = env.reset(seed=0)
+    action = env.action_space.high * np.array([1.0, -1.0, 1.0, 1.0])
+    for _ in range(env.n_updates):
+        last = obs
+        obs, reward, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and info["status"] == "diverged"
+    assert reward == 0.0 and info["distance"] is None
+    assert env.observation_space.contains(obs) and np.array_equal(obs, last) and obs is not last
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(action)
+

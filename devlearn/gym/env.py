@@ -20,7 +20,11 @@ the oracle's servo targets reproduces the oracle's fitness step for step:
   distance at that step. The window it falls in is then handed to the hooks padded with the fall's
   sensors (steps the oracle masks), so the grips and metrics are the oracle's;
 * a blow-up (:func:`~devlearn.oracles.stepping.diverged`, or MuJoCo raising) terminates it with
-  ``info["status"] == "diverged"`` and no reward;
+  ``info["status"] == "diverged"``, reward 0, ``info["distance"]`` None and the last observation
+  before the blow-up: a diverged state is not a state, so nothing of it is passed on as a number;
+* an action of the wrong shape, or with NaN or infinity, is refused with one
+  :class:`~devlearn.errors.ConfigError` before anything is simulated, so the episode goes on as it
+  was: MuJoCo would zero every control and warn rather than simulate it (:meth:`WalkEnv.to_targets`);
 * the episode is truncated at ``t_end``. The oracle also simulates ``settle_time`` beyond ``t_end``
   to see a fall in progress (the state at ``t_end`` included); that check belongs to its scoring
   of a whole gait, not to an episode, so an episode matches the oracle run with ``settle_time=0``.
@@ -43,6 +47,7 @@ import mujoco
 import numpy as np
 
 from .. import registry
+from ..errors import ConfigError
 from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
@@ -123,18 +128,19 @@ class WalkEnv(gym.Env):
         self.status = RAN_OUT
         self._window: list[np.ndarray] = []  # sensors of the current window's steps
         self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
-        return self._observation(), self._info()
+        self._last_obs = self._observation()
+        return self._last_obs.copy(), self._info()
 
     def step(self, action):
         if self.status != RAN_OUT or self.update >= self.n_updates:
             raise RuntimeError("step called on a finished episode: call reset")
-        target = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
+        target = self.to_targets(action)  # checked before anything is simulated
         for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
             self._physics_step(target)
             if self.status != RAN_OUT:
                 break
         self.update += 1
-        if self.status == DIVERGED:
+        if self.status == DIVERGED:  # no state to observe and no distance: the last observation, reward 0
             reward = 0.0
         else:
             if self.status == FELL:
@@ -143,9 +149,33 @@ class WalkEnv(gym.Env):
                 mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
                 com_x = float(self.data.sensordata[self.task.probes.com])
             reward, self._com_x = com_x - self._com_x, com_x
+            self._last_obs = self._observation()
         terminated = self.status != RAN_OUT
         truncated = not terminated and self.update >= self.n_updates
-        return self._observation(), float(reward), terminated, truncated, self._info()
+        return self._last_obs.copy(), float(reward), terminated, truncated, self._info()
+
+    def to_targets(self, action) -> np.ndarray:
+        """The servo targets (rad) that ``action`` sends: the action clipped to the joint ranges.
+
+        An action of another shape, or with NaN or infinity, is refused with one :class:`ConfigError`
+        naming the action, before anything is simulated (the episode goes on as it was): MuJoCo would
+        not simulate it but zero every control, warn, and let the step report ``ok`` with a reward.
+        """
+        shape = self.action_space.shape
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("action", f"must be numbers, got {type(action).__name__} {action!r:.60}",
+                              f"an array of shape {shape}") from None
+        if a.shape != shape:
+            raise ConfigError("action", f"has shape {a.shape}",
+                              f"shape {shape}: one number per joint of the joint table, in its order")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            names = [self.oracle.table.names[i] for i in np.flatnonzero(bad)]  # type: ignore[attr-defined]
+            raise ConfigError("action", f"is not finite ({', '.join(f'{n}={a[i]}' for n, i in zip(names, np.flatnonzero(bad)))})",
+                              "finite numbers (values beyond the space's bounds are clipped to them)")
+        return np.clip(a, self.action_space.low, self.action_space.high)
 
     def _physics_step(self, target: np.ndarray) -> None:
         """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
@@ -211,7 +241,9 @@ class WalkEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         released = self.grips.released_at if self.grips is not None else np.full((1, 0), np.nan)
-        return {"distance": self._com_x - float(self.monitor.com0[0, 0]), "status": self.status,
+        # a diverged episode has no distance (the oracle's fitness is NaN): None, not NaN, not the last number
+        distance = None if self.status == DIVERGED else self._com_x - float(self.monitor.com0[0, 0])
+        return {"distance": distance, "status": self.status,
                 "time": self.steps * self.timestep,
                 # None while every hand holds (not NaN: equal infos must compare equal)
                 "grip_released": float(np.nanmin(released)) if np.isfinite(released).any() else None}
