@@ -38,7 +38,7 @@ def episode(env, params):
 
 
 def test_the_cpg_policy_reproduces_the_oracle_fitness_of_the_example_gait():
-    env = gymnasium.make("devlearn/Acroban-v0", threads=1)
+    env = gymnasium.make("devlearn/Acroban-v0", threads=1, action_space="joint-range")
     ret, info, n, terminated = episode(env, WALK)
     record = oracles.get("acroban")({"threads": 1}).evaluate(WALK[None, :], [None])[0]
     assert record.status.value == "ok" and not terminated and n == 900  # 9 s of 10 ms servo periods
@@ -47,7 +47,7 @@ def test_the_cpg_policy_reproduces_the_oracle_fitness_of_the_example_gait():
 
 def test_falls_and_grip_releases_match_the_oracle_to_the_physics_step():
     options = {"threads": 1, "settle_time": 0.0, "t_end": 4.0}
-    env = gymnasium.make("devlearn/Acroban-v0", **options)
+    env = gymnasium.make("devlearn/Acroban-v0", action_space="joint-range", **options)
     oracle = oracles.get("acroban")(options)
     x = MotorSpace(oracle.layout, get_case("none")).box(0.0).uniform(np.random.default_rng(3), 2)
     records = oracle.evaluate(x, [None, None])
@@ -69,7 +69,7 @@ def test_gymnasiums_env_checker_passes_for_both_ids():
 
 
 def test_an_episode_is_truncated_at_t_end_and_then_refuses_steps():
-    env = WalkEnv(t_end=0.1, threads=1)
+    env = WalkEnv(t_end=0.1, threads=1, action_space="joint-range")
     obs, info = env.reset()
     q0 = env.q_init
     for k in range(10):
@@ -95,8 +95,9 @@ def test_the_entry_point_is_declared_and_registers_idempotently():
 
 
 def test_the_example_script_reproduces_the_oracle():
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # this checkout's devlearn, whatever is installed
     r = subprocess.run([sys.executable, str(ROOT / "docs" / "examples" / "gym_cpg.py")], capture_output=True,
-                       text=True)
+                       text=True, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "|difference|" in r.stdout
 
@@ -121,7 +122,7 @@ def test_a_second_robot_without_trolley_matches_its_oracle(tmp_path, robot):
     finally:
         sys.path.pop(0)
     options = {"joints": str(write_robot(tmp_path, **robot)), "t_end": 1.0, "threads": 1, "settle_time": 0.0}
-    env = gymnasium.make("devlearn/Mjcf-v0", **options)
+    env = gymnasium.make("devlearn/Mjcf-v0", action_space="joint-range", **options)
     oracle = oracles.get("mjcf")(options)
     layout = oracle.layout
     folded = layout.reshape(layout.neutral().copy())
@@ -141,7 +142,7 @@ def test_a_second_robot_without_trolley_matches_its_oracle(tmp_path, robot):
 def test_one_env_step_is_one_servo_update_of_3_or_2_physics_steps():
     """At Acroban's 4 ms timestep and 100 Hz servo updates an env step is 3 then 2 physics steps
     (the steps holding one target), 10 ms on average; the episode has one step per update."""
-    env = WalkEnv(t_end=0.1, threads=1)
+    env = WalkEnv(t_end=0.1, threads=1, action_space="joint-range")
     env.reset()
     robot = env.robot
     assert env.timestep == 0.004 and env.n_updates == 10 and abs(env.dt - 0.01) < 1e-12
@@ -172,18 +173,19 @@ def test_a_non_finite_action_is_refused_and_the_episode_goes_on(bad):
     """MuJoCo would zero every control and warn, and the step would report 'ok' with a reward."""
     env = WalkEnv(t_end=0.1, threads=1)
     obs, _ = env.reset(seed=0)
-    action = env.q_init.copy()
+    action = np.zeros(17, dtype=np.float32)
     action[3] = bad
     with pytest.raises(ConfigError, match=r"^action: .*not finite.*chest_pitch"):
         env.step(action)
     assert env.steps == 0 and env.update == 0 and env.status == "ok"  # nothing was simulated
-    obs, reward, terminated, truncated, info = env.step(env.q_init)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(17, dtype=np.float32))
     assert info["status"] == "ok" and env.steps == 3 and np.isfinite(reward)
 
 
+@pytest.mark.parametrize("action_space", ["normalized", "joint-range"])
 @pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((17, 1)), np.zeros((1, 17)), 0.0, np.zeros(18)])
-def test_a_misshaped_action_names_the_expected_shape(bad):
-    env = WalkEnv(t_end=0.1, threads=1)
+def test_a_misshaped_action_names_the_expected_shape(action_space, bad):
+    env = WalkEnv(t_end=0.1, threads=1, action_space=action_space)
     env.reset()
     with pytest.raises(ConfigError, match=r"^action: has shape .*; accepted: shape \(17,\)"):
         env.step(bad)
@@ -198,7 +200,7 @@ def test_a_blow_up_from_a_finite_action_ends_the_episode_as_diverged_not_a_numbe
     env = WalkEnv("mjcf", joints=stickbot(tmp_path, dt=0.02, integrator="Euler", kp=1e6, frc=1e6), t_end=2.0,
                   threads=1, settle_time=0.0)
     obs, _ = env.reset(seed=0)
-    action = env.action_space.high * np.array([1.0, -1.0, 1.0, 1.0])
+    action = np.array([1.0, -1.0, 1.0, 1.0], dtype=np.float32)
     for _ in range(env.n_updates):
         last = obs
         obs, reward, terminated, truncated, info = env.step(action)
@@ -209,4 +211,80 @@ def test_a_blow_up_from_a_finite_action_ends_the_episode_as_diverged_not_a_numbe
     assert env.observation_space.contains(obs) and np.array_equal(obs, last) and obs is not last
     with pytest.raises(RuntimeError, match="reset"):
         env.step(action)
+
+
+def test_the_default_action_space_is_normalised_float32_onto_the_motor_space():
+    """-1 sends each joint's low, +1 its high, 0 the middle of the motor space psi opens."""
+    env = gymnasium.make("devlearn/Acroban-v0", t_end=0.1, threads=1)
+    base = env.unwrapped
+    space = env.action_space
+    assert space.dtype == np.float32 and space.shape == (17,)
+    assert np.all(space.low == -1) and np.all(space.high == 1)
+    table = base.oracle.table
+    env.reset(seed=0)
+    servos = base.robot.servo_actuators
+    for a, expected in ((-1.0, table.low), (1.0, table.high), (0.0, (table.low + table.high) / 2), (7.0, table.high)):
+        env.step(np.full(17, a, dtype=np.float32))
+        assert np.allclose(base.data.ctrl[servos], expected, rtol=0, atol=1e-12)
+    assert np.allclose(base.action_of(table.neutral), 2 * (table.neutral - table.low) / (table.high - table.low) - 1)
+
+
+@pytest.mark.parametrize("mode", ["scaled", "symmetric"])
+def test_a_gated_case_maps_the_normalised_action_onto_the_box_psi_opens(mode):
+    env = WalkEnv(t_end=0.1, threads=1, case="case1", psi=0.0, motor_space_mode=mode)
+    space = MotorSpace(env.oracle.layout, get_case("case1"), mode)
+    servos = env.robot.servo_actuators
+    for psi in (None, 6.0, 2.0):
+        env.reset(seed=0, options=None if psi is None else {"psi": psi})
+        lo, hi = space.joint_intervals(0.0 if psi is None else psi)
+        env.step(-np.ones(17, dtype=np.float32))
+        assert np.allclose(env.data.ctrl[servos], lo, rtol=0, atol=1e-12)
+        env.step(np.ones(17, dtype=np.float32))
+        assert np.allclose(env.data.ctrl[servos], hi, rtol=0, atol=1e-12)
+    frozen = lo == hi
+    assert frozen.any() and np.all(lo[frozen] == env.oracle.table.neutral[frozen])  # psi 2: knees, ankles frozen
+    env.reset()  # psi stays where the last reset's options set it (a vector env's autoreset keeps it)
+    assert env.psi == 2.0
+
+
+def test_the_joint_range_action_space_is_the_servo_targets_clipped_to_the_motor_space():
+    env = WalkEnv(t_end=0.1, threads=1, action_space="joint-range")
+    table = env.oracle.table
+    assert env.action_space.dtype == np.float64
+    assert np.array_equal(env.action_space.low, table.low) and np.array_equal(env.action_space.high, table.high)
+    env.reset()
+    target = np.clip(np.linspace(-3, 3, 17), table.low, table.high)
+    env.step(np.linspace(-3, 3, 17))
+    assert np.array_equal(env.data.ctrl[env.robot.servo_actuators], target)
+    assert np.array_equal(env.action_of(target), target)
+    gated = WalkEnv(t_end=0.1, threads=1, action_space="joint-range", case="case1")
+    gated.reset()
+    gated.step(table.high)
+    lo, hi = MotorSpace(gated.oracle.layout, get_case("case1")).joint_intervals(0.0)
+    assert np.allclose(gated.data.ctrl[gated.robot.servo_actuators], hi, rtol=0, atol=1e-12)
+
+
+def test_the_cpg_policy_speaks_the_normalised_space_to_float32_precision():
+    env = WalkEnv(t_end=0.1, threads=1)
+    policy = CPGPolicy(env, WALK)
+    action = policy(None, 0.05)
+    assert action.dtype == np.float32 and env.action_space.contains(action)
+    assert np.allclose(env.to_targets(action), policy.targets[int(round(0.05 / env.timestep))], rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, field, accepted", [
+    ({"action_space": "joint-rnage"}, "action_space", "normalized, joint-range"),
+    ({"action_space": None}, "action_space", "normalized, joint-range"),
+    ({"case": "case9"}, "case", "case1"),
+    ({"motor_space_mode": "wide"}, "motor_space_mode", "scaled, symmetric"),
+    ({"psi": -1.0}, "psi", "a finite number >= 0"),
+    ({"psi": float("nan")}, "psi", "a finite number >= 0"),
+    ({"psi": "1"}, "psi", "a finite number >= 0"),
+    ({"render_mode": "rgb"}, "render_mode", "None, rgb_array"),
+    ({"action_spac": "normalized"}, "oracle 'acroban' option 'action_spac'", "action_space"),
+])
+def test_the_envs_own_options_are_checked(kwargs, field, accepted):
+    with pytest.raises(ConfigError) as err:
+        gymnasium.make("devlearn/Acroban-v0", t_end=0.1, threads=1, **kwargs)
+    assert err.value.field == field and accepted in err.value.accepted
 

@@ -198,7 +198,7 @@ def test_the_gym_env_withdraws_the_trolley_as_the_oracle_does(walk, options):
 
     options = {"threads": 1, "settle_time": 0.0, "t_end": 1.5, **options}
     record = registry.oracles.get("acroban")(options).evaluate(walk[None], evaluation_seeds(0, 0, 1))[0]
-    env = gymnasium.make("devlearn/Acroban-v0", **options)
+    env = gymnasium.make("devlearn/Acroban-v0", action_space="joint-range", **options)
     policy = CPGPolicy(env, walk)
     for _ in range(2):  # a second episode starts powered and held again
         obs, info = env.reset(seed=0)

@@ -3,10 +3,17 @@
 The env steps the robot the ``acroban`` / ``mjcf`` oracle compiles
 (:class:`~devlearn.oracles.rollout.CompiledRobot`: same MJCF, sensors, 4 ms timestep for Acroban,
 options) through the oracle's own pieces, one simulation at a time, so that a policy that outputs
-the oracle's servo targets reproduces the oracle's fitness step for step:
+the oracle's servo targets (``action_space="joint-range"``) reproduces the oracle's fitness step for
+step:
 
-* **one env step is one servo update**: the action is the position-servo targets of the table's
-  joints (rad), held for the physics steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
+* **the action** is one number per joint of the table. By default (``action_space="normalized"``,
+  the convention RL libraries expect) a float32 in [-1, 1] mapped affinely onto the joint's
+  interval of the motor space that the maturation clock ``psi`` opens for ``case``: -1 its low
+  end, +1 its high end (:meth:`WalkEnv.to_targets`); with ``case="none"`` (default) that is the
+  joint's whole range. ``"joint-range"``: the position-servo targets themselves (rad, float64),
+  clipped to the same motor space;
+* **one env step is one servo update**: the action's servo targets are held for the physics
+  steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
   as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
   a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
   (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
@@ -39,7 +46,7 @@ a trolley its lead ``d - d0`` (m), its wheel command (m/s) and one held flag per
 from __future__ import annotations
 
 import copy
-
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -48,6 +55,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import ConfigError
+from ..maturation import MotorSpace, get_case
 from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
@@ -55,19 +63,45 @@ from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
 from ..render import View, _camera
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
+ACTION_SPACES = ("normalized", "joint-range")
+ENV_OPTIONS = ("render_mode", "width", "height", "action_space", "case", "psi", "motor_space_mode")  # besides the oracle's
+RESET_OPTIONS = ("psi",)
+
+
+def _clock(field: str, value: Any) -> float:
+    """``value`` as a float that is finite and >= 0, else one :class:`ConfigError` naming ``field``."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and value >= 0):
+        raise ConfigError(field, f"must be a finite number >= 0, got {value!r}", "a finite number >= 0")
+    return float(value)
 
 
 class WalkEnv(gym.Env):
-    """A MuJoCo robot of a devlearn oracle (``acroban`` or ``mjcf``) as a Gymnasium environment."""
+    """A MuJoCo robot of a devlearn oracle (``acroban`` or ``mjcf``) as a Gymnasium environment.
+
+    ``action_space="normalized"`` (default): a float32 ``Box(-1, 1, (J,))`` mapped affinely onto the
+    motor space of the maturation ``case`` at the clock ``psi`` (-1 the low end of each joint's
+    interval, +1 its high end); ``"joint-range"``: the servo targets themselves (rad), ``Box`` of the
+    joint table's ranges, clipped to the same motor space. ``case="none"`` (default) opens every
+    joint's whole range at any psi; ``reset(options={"psi": ...})`` moves the clock.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, oracle: str = "acroban", render_mode: str | None = None, width: int = 480,
-                 height: int = 360, **options: Any):
+                 height: int = 360, action_space: str = "normalized", case: str = "none", psi: float = 0.0,
+                 motor_space_mode: str = "scaled", **options: Any):
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise ConfigError("render_mode", f"unknown render mode {render_mode!r}", "None, rgb_array")
+        if not isinstance(action_space, str) or action_space not in ACTION_SPACES:
+            raise ConfigError("action_space", f"unknown action space {action_space!r}", ACTION_SPACES)
         self.render_mode = render_mode
-        self.oracle = registry.oracles.get(oracle)(options)
+        try:
+            self.oracle = registry.oracles.get(oracle)(options)
+        except ConfigError as exc:  # an unknown key: it may be a misspelt option of the env's own
+            if exc.problem != "unknown option":
+                raise
+            raise ConfigError(exc.field, exc.problem, sorted([*str(exc.accepted).split(", "), *ENV_OPTIONS])) from None
         self.robot = robot = self.oracle.compiled  # type: ignore[attr-defined]  # a MujocoOracle
         if not isinstance(robot.task, WalkForward):
             raise TypeError(f"WalkEnv needs the walk-forward task, oracle {oracle!r} has {type(robot.task).__name__}")
@@ -92,16 +126,47 @@ class WalkEnv(gym.Env):
         self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
                      else (mujoco.mjtObj.mjOBJ_BODY, self._root))
         n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
-        self.action_space = gym.spaces.Box(table.low, table.high, dtype=np.float64)
+        self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[attr-defined, arg-type]
+        self.psi = _clock("psi", psi)
+        self._open_motor_space()
+        self.normalized = action_space == "normalized"
+        self.action_space = (gym.spaces.Box(-1.0, 1.0, (len(table),), dtype=np.float32) if self.normalized
+                             else gym.spaces.Box(table.low, table.high, dtype=np.float64))
         n_obs = 2 * len(table) + 7 + ((2 + n_grips) if robot.trolley is not None else 0)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float64)
         self._view = View(width=width, height=height)
         self._renderer: mujoco.Renderer | None = None
         self._camera: Any = None
 
+    def _open_motor_space(self) -> None:
+        """Each joint's interval of servo targets at ``self.psi`` (the box the clock opens). An end
+        within 1e-12 rad of the table's range is that end to the bit (``n - 1.0 * (n - lo)`` may round
+        off it), so a ``joint-range`` action is clipped exactly as the oracle's ranges clip it."""
+        table = self.oracle.table  # type: ignore[attr-defined]
+        low, high = self.motor_space.joint_intervals(self.psi)
+        self._low = np.where(np.abs(low - table.low) <= 1e-12, table.low, low)
+        self._high = np.where(np.abs(high - table.high) <= 1e-12, table.high, high)
+
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic."""
+        """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic.
+
+        ``options`` (Gymnasium's convention) may hold ``psi``: the maturation clock of this episode's
+        motor space. It stays in force for later resets, so an autoreset (a vector env's, which
+        passes no options) keeps it. Options are checked before anything changes: a bad one is one
+        :class:`ConfigError` and leaves the env as it was.
+        """
+        if options is not None:
+            if not isinstance(options, dict):
+                raise ConfigError("reset options", f"must be a dict, got {type(options).__name__}", RESET_OPTIONS)
+            unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+            if unknown:
+                raise ConfigError("reset options", f"unknown keys {unknown}", RESET_OPTIONS)
+            if "psi" in options:
+                psi = _clock("reset option psi", options["psi"])
+                if psi != self.psi:
+                    self.psi = psi
+                    self._open_motor_space()
         super().reset(seed=seed)
         m, d, robot = self.model, self.data, self.robot
         if robot.stepping.keyframe >= 0:
@@ -155,7 +220,11 @@ class WalkEnv(gym.Env):
         return self._last_obs.copy(), float(reward), terminated, truncated, self._info()
 
     def to_targets(self, action) -> np.ndarray:
-        """The servo targets (rad) that ``action`` sends: the action clipped to the joint ranges.
+        """The servo targets (rad) that ``action`` sends, inside the motor space ``[low, high]`` that
+        ``psi`` opens: ``low + (a + 1) / 2 * (high - low)`` for a normalised action ``a`` clipped to
+        [-1, 1] (a frozen joint, ``low == high``, holds its neutral angle whatever ``a``); a
+        ``joint-range`` action clipped to ``[low, high]``. Clipped, not refused: an RL policy's
+        Gaussian samples leave any box.
 
         An action of another shape, or with NaN or infinity, is refused with one :class:`ConfigError`
         naming the action, before anything is simulated (the episode goes on as it was): MuJoCo would
@@ -175,7 +244,20 @@ class WalkEnv(gym.Env):
             names = [self.oracle.table.names[i] for i in np.flatnonzero(bad)]  # type: ignore[attr-defined]
             raise ConfigError("action", f"is not finite ({', '.join(f'{n}={a[i]}' for n, i in zip(names, np.flatnonzero(bad)))})",
                               "finite numbers (values beyond the space's bounds are clipped to them)")
-        return np.clip(a, self.action_space.low, self.action_space.high)
+        if self.normalized:
+            a = self._low + (np.clip(a, -1.0, 1.0) + 1.0) * 0.5 * (self._high - self._low)
+        return np.clip(a, self._low, self._high)
+
+    def action_of(self, targets) -> np.ndarray:
+        """The action that sends the servo ``targets`` (rad), clipped to the motor space: the inverse
+        of :meth:`to_targets` (a frozen joint's action is 0), in the action space's dtype (float32
+        rounds a normalised action to about 1e-7 of a joint's interval)."""
+        t = np.clip(np.asarray(targets, dtype=float), self._low, self._high)
+        if not self.normalized:
+            return t
+        width = self._high - self._low
+        a = np.divide(2.0 * (t - self._low), width, out=np.ones_like(t), where=width > 0) - 1.0
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def _physics_step(self, target: np.ndarray) -> None:
         """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the

@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     data = json.loads(args.params.read_text())
     x = np.asarray(data["params"] if isinstance(data, dict) else data, dtype=float)
     options = {"settle_time": 0.0, "threads": 1}
-    env = gymnasium.make("devlearn/Acroban-v0", **options)
+    env = gymnasium.make("devlearn/Acroban-v0", action_space="joint-range", **options)  # the targets to the bit
     ret, info = episode(env, CPGPolicy(env, x))
     record = oracles.get("acroban")(options).evaluate(x[None, :], [None])[0]
     diff = abs(ret - record.fitness)
