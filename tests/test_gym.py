@@ -280,6 +280,8 @@ def test_the_cpg_policy_speaks_the_normalised_space_to_float32_precision():
     ({"psi": -1.0}, "psi", "a finite number >= 0"),
     ({"psi": float("nan")}, "psi", "a finite number >= 0"),
     ({"psi": "1"}, "psi", "a finite number >= 0"),
+    ({"reset_noise": -0.1}, "reset_noise", "a finite number >= 0"),
+    ({"reset_noise": float("inf")}, "reset_noise", "a finite number >= 0"),
     ({"render_mode": "rgb"}, "render_mode", "None, rgb_array"),
     ({"action_spac": "normalized"}, "oracle 'acroban' option 'action_spac'", "action_space"),
 ])
@@ -287,4 +289,39 @@ def test_the_envs_own_options_are_checked(kwargs, field, accepted):
     with pytest.raises(ConfigError) as err:
         gymnasium.make("devlearn/Acroban-v0", t_end=0.1, threads=1, **kwargs)
     assert err.value.field == field and accepted in err.value.accepted
+
+
+# -- reset ---------------------------------------------------------------------------------------------------------
+
+
+def test_reset_noise_is_off_by_default_and_seeded_by_resets_seed():
+    env = WalkEnv(t_end=0.1, threads=1)
+    assert np.array_equal(env.reset(seed=0)[0], env.reset(seed=1)[0])  # deterministic without noise
+    q0 = env.data.qpos[env._qadr].copy()
+    noisy = WalkEnv(t_end=0.1, threads=1, reset_noise=0.02)
+    np.random.seed(7)
+    state = np.random.get_state()[1].copy()
+    a, b, c = noisy.reset(seed=0)[0], noisy.reset(seed=0)[0], noisy.reset(seed=1)[0]
+    assert np.array_equal(np.random.get_state()[1], state)  # the global numpy RNG is not used
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    noisy.reset(seed=3)
+    dq = noisy.data.qpos[noisy._qadr] - q0
+    assert 0 < np.abs(dq).max() <= 0.02 and np.abs(noisy.data.qvel[noisy._vadr]).max() <= 0.02 + 1e-12
+    env.reset(seed=0, options={"reset_noise": 0.02})  # the option sets it for this and later resets
+    assert env.reset_noise == 0.02 and np.array_equal(env.reset(seed=3)[0], noisy.reset(seed=3)[0])
+    env.reset(seed=0, options={"reset_noise": 0.0})
+    assert np.array_equal(env.data.qpos[env._qadr], q0)
+
+
+@pytest.mark.parametrize("options, field", [({"noise": 0.1}, "reset options"), ({"psi": -1}, "reset option psi"),
+                                            ({"reset_noise": "a"}, "reset option reset_noise"),
+                                            (["psi"], "reset options")])
+def test_reset_options_are_checked(options, field):
+    env = WalkEnv(t_end=0.1, threads=1)
+    env.reset()
+    env.step(np.zeros(17, dtype=np.float32))
+    with pytest.raises(ConfigError) as err:
+        env.reset(options=options)
+    assert err.value.field == field
+    assert env.psi == 0.0 and env.reset_noise == 0.0 and env.steps == 3  # a refused reset changed nothing
 

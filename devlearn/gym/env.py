@@ -64,8 +64,9 @@ from ..render import View, _camera
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
 ACTION_SPACES = ("normalized", "joint-range")
-ENV_OPTIONS = ("render_mode", "width", "height", "action_space", "case", "psi", "motor_space_mode")  # besides the oracle's
-RESET_OPTIONS = ("psi",)
+ENV_OPTIONS = ("render_mode", "width", "height", "action_space", "case", "psi", "motor_space_mode",
+               "reset_noise")  # besides the oracle's
+RESET_OPTIONS = ("psi", "reset_noise")
 
 
 def _clock(field: str, value: Any) -> float:
@@ -84,13 +85,15 @@ class WalkEnv(gym.Env):
     interval, +1 its high end); ``"joint-range"``: the servo targets themselves (rad), ``Box`` of the
     joint table's ranges, clipped to the same motor space. ``case="none"`` (default) opens every
     joint's whole range at any psi; ``reset(options={"psi": ...})`` moves the clock.
+    ``reset_noise`` (0, off, by default) perturbs each episode's initial joint angles and velocities
+    (see :meth:`reset`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, oracle: str = "acroban", render_mode: str | None = None, width: int = 480,
                  height: int = 360, action_space: str = "normalized", case: str = "none", psi: float = 0.0,
-                 motor_space_mode: str = "scaled", **options: Any):
+                 motor_space_mode: str = "scaled", reset_noise: float = 0.0, **options: Any):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError("render_mode", f"unknown render mode {render_mode!r}", "None, rgb_array")
         if not isinstance(action_space, str) or action_space not in ACTION_SPACES:
@@ -128,6 +131,7 @@ class WalkEnv(gym.Env):
         n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
         self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[attr-defined, arg-type]
         self.psi = _clock("psi", psi)
+        self.reset_noise = _clock("reset_noise", reset_noise)
         self._open_motor_space()
         self.normalized = action_space == "normalized"
         self.action_space = (gym.spaces.Box(-1.0, 1.0, (len(table),), dtype=np.float32) if self.normalized
@@ -149,12 +153,19 @@ class WalkEnv(gym.Env):
 
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic.
+        """The oracle's initial state (qpos0 or the table's keyframe), perturbed when ``reset_noise``
+        is > 0; the dynamics are deterministic.
 
-        ``options`` (Gymnasium's convention) may hold ``psi``: the maturation clock of this episode's
-        motor space. It stays in force for later resets, so an autoreset (a vector env's, which
-        passes no options) keeps it. Options are checked before anything changes: a bad one is one
-        :class:`ConfigError` and leaves the env as it was.
+        ``reset_noise`` s (default 0: off, the oracle's state to the bit) adds to each of the table's
+        joint angles a uniform draw in [-s, s] rad (clipped to the joint's range) and to each of
+        their velocities one in [-s, s] rad/s; the root's pose, the trolley and the passive joints
+        keep the initial state. The draws come from ``self.np_random``, which ``seed`` seeds
+        (Gymnasium's rule: the same seed, the same episode), never from numpy's global RNG.
+
+        ``options`` (Gymnasium's convention) may hold ``psi`` (the maturation clock of this episode's
+        motor space) and ``reset_noise``. Each stays in force for later resets, so an autoreset (a
+        vector env's, which passes no options) keeps it. Options are checked before anything
+        changes: a bad one is one :class:`ConfigError` and leaves the env as it was.
         """
         if options is not None:
             if not isinstance(options, dict):
@@ -162,17 +173,25 @@ class WalkEnv(gym.Env):
             unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
             if unknown:
                 raise ConfigError("reset options", f"unknown keys {unknown}", RESET_OPTIONS)
-            if "psi" in options:
-                psi = _clock("reset option psi", options["psi"])
-                if psi != self.psi:
-                    self.psi = psi
-                    self._open_motor_space()
+            psi = _clock("reset option psi", options["psi"]) if "psi" in options else self.psi
+            noise = _clock("reset option reset_noise", options["reset_noise"]) if "reset_noise" in options else None
+            if psi != self.psi:
+                self.psi = psi
+                self._open_motor_space()
+            if noise is not None:
+                self.reset_noise = noise
         super().reset(seed=seed)
         m, d, robot = self.model, self.data, self.robot
         if robot.stepping.keyframe >= 0:
             mujoco.mj_resetDataKeyframe(m, d, robot.stepping.keyframe)
         else:
             mujoco.mj_resetData(m, d)
+        if self.reset_noise > 0:
+            s, n, table = self.reset_noise, len(self._qadr), self.oracle.table  # type: ignore[attr-defined]
+            q = d.qpos[self._qadr]
+            lo, hi = np.minimum(table.low, q), np.maximum(table.high, q)  # an initial angle off the range stays reachable
+            d.qpos[self._qadr] = np.clip(q + self.np_random.uniform(-s, s, n), lo, hi)
+            d.qvel[self._vadr] += self.np_random.uniform(-s, s, n)
         mujoco.mj_forward(m, d)
         self.monitor: WalkMonitor = self.task.monitor(1)
         self.drive: TrolleyDrive | None = None
