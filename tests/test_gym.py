@@ -291,6 +291,52 @@ def test_the_envs_own_options_are_checked(kwargs, field, accepted):
     assert err.value.field == field and accepted in err.value.accepted
 
 
+# -- observation ---------------------------------------------------------------------------------------------------
+
+
+def test_the_observation_box_is_finite_float32_and_clips_what_lies_outside():
+    env = WalkEnv(t_end=0.1, threads=1)
+    space = env.observation_space
+    assert space.dtype == np.float32 and np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    J, m = 17, env.model
+    jid = [m.joint(n).id for n in env.oracle.table.names]
+    width = m.jnt_range[jid, 1] - m.jnt_range[jid, 0]
+    assert np.allclose(space.low[:J], m.jnt_range[jid, 0] - 0.1 * width, atol=1e-6)
+    assert np.all(space.high[J:2 * J + 3] == 50.0) and np.all(space.low[J:2 * J + 3] == -50.0)
+    assert np.all(space.high[2 * J + 3:2 * J + 6] == 1.0) and space.low[2 * J + 6] == 0.0
+    assert np.isclose(space.high[2 * J + 6], 2 * env.robot.standing_height)
+    assert np.isclose(space.high[2 * J + 8], env.robot.trolley.drive.max_speed)
+    assert np.all(space.low[-2:] == 0.0) and np.all(space.high[-2:] == 1.0)
+    obs, _ = env.reset()
+    assert obs.dtype == np.float32 and space.contains(obs)
+    env.data.qvel[env._vadr[0]] = 1e3  # a joint faster than the bound is clipped to it
+    assert env._observation()[J] == np.float32(50.0)
+
+
+def test_random_and_falling_episodes_stay_inside_the_observation_box_unclipped(rng):
+    """The bounds are wide: uniform random actions and random gaits, falls included, never reach them."""
+    env = WalkEnv(t_end=3.0, threads=1)
+    raw = []
+    env._observation_raw = lambda: raw.append(WalkEnv._observation_raw(env)) or raw[-1]  # type: ignore[method-assign]
+    box = MotorSpace(env.oracle.layout, get_case("none")).box(0.0)
+    for k in range(6):
+        env.reset(seed=k)
+        policy = CPGPolicy(env, box.uniform(rng, 1)[0]) if k % 2 else None
+        info = {"time": 0.0}
+        while True:
+            action = policy(None, info["time"]) if policy else env.action_space.sample()
+            _, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+    raw_obs = np.array(raw)
+    low, high = env.observation_space.low.astype(float), env.observation_space.high.astype(float)
+    assert np.all(raw_obs >= low) and np.all(raw_obs <= high)
+    J = 17
+    free = np.r_[0:2 * J + 3, 2 * J + 6, 2 * J + 7]  # not the gravity direction, wheel command and held flags
+    assert np.all(raw_obs[:, free] > low[free]) and np.all(raw_obs[:, free] < high[free])
+    assert np.abs(raw_obs[:, J:2 * J + 3]).max() < 50.0 / 3  # three times the fastest joint or torso seen
+
+
 # -- reset ---------------------------------------------------------------------------------------------------------
 
 

@@ -37,10 +37,14 @@ step:
   of a whole gait, not to an episode, so an episode matches the oracle run with ``settle_time=0``.
 
 Reward: the forward (x) progress of the whole-body CoM during the step, so an episode's return is
-the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float64):
-the table's joint angles and velocities, the torso IMU (angular velocity and gravity direction in
-the torso site's frame, or the root body's without ``[model] torso_site``), the CoM height, and with
-a trolley its lead ``d - d0`` (m), its wheel command (m/s) and one held flag per grip.
+the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float32,
+a finite box: :meth:`WalkEnv._observation_box` gives each bound and why): the table's joint angles
+and velocities, the torso IMU (angular velocity and gravity direction in the torso site's frame, or
+the root body's without ``[model] torso_site``), the CoM height, and with a trolley its lead
+``d - d0`` (m), its wheel command (m/s) and one held flag per grip. A value beyond its bound is
+clipped to it; random-action and random-gait episodes, falls included, stay well inside (the
+fastest joint or torso in 90 episodes of Acroban and a second robot: 11 rad/s, against the bound
+of 50). The terminal observation of a fall is of the state at the fall.
 """
 
 from __future__ import annotations
@@ -64,6 +68,9 @@ from ..render import View, _camera
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
 ACTION_SPACES = ("normalized", "joint-range")
+# Observation bounds (module docstring): joint and torso speeds, and the angle margin past a joint's range.
+SPEED_LIMIT = 50.0  # rad/s (m/s for a slide joint): ~5x the fastest seen in random and falling episodes
+ANGLE_MARGIN = 0.1  # of a joint's range, each side: a soft joint limit lets an impact push a joint past its stop
 ENV_OPTIONS = ("render_mode", "width", "height", "action_space", "case", "psi", "motor_space_mode",
                "reset_noise")  # besides the oracle's
 RESET_OPTIONS = ("psi", "reset_noise")
@@ -128,7 +135,6 @@ class WalkEnv(gym.Env):
         site = dict(table.extra.get("model", {})).get("torso_site")
         self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
                      else (mujoco.mjtObj.mjOBJ_BODY, self._root))
-        n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
         self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[attr-defined, arg-type]
         self.psi = _clock("psi", psi)
         self.reset_noise = _clock("reset_noise", reset_noise)
@@ -136,8 +142,9 @@ class WalkEnv(gym.Env):
         self.normalized = action_space == "normalized"
         self.action_space = (gym.spaces.Box(-1.0, 1.0, (len(table),), dtype=np.float32) if self.normalized
                              else gym.spaces.Box(table.low, table.high, dtype=np.float64))
-        n_obs = 2 * len(table) + 7 + ((2 + n_grips) if robot.trolley is not None else 0)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float64)
+        self.observation_space = self._observation_box()
+        self._obs_low = self.observation_space.low.astype(float)  # float32 bounds, so the cast stays inside
+        self._obs_high = self.observation_space.high.astype(float)
         self._view = View(width=width, height=height)
         self._renderer: mujoco.Renderer | None = None
         self._camera: Any = None
@@ -227,10 +234,10 @@ class WalkEnv(gym.Env):
         if self.status == DIVERGED:  # no state to observe and no distance: the last observation, reward 0
             reward = 0.0
         else:
+            mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
             if self.status == FELL:
                 com_x = float(self.monitor.com_end[0, 0])  # the CoM at the fall, as the oracle's record
             else:
-                mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
                 com_x = float(self.data.sensordata[self.task.probes.com])
             reward, self._com_x = com_x - self._com_x, com_x
             self._last_obs = self._observation()
@@ -322,7 +329,39 @@ class WalkEnv(gym.Env):
         self._window = []
 
     # -- observation ------------------------------------------------------------------------------
+    def _observation_box(self) -> gym.spaces.Box:
+        """Finite float32 bounds of every observation, in its order (RL libraries scale by them and
+        warn of infinite ones): a joint's angle within its MJCF range (the table's if the joint has
+        none) widened by ``ANGLE_MARGIN`` of it each side; joint and torso angular speeds within
+        ``SPEED_LIMIT``; the gravity direction within [-1, 1]; the CoM height within [0, 2 x the
+        standing height]; the trolley's lead within the ground its wheel command's clip
+        (``trolley_max_speed``) covers in ``t_end`` plus twice the model's extent (2 x
+        ``stat.extent``, its bounding box: more than the pelvis travels), its wheel command within
+        that clip, each held flag within [0, 1]."""
+        m, robot = self.model, self.robot
+        table = self.oracle.table  # type: ignore[attr-defined]
+        jid = [m.joint(n).id for n in table.names]
+        limited = m.jnt_limited[jid].astype(bool)
+        lo = np.where(limited, m.jnt_range[jid, 0], table.low)
+        hi = np.where(limited, m.jnt_range[jid, 1], table.high)
+        pad = ANGLE_MARGIN * (hi - lo)
+        n = len(jid) + 3  # joint velocities, torso angular velocity
+        low = [lo - pad, np.full(n, -SPEED_LIMIT), np.full(3, -1.0), [0.0]]
+        high = [hi + pad, np.full(n, SPEED_LIMIT), np.full(3, 1.0), [2.0 * robot.standing_height]]
+        rig = robot.trolley
+        if rig is not None:
+            v = rig.drive.max_speed
+            reach = v * self.end_step * self.timestep + 2.0 * float(m.stat.extent)
+            low += [[-reach, -v], np.zeros(len(rig.grips))]
+            high += [[reach, v], np.ones(len(rig.grips))]
+        return gym.spaces.Box(np.concatenate(low).astype(np.float32), np.concatenate(high).astype(np.float32),
+                              dtype=np.float32)
+
     def _observation(self) -> np.ndarray:
+        """The observation (float32) of the current state, clipped to :meth:`_observation_box`."""
+        return np.clip(self._observation_raw(), self._obs_low, self._obs_high).astype(np.float32)
+
+    def _observation_raw(self) -> np.ndarray:
         m, d = self.model, self.data
         objtype, objid = self._imu
         vel = np.zeros(6)
@@ -338,7 +377,7 @@ class WalkEnv(gym.Env):
             held = np.isnan(self.grips.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[rig.actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
-        return np.where(np.isfinite(obs), obs, 0.0)
+        return np.where(np.isfinite(obs), obs, 0.0)  # a diverged state is never observed; this is a guard
 
     def _info(self) -> dict[str, Any]:
         released = self.grips.released_at if self.grips is not None else np.full((1, 0), np.nan)
