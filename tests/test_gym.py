@@ -7,6 +7,7 @@ import os
 import pickle
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -286,7 +287,8 @@ def test_the_cpg_policy_speaks_the_normalised_space_to_float32_precision():
     ({"action_spac": "normalized"}, "oracle 'acroban' option 'action_spac'", "action_space"),
 ])
 def test_the_envs_own_options_are_checked(kwargs, field, accepted):
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ConfigError) as err, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # make's own warning of an undeclared render mode
         gymnasium.make("devlearn/Acroban-v0", t_end=0.1, threads=1, **kwargs)
     assert err.value.field == field and accepted in err.value.accepted
 
@@ -370,4 +372,61 @@ def test_reset_options_are_checked(options, field):
         env.reset(options=options)
     assert err.value.field == field
     assert env.psi == 0.0 and env.reset_noise == 0.0 and env.steps == 3  # a refused reset changed nothing
+
+
+# -- Gymnasium's checker, make, docs -------------------------------------------------------------------------------
+
+
+CHECK = """
+import warnings
+import gymnasium
+from gymnasium.utils.env_checker import check_env
+import devlearn.gym
+from devlearn.errors import DevlearnError
+
+for kwargs in ({{}}, {{"action_space": "joint-range"}}, {{"reset_noise": 0.01, "case": "case4"}}):
+    env = gymnasium.make("devlearn/Acroban-v0", t_end=0.3, threads=1, **kwargs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            check_env(env.unwrapped, skip_render_check={skip})
+        except DevlearnError as exc:  # no offscreen GL on this machine
+            print("NO-GL", exc)
+            raise SystemExit(0)
+    assert env.unwrapped._renderer is None, "a renderer was created without render_mode"
+    messages = [str(w.message) for w in caught]
+    if kwargs.get("action_space") == "joint-range":  # the one warning the joint-range space earns
+        assert messages and all("symmetric and normalized" in m for m in messages), messages
+    else:
+        assert not messages, messages
+print("OK")
+"""
+
+
+@pytest.mark.parametrize("skip", [True, False], ids=["no-render-check", "render-check"])
+def test_gymnasiums_check_env_passes_without_mujoco_gl_and_warns_of_nothing(monkeypatch, skip):
+    """Without MUJOCO_GL the env renders only when render_mode asks; the renderer then picks an
+    offscreen backend itself (EGL, else OSMesa), as Gymnasium's MuJoCo envs do."""
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    r = subprocess.run([sys.executable, "-c", CHECK.format(skip=skip)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    if "NO-GL" in r.stdout:
+        assert not skip, r.stdout
+        pytest.skip(f"no offscreen OpenGL: {r.stdout.strip()}")
+    assert r.stdout.strip().endswith("OK"), r.stdout + r.stderr
+
+
+def test_make_with_the_module_in_the_id_needs_no_prior_import(monkeypatch):
+    code = ("import sys, gymnasium\n"
+            "assert not any(m == 'devlearn' or m.startswith('devlearn.') for m in sys.modules)\n"
+            "env = gymnasium.make('devlearn.gym:devlearn/Acroban-v0', t_end=0.1, threads=1)\n"
+            "obs, info = env.reset(seed=0)\n"
+            "assert env.observation_space.contains(obs) and env.spec.id == 'devlearn/Acroban-v0'\n"
+            "import devlearn; print(devlearn.__file__)\n")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert Path(r.stdout.strip()).resolve() == ROOT / "devlearn" / "__init__.py"
 

@@ -65,6 +65,7 @@ from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
 from ..render import View, _camera
+from .offscreen import Offscreen
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
 ACTION_SPACES = ("normalized", "joint-range")
@@ -146,7 +147,7 @@ class WalkEnv(gym.Env):
         self._obs_low = self.observation_space.low.astype(float)  # float32 bounds, so the cast stays inside
         self._obs_high = self.observation_space.high.astype(float)
         self._view = View(width=width, height=height)
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: Offscreen | None = None  # created by the first render() that render_mode asks for
         self._camera: Any = None
 
     def _open_motor_space(self) -> None:
@@ -390,19 +391,22 @@ class WalkEnv(gym.Env):
 
     # -- rendering --------------------------------------------------------------------------------
     def render(self):
+        """An RGB frame (height, width, 3) with ``render_mode="rgb_array"``, else None.
+
+        No GL is touched until a frame is asked for, and ``MUJOCO_GL`` need not be set: the renderer
+        (:class:`~devlearn.gym.offscreen.Offscreen`) picks an offscreen backend itself."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
             m = self.model
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, self._view.width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, self._view.height)
-            self._renderer = mujoco.Renderer(m, self._view.height, self._view.width)
+            self._renderer = Offscreen(m, self._view.width, self._view.height)
             self._camera = _camera(m, self.data, self._view, self._root, self.robot.standing_height)
         cam, follow = self._camera
         if follow is not None:
             follow()
-        self._renderer.update_scene(self.data, cam)
-        return self._renderer.render()
+        return self._renderer.render(self.model, self.data, cam)
 
     def close(self) -> None:
         if self._renderer is not None:
