@@ -117,12 +117,7 @@ def test_rgb_array_frames():
 @pytest.mark.parametrize("robot", [{}, {"dt": 0.02, "integrator": "Euler", "kp": 1e6, "frc": 1e6}])
 def test_a_second_robot_without_trolley_matches_its_oracle(tmp_path, robot):
     """The stickbot of tests/test_mjcf_oracle.py (no trolley, no torso site): standing, falling, diverging."""
-    sys.path.insert(0, str(ROOT / "tests"))
-    try:
-        from test_mjcf_oracle import write_robot
-    finally:
-        sys.path.pop(0)
-    options = {"joints": str(write_robot(tmp_path, **robot)), "t_end": 1.0, "threads": 1, "settle_time": 0.0}
+    options = {"joints": stickbot(tmp_path, **robot), "t_end": 1.0, "threads": 1, "settle_time": 0.0}
     env = gymnasium.make("devlearn/Mjcf-v0", action_space="joint-range", **options)
     oracle = oracles.get("mjcf")(options)
     layout = oracle.layout
@@ -430,3 +425,10 @@ def test_make_with_the_module_in_the_id_needs_no_prior_import(monkeypatch):
     assert r.returncode == 0, r.stderr
     assert Path(r.stdout.strip()).resolve() == ROOT / "devlearn" / "__init__.py"
 
+
+def test_the_docs_install_from_the_checkout_not_an_index():
+    """devlearn is not published: `pip install "devlearn[gym]"` would fetch nothing, or someone else's package."""
+    for path in (ROOT / "docs" / "gymnasium.md", ROOT / "devlearn" / "gym" / "__init__.py"):
+        text = path.read_text()
+        assert "devlearn[gym]" not in text, path
+    assert 'pip install ".[gym]"' in (ROOT / "docs" / "gymnasium.md").read_text()

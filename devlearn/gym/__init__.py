@@ -1,4 +1,4 @@
-"""devlearn's robots as Gymnasium environments (``pip install "devlearn[gym]"``).
+"""devlearn's robots as Gymnasium environments (from a checkout: ``pip install ".[gym]"``).
 
 ``import devlearn.gym`` registers
 
@@ -7,7 +7,8 @@
   joints="PATH/joints.toml")`` (the ``mjcf`` oracle's model).
 
 Keyword arguments of ``gymnasium.make`` are the oracle's options (``t_end``, ``servo_rate``,
-``trolley_speed``...) plus ``render_mode``, ``width`` and ``height``; see ``docs/gymnasium.md``.
+``trolley_speed``...) plus the env's own (``action_space``, ``case``, ``psi``, ``motor_space_mode``,
+``reset_noise``, ``render_mode``, ``width``, ``height``); see ``docs/gymnasium.md``.
 The same function is the ``gymnasium.envs`` entry point of the distribution, which Gymnasium
 releases before 1.0 load by themselves; from 1.0 on, import this module (or
 ``gymnasium.register_envs(devlearn.gym)``) or name it in the id: ``"devlearn.gym:devlearn/Acroban-v0"``.

@@ -136,7 +136,7 @@ class WalkEnv(gym.Env):
         site = dict(table.extra.get("model", {})).get("torso_site")
         self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
                      else (mujoco.mjtObj.mjOBJ_BODY, self._root))
-        self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[attr-defined, arg-type]
+        self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[arg-type]
         self.psi = _clock("psi", psi)
         self.reset_noise = _clock("reset_noise", reset_noise)
         self._open_motor_space()
