@@ -3,10 +3,17 @@
 The env steps the robot the ``acroban`` / ``mjcf`` oracle compiles
 (:class:`~devlearn.oracles.rollout.CompiledRobot`: same MJCF, sensors, 4 ms timestep for Acroban,
 options) through the oracle's own pieces, one simulation at a time, so that a policy that outputs
-the oracle's servo targets reproduces the oracle's fitness step for step:
+the oracle's servo targets (``action_space="joint-range"``) reproduces the oracle's fitness step for
+step:
 
-* **one env step is one servo update**: the action is the position-servo targets of the table's
-  joints (rad), held for the physics steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
+* **the action** is one number per joint of the table. By default (``action_space="normalized"``,
+  the convention RL libraries expect) a float32 in [-1, 1] mapped affinely onto the joint's
+  interval of the motor space that the maturation clock ``psi`` opens for ``case``: -1 its low
+  end, +1 its high end (:meth:`WalkEnv.to_targets`); with ``case="none"`` (default) that is the
+  joint's whole range. ``"joint-range"``: the position-servo targets themselves (rad, float64),
+  clipped to the same motor space;
+* **one env step is one servo update**: the action's servo targets are held for the physics
+  steps ``s`` with ``update_of_step[s] == k`` at env step ``k``,
   as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
   a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
   (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
@@ -20,22 +27,30 @@ the oracle's servo targets reproduces the oracle's fitness step for step:
   distance at that step. The window it falls in is then handed to the hooks padded with the fall's
   sensors (steps the oracle masks), so the grips and metrics are the oracle's;
 * a blow-up (:func:`~devlearn.oracles.stepping.diverged`, or MuJoCo raising) terminates it with
-  ``info["status"] == "diverged"`` and no reward;
+  ``info["status"] == "diverged"``, reward 0, ``info["distance"]`` None and the last observation
+  before the blow-up: a diverged state is not a state, so nothing of it is passed on as a number;
+* an action of the wrong shape, or with NaN or infinity, is refused with one
+  :class:`~devlearn.errors.ConfigError` before anything is simulated, so the episode goes on as it
+  was: MuJoCo would zero every control and warn rather than simulate it (:meth:`WalkEnv.to_targets`);
 * the episode is truncated at ``t_end``. The oracle also simulates ``settle_time`` beyond ``t_end``
   to see a fall in progress (the state at ``t_end`` included); that check belongs to its scoring
   of a whole gait, not to an episode, so an episode matches the oracle run with ``settle_time=0``.
 
 Reward: the forward (x) progress of the whole-body CoM during the step, so an episode's return is
-the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float64):
-the table's joint angles and velocities, the torso IMU (angular velocity and gravity direction in
-the torso site's frame, or the root body's without ``[model] torso_site``), the CoM height, and with
-a trolley its lead ``d - d0`` (m), its wheel command (m/s) and one held flag per grip.
+the distance the oracle calls fitness (``info["distance"]`` holds it exactly). Observation (float32,
+a finite box: :meth:`WalkEnv._observation_box` gives each bound and why): the table's joint angles
+and velocities, the torso IMU (angular velocity and gravity direction in the torso site's frame, or
+the root body's without ``[model] torso_site``), the CoM height, and with a trolley its lead
+``d - d0`` (m), its wheel command (m/s) and one held flag per grip. A value beyond its bound is
+clipped to it; random-action and random-gait episodes, falls included, stay well inside (the
+fastest joint or torso in 90 episodes of Acroban and a second robot: 11 rad/s, against the bound
+of 50). The terminal observation of a fall is of the state at the fall.
 """
 
 from __future__ import annotations
 
 import copy
-
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -43,26 +58,61 @@ import mujoco
 import numpy as np
 
 from .. import registry
+from ..errors import ConfigError
+from ..maturation import MotorSpace, get_case
 from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
 from ..render import View, _camera
+from .offscreen import Offscreen
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
+ACTION_SPACES = ("normalized", "joint-range")
+# Observation bounds (module docstring): joint and torso speeds, and the angle margin past a joint's range.
+SPEED_LIMIT = 50.0  # rad/s (m/s for a slide joint): ~5x the fastest seen in random and falling episodes
+ANGLE_MARGIN = 0.1  # of a joint's range, each side: a soft joint limit lets an impact push a joint past its stop
+ENV_OPTIONS = ("render_mode", "width", "height", "action_space", "case", "psi", "motor_space_mode",
+               "reset_noise")  # besides the oracle's
+RESET_OPTIONS = ("psi", "reset_noise")
+
+
+def _clock(field: str, value: Any) -> float:
+    """``value`` as a float that is finite and >= 0, else one :class:`ConfigError` naming ``field``."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and value >= 0):
+        raise ConfigError(field, f"must be a finite number >= 0, got {value!r}", "a finite number >= 0")
+    return float(value)
 
 
 class WalkEnv(gym.Env):
-    """A MuJoCo robot of a devlearn oracle (``acroban`` or ``mjcf``) as a Gymnasium environment."""
+    """A MuJoCo robot of a devlearn oracle (``acroban`` or ``mjcf``) as a Gymnasium environment.
+
+    ``action_space="normalized"`` (default): a float32 ``Box(-1, 1, (J,))`` mapped affinely onto the
+    motor space of the maturation ``case`` at the clock ``psi`` (-1 the low end of each joint's
+    interval, +1 its high end); ``"joint-range"``: the servo targets themselves (rad), ``Box`` of the
+    joint table's ranges, clipped to the same motor space. ``case="none"`` (default) opens every
+    joint's whole range at any psi; ``reset(options={"psi": ...})`` moves the clock.
+    ``reset_noise`` (0, off, by default) perturbs each episode's initial joint angles and velocities
+    (see :meth:`reset`).
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, oracle: str = "acroban", render_mode: str | None = None, width: int = 480,
-                 height: int = 360, **options: Any):
+                 height: int = 360, action_space: str = "normalized", case: str = "none", psi: float = 0.0,
+                 motor_space_mode: str = "scaled", reset_noise: float = 0.0, **options: Any):
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise ConfigError("render_mode", f"unknown render mode {render_mode!r}", "None, rgb_array")
+        if not isinstance(action_space, str) or action_space not in ACTION_SPACES:
+            raise ConfigError("action_space", f"unknown action space {action_space!r}", ACTION_SPACES)
         self.render_mode = render_mode
-        self.oracle = registry.oracles.get(oracle)(options)
+        try:
+            self.oracle = registry.oracles.get(oracle)(options)
+        except ConfigError as exc:  # an unknown key: it may be a misspelt option of the env's own
+            if exc.problem != "unknown option":
+                raise
+            raise ConfigError(exc.field, exc.problem, sorted([*str(exc.accepted).split(", "), *ENV_OPTIONS])) from None
         self.robot = robot = self.oracle.compiled  # type: ignore[attr-defined]  # a MujocoOracle
         if not isinstance(robot.task, WalkForward):
             raise TypeError(f"WalkEnv needs the walk-forward task, oracle {oracle!r} has {type(robot.task).__name__}")
@@ -86,23 +136,70 @@ class WalkEnv(gym.Env):
         site = dict(table.extra.get("model", {})).get("torso_site")
         self._imu = ((mujoco.mjtObj.mjOBJ_SITE, self.model.site(site).id) if site is not None
                      else (mujoco.mjtObj.mjOBJ_BODY, self._root))
-        n_grips = len(robot.trolley.grips) if robot.trolley is not None else 0
-        self.action_space = gym.spaces.Box(table.low, table.high, dtype=np.float64)
-        n_obs = 2 * len(table) + 7 + ((2 + n_grips) if robot.trolley is not None else 0)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float64)
+        self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[arg-type]
+        self.psi = _clock("psi", psi)
+        self.reset_noise = _clock("reset_noise", reset_noise)
+        self._open_motor_space()
+        self.normalized = action_space == "normalized"
+        self.action_space = (gym.spaces.Box(-1.0, 1.0, (len(table),), dtype=np.float32) if self.normalized
+                             else gym.spaces.Box(table.low, table.high, dtype=np.float64))
+        self.observation_space = self._observation_box()
+        self._obs_low = self.observation_space.low.astype(float)  # float32 bounds, so the cast stays inside
+        self._obs_high = self.observation_space.high.astype(float)
         self._view = View(width=width, height=height)
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: Offscreen | None = None  # created by the first render() that render_mode asks for
         self._camera: Any = None
+
+    def _open_motor_space(self) -> None:
+        """Each joint's interval of servo targets at ``self.psi`` (the box the clock opens). An end
+        within 1e-12 rad of the table's range is that end to the bit (``n - 1.0 * (n - lo)`` may round
+        off it), so a ``joint-range`` action is clipped exactly as the oracle's ranges clip it."""
+        table = self.oracle.table  # type: ignore[attr-defined]
+        low, high = self.motor_space.joint_intervals(self.psi)
+        self._low = np.where(np.abs(low - table.low) <= 1e-12, table.low, low)
+        self._high = np.where(np.abs(high - table.high) <= 1e-12, table.high, high)
 
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """The oracle's initial state (qpos0 or the table's keyframe); the dynamics are deterministic."""
+        """The oracle's initial state (qpos0 or the table's keyframe), perturbed when ``reset_noise``
+        is > 0; the dynamics are deterministic.
+
+        ``reset_noise`` s (default 0: off, the oracle's state to the bit) adds to each of the table's
+        joint angles a uniform draw in [-s, s] rad (clipped to the joint's range) and to each of
+        their velocities one in [-s, s] rad/s; the root's pose, the trolley and the passive joints
+        keep the initial state. The draws come from ``self.np_random``, which ``seed`` seeds
+        (Gymnasium's rule: the same seed, the same episode), never from numpy's global RNG.
+
+        ``options`` (Gymnasium's convention) may hold ``psi`` (the maturation clock of this episode's
+        motor space) and ``reset_noise``. Each stays in force for later resets, so an autoreset (a
+        vector env's, which passes no options) keeps it. Options are checked before anything
+        changes: a bad one is one :class:`ConfigError` and leaves the env as it was.
+        """
+        if options is not None:
+            if not isinstance(options, dict):
+                raise ConfigError("reset options", f"must be a dict, got {type(options).__name__}", RESET_OPTIONS)
+            unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+            if unknown:
+                raise ConfigError("reset options", f"unknown keys {unknown}", RESET_OPTIONS)
+            psi = _clock("reset option psi", options["psi"]) if "psi" in options else self.psi
+            noise = _clock("reset option reset_noise", options["reset_noise"]) if "reset_noise" in options else None
+            if psi != self.psi:
+                self.psi = psi
+                self._open_motor_space()
+            if noise is not None:
+                self.reset_noise = noise
         super().reset(seed=seed)
         m, d, robot = self.model, self.data, self.robot
         if robot.stepping.keyframe >= 0:
             mujoco.mj_resetDataKeyframe(m, d, robot.stepping.keyframe)
         else:
             mujoco.mj_resetData(m, d)
+        if self.reset_noise > 0:
+            s, n, table = self.reset_noise, len(self._qadr), self.oracle.table  # type: ignore[attr-defined]
+            q = d.qpos[self._qadr]
+            lo, hi = np.minimum(table.low, q), np.maximum(table.high, q)  # an initial angle off the range stays reachable
+            d.qpos[self._qadr] = np.clip(q + self.np_random.uniform(-s, s, n), lo, hi)
+            d.qvel[self._vadr] += self.np_random.uniform(-s, s, n)
         mujoco.mj_forward(m, d)
         self.monitor: WalkMonitor = self.task.monitor(1)
         self.drive: TrolleyDrive | None = None
@@ -123,29 +220,71 @@ class WalkEnv(gym.Env):
         self.status = RAN_OUT
         self._window: list[np.ndarray] = []  # sensors of the current window's steps
         self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
-        return self._observation(), self._info()
+        self._last_obs = self._observation()
+        return self._last_obs.copy(), self._info()
 
     def step(self, action):
         if self.status != RAN_OUT or self.update >= self.n_updates:
             raise RuntimeError("step called on a finished episode: call reset")
-        target = np.clip(np.asarray(action, dtype=float), self.action_space.low, self.action_space.high)
+        target = self.to_targets(action)  # checked before anything is simulated
         for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
             self._physics_step(target)
             if self.status != RAN_OUT:
                 break
         self.update += 1
-        if self.status == DIVERGED:
+        if self.status == DIVERGED:  # no state to observe and no distance: the last observation, reward 0
             reward = 0.0
         else:
+            mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
             if self.status == FELL:
                 com_x = float(self.monitor.com_end[0, 0])  # the CoM at the fall, as the oracle's record
             else:
-                mujoco.mj_forward(self.model, self.data)  # the state after the step, for the observation
                 com_x = float(self.data.sensordata[self.task.probes.com])
             reward, self._com_x = com_x - self._com_x, com_x
+            self._last_obs = self._observation()
         terminated = self.status != RAN_OUT
         truncated = not terminated and self.update >= self.n_updates
-        return self._observation(), float(reward), terminated, truncated, self._info()
+        return self._last_obs.copy(), float(reward), terminated, truncated, self._info()
+
+    def to_targets(self, action) -> np.ndarray:
+        """The servo targets (rad) that ``action`` sends, inside the motor space ``[low, high]`` that
+        ``psi`` opens: ``low + (a + 1) / 2 * (high - low)`` for a normalised action ``a`` clipped to
+        [-1, 1] (a frozen joint, ``low == high``, holds its neutral angle whatever ``a``); a
+        ``joint-range`` action clipped to ``[low, high]``. Clipped, not refused: an RL policy's
+        Gaussian samples leave any box.
+
+        An action of another shape, or with NaN or infinity, is refused with one :class:`ConfigError`
+        naming the action, before anything is simulated (the episode goes on as it was): MuJoCo would
+        not simulate it but zero every control, warn, and let the step report ``ok`` with a reward.
+        """
+        shape = self.action_space.shape
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("action", f"must be numbers, got {type(action).__name__} {action!r:.60}",
+                              f"an array of shape {shape}") from None
+        if a.shape != shape:
+            raise ConfigError("action", f"has shape {a.shape}",
+                              f"shape {shape}: one number per joint of the joint table, in its order")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            names = [self.oracle.table.names[i] for i in np.flatnonzero(bad)]  # type: ignore[attr-defined]
+            raise ConfigError("action", f"is not finite ({', '.join(f'{n}={a[i]}' for n, i in zip(names, np.flatnonzero(bad)))})",
+                              "finite numbers (values beyond the space's bounds are clipped to them)")
+        if self.normalized:
+            a = self._low + (np.clip(a, -1.0, 1.0) + 1.0) * 0.5 * (self._high - self._low)
+        return np.clip(a, self._low, self._high)
+
+    def action_of(self, targets) -> np.ndarray:
+        """The action that sends the servo ``targets`` (rad), clipped to the motor space: the inverse
+        of :meth:`to_targets` (a frozen joint's action is 0), in the action space's dtype (float32
+        rounds a normalised action to about 1e-7 of a joint's interval)."""
+        t = np.clip(np.asarray(targets, dtype=float), self._low, self._high)
+        if not self.normalized:
+            return t
+        width = self._high - self._low
+        a = np.divide(2.0 * (t - self._low), width, out=np.ones_like(t), where=width > 0) - 1.0
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def _physics_step(self, target: np.ndarray) -> None:
         """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
@@ -191,7 +330,39 @@ class WalkEnv(gym.Env):
         self._window = []
 
     # -- observation ------------------------------------------------------------------------------
+    def _observation_box(self) -> gym.spaces.Box:
+        """Finite float32 bounds of every observation, in its order (RL libraries scale by them and
+        warn of infinite ones): a joint's angle within its MJCF range (the table's if the joint has
+        none) widened by ``ANGLE_MARGIN`` of it each side; joint and torso angular speeds within
+        ``SPEED_LIMIT``; the gravity direction within [-1, 1]; the CoM height within [0, 2 x the
+        standing height]; the trolley's lead within the ground its wheel command's clip
+        (``trolley_max_speed``) covers in ``t_end`` plus twice the model's extent (2 x
+        ``stat.extent``, its bounding box: more than the pelvis travels), its wheel command within
+        that clip, each held flag within [0, 1]."""
+        m, robot = self.model, self.robot
+        table = self.oracle.table  # type: ignore[attr-defined]
+        jid = [m.joint(n).id for n in table.names]
+        limited = m.jnt_limited[jid].astype(bool)
+        lo = np.where(limited, m.jnt_range[jid, 0], table.low)
+        hi = np.where(limited, m.jnt_range[jid, 1], table.high)
+        pad = ANGLE_MARGIN * (hi - lo)
+        n = len(jid) + 3  # joint velocities, torso angular velocity
+        low = [lo - pad, np.full(n, -SPEED_LIMIT), np.full(3, -1.0), [0.0]]
+        high = [hi + pad, np.full(n, SPEED_LIMIT), np.full(3, 1.0), [2.0 * robot.standing_height]]
+        rig = robot.trolley
+        if rig is not None:
+            v = rig.drive.max_speed
+            reach = v * self.end_step * self.timestep + 2.0 * float(m.stat.extent)
+            low += [[-reach, -v], np.zeros(len(rig.grips))]
+            high += [[reach, v], np.ones(len(rig.grips))]
+        return gym.spaces.Box(np.concatenate(low).astype(np.float32), np.concatenate(high).astype(np.float32),
+                              dtype=np.float32)
+
     def _observation(self) -> np.ndarray:
+        """The observation (float32) of the current state, clipped to :meth:`_observation_box`."""
+        return np.clip(self._observation_raw(), self._obs_low, self._obs_high).astype(np.float32)
+
+    def _observation_raw(self) -> np.ndarray:
         m, d = self.model, self.data
         objtype, objid = self._imu
         vel = np.zeros(6)
@@ -207,30 +378,35 @@ class WalkEnv(gym.Env):
             held = np.isnan(self.grips.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[rig.actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
-        return np.where(np.isfinite(obs), obs, 0.0)
+        return np.where(np.isfinite(obs), obs, 0.0)  # a diverged state is never observed; this is a guard
 
     def _info(self) -> dict[str, Any]:
         released = self.grips.released_at if self.grips is not None else np.full((1, 0), np.nan)
-        return {"distance": self._com_x - float(self.monitor.com0[0, 0]), "status": self.status,
+        # a diverged episode has no distance (the oracle's fitness is NaN): None, not NaN, not the last number
+        distance = None if self.status == DIVERGED else self._com_x - float(self.monitor.com0[0, 0])
+        return {"distance": distance, "status": self.status,
                 "time": self.steps * self.timestep,
                 # None while every hand holds (not NaN: equal infos must compare equal)
                 "grip_released": float(np.nanmin(released)) if np.isfinite(released).any() else None}
 
     # -- rendering --------------------------------------------------------------------------------
     def render(self):
+        """An RGB frame (height, width, 3) with ``render_mode="rgb_array"``, else None.
+
+        No GL is touched until a frame is asked for, and ``MUJOCO_GL`` need not be set: the renderer
+        (:class:`~devlearn.gym.offscreen.Offscreen`) picks an offscreen backend itself."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
             m = self.model
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, self._view.width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, self._view.height)
-            self._renderer = mujoco.Renderer(m, self._view.height, self._view.width)
+            self._renderer = Offscreen(m, self._view.width, self._view.height)
             self._camera = _camera(m, self.data, self._view, self._root, self.robot.standing_height)
         cam, follow = self._camera
         if follow is not None:
             follow()
-        self._renderer.update_scene(self.data, cam)
-        return self._renderer.render()
+        return self._renderer.render(self.model, self.data, cam)
 
     def close(self) -> None:
         if self._renderer is not None:
