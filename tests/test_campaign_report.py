@@ -64,8 +64,8 @@ def test_rerun_skips_and_changed_campaign_is_refused(smoke, tmp_path, capsys):
     assert before == {p: p.stat().st_mtime_ns for p in (smoke / "dataset").rglob("*.parquet")}
     # another profile (another grid) against the same directory: refused, saying what changed
     code = main(["campaign", str(FIG7), "--profile", "quick", "--out", str(smoke), "--no-progress"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1
+    count, err = capsys.readouterr().err.split("\n", 1)  # how many runs, then the refusal in one line
+    assert count.startswith("devlearn: campaign paper_fig7 (profile quick): ") and code == 2 and err.count("\n") == 1
     quick = load_campaign(FIG7, profile="quick")
     assert f"iterations: 4 -> {quick.iterations}" in err and f"seeds: [0, 1] -> {list(quick.seeds)}" in err
     assert "oracle: 'synthetic' -> 'acroban'" in err

@@ -50,6 +50,14 @@ def one_line(err: str) -> str:
     return line
 
 
+def campaign_error(err: str) -> str:
+    """The error of a ``devlearn campaign`` that got as far as counting its runs: the line saying how
+    many it makes, then the error in one line."""
+    first, _, rest = err.partition("\n")
+    assert first.startswith("devlearn: campaign ") and " runs = " in first, err
+    return one_line(rest)
+
+
 def records(path: pathlib.Path) -> dict:
     """Every record of a campaign directory: dataset files and the runs' records (no wall time)."""
     out = {str(f.relative_to(path)): f.read_bytes() for f in sorted((path / "dataset").rglob("*.parquet"))}
@@ -133,7 +141,7 @@ def test_a_deleted_run_file_is_noticed(done, spec_file, capsys):
 def test_a_damaged_campaign_record_is_one_line(done, spec_file, content, capsys):
     (done / "campaign.json").write_bytes(content)
     code, _, err = cli(["campaign", spec_file, "--out", done, "--no-progress"], capsys)
-    assert code == 1 and "campaign.json" in one_line(err)
+    assert code == 1 and "campaign.json" in campaign_error(err)
     code, _, err = cli(["report", done], capsys)
     assert code == 1 and "campaign.json" in one_line(err)
 
@@ -156,7 +164,7 @@ def test_an_unwritable_campaign_or_report_out_is_one_line(done, spec_file, tmp_p
     blocker = tmp_path / "file"
     blocker.write_text("x")
     code, _, err = cli(["campaign", spec_file, "--out", blocker / "c", "--no-progress"], capsys)
-    assert code == 1 and "Not a directory" in one_line(err)
+    assert code == 1 and "Not a directory" in campaign_error(err)
     code, _, err = cli(["report", done, "--out", blocker / "r", "--format", "md"], capsys)
     assert code == 1 and "Not a directory" in one_line(err)
 
@@ -168,7 +176,7 @@ def test_an_unreachable_dask_scheduler_is_one_line_within_10_s_and_leaves_nothin
     code, _, err = cli(["campaign", spec_file, "--out", out, "--executor", "dask", "--scheduler",
                         "tcp://127.0.0.1:1", "--no-progress"], capsys)
     assert time.perf_counter() - t0 < 10
-    line = one_line(err)
+    line = campaign_error(err)
     assert code == 2 and "--scheduler" in line and "tcp://127.0.0.1:1" in line
     assert not out.exists()
 

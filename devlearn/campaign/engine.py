@@ -46,7 +46,7 @@ from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
 from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
-from .spec import Campaign, Execution, RunSpec
+from .spec import MAX_RUNS, Campaign, Execution, RunSpec
 
 
 class CampaignInterrupted(DevlearnError):
@@ -104,13 +104,17 @@ def run_campaign(
     progress: bool = False,
     source_text: str | None = None,
     on_run: Callable[[RunSpec, str], None] | None = None,
+    max_runs: int | None = MAX_RUNS,
 ) -> CampaignResult:
     """Run (or resume) every run of ``campaign`` into directory ``out``.
 
     ``execution`` replaces the campaign's own; ``on_run(spec, outcome)`` is called from the
-    driving threads with outcome ``"skipped"``, ``"completed"`` or ``"failed"``.
+    driving threads with outcome ``"skipped"``, ``"completed"`` or ``"failed"``. A grid of more
+    than ``max_runs`` runs is refused before anything is built or written
+    (:meth:`~.spec.Campaign.check_size`; None: no limit).
     """
     execution = execution or campaign.execution
+    campaign.check_size(max_runs)
     campaign.validate()
     cd = CampaignDirectory(out)
     # the executor first: an unreachable scheduler leaves no directory behind

@@ -62,7 +62,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from .. import registry
 from ..errors import ConfigError
@@ -71,6 +71,7 @@ from ..maturation import CASES
 from ..run import RunConfig, build, check_config
 
 DEFAULT_PROFILE = "paper"
+MAX_RUNS = 10_000  # the largest grid run without --max-runs (Campaign.check_size)
 EXECUTORS = ("local", "dask")
 
 _TOP_KEYS = ("campaign", "grid", "execution", "profiles")
@@ -197,18 +198,44 @@ class Campaign:
             **({"curricula": {c.label: c.to_json() for c in self.curricula}} if self.curricula is not None else {}),
         }
 
+    @property
+    def n_runs(self) -> int:
+        """How many runs the grid makes, counted from its axes (no run is built to count them)."""
+        curricula = len(self.curricula) if self.curricula is not None else 1
+        return len(self.optimizers) * len(self.schedules) * curricula * len(self.cases) * len(self.seeds)
+
+    def size_text(self) -> str:
+        """The axes whose product is :attr:`n_runs`, e.g. ``1 optimizer x 1 schedule x 5 cases x 3 seeds``."""
+        axes = [("optimizer", len(self.optimizers)), ("schedule", len(self.schedules))]
+        if self.curricula is not None:
+            axes.append(("curriculum", len(self.curricula)))
+        axes += [("case", len(self.cases)), ("seed", len(self.seeds))]
+        return " x ".join(f"{n} {_plural(kind) if n != 1 else kind}" for kind, n in axes)
+
+    def check_size(self, max_runs: int | None = MAX_RUNS) -> None:
+        """Refuse a grid of more than ``max_runs`` runs (None: no limit), from its axes alone: building,
+        recording and checking a run costs about 0.1 ms, so a grid of 500,000 runs spends a minute
+        before its first run starts, and is more often a typo (``seeds = 100000``) than a plan."""
+        n = self.n_runs
+        if max_runs is not None and n > max_runs:
+            raise ConfigError(f"{self.source or 'campaign'}", f"the grid makes {n} runs ({self.size_text()}), more "
+                              f"than the limit of {max_runs}", f"--max-runs {n} (max_runs={n} in Python) to make "
+                              "them all, or a smaller grid")
+
     def runs(self) -> list[RunSpec]:
         """Every run of the grid, in a fixed order (optimizer, schedule, curriculum, case, seed). The
         curriculum label is in the run id and cell key only when the grid lists curricula, so a grid
         without them keeps the ids and streams of earlier versions."""
-        out = []
+        return list(self._runs(self.seeds))
+
+    def _runs(self, seeds: tuple[int, ...]) -> Iterator[RunSpec]:
         curricula = self.curricula if self.curricula is not None else (None,)
         for opt in self.optimizers:
             for sch in self.schedules:
                 for cur in curricula:
                     for case in self.cases:
                         key = _cell_key(opt.label, sch.label, case, None if cur is None else cur.label)
-                        for seed in self.seeds:
+                        for seed in seeds:
                             cfg = RunConfig(
                                 oracle=self.oracle, optimizer=opt.name, schedule=sch.name, case=case,
                                 iterations=self.iterations, evaluations=self.evaluations, seed=seed,
@@ -221,13 +248,17 @@ class Campaign:
                             )
                             middle = f"{sch.label}" if cur is None else f"{sch.label}__{cur.label}"
                             run_id = f"{opt.label}__{middle}__{case}__seed{seed}"
-                            out.append(RunSpec(run_id, opt.label, sch.label, case, seed, cfg,
-                                               None if cur is None else cur.label))
-        return out
+                            yield RunSpec(run_id, opt.label, sch.label, case, seed, cfg,
+                                          None if cur is None else cur.label)
+
+    def cells(self) -> Iterator[RunSpec]:
+        """One run of each cell (optimizer, schedule, curriculum, case), with the first seed: what the
+        checks build, since a cell's runs differ only in their seed (checked by the seeds' parser)."""
+        return self._runs(self.seeds[:1])
 
     def validate(self) -> None:
         """Build every distinct (optimizer, schedule, case) once: bad options fail before any run starts."""
-        for spec in {(r.optimizer, r.schedule, r.curriculum, r.case): r for r in self.runs()}.values():
+        for spec in self.cells():
             try:
                 build(spec.config)
             except ConfigError as exc:
@@ -371,7 +402,7 @@ def parse_campaign(
         execution=exe, source=source, profiles=names, objectives=objectives,
         curricula=tuple(Component(**c) for c in curricula) if has_curricula else None,
     )
-    for spec in campaign.runs():  # the run's own checks, on every cell: no copy of them here
+    for spec in campaign.cells():  # the run's own checks, on every cell: no copy of them here
         try:
             check_config(spec.config)
         except ConfigError as exc:
@@ -396,4 +427,5 @@ def load_campaign(
     return parse_campaign(data, profile=profile, source=str(p), oracle=oracle, oracle_options=oracle_options)
 
 
-__all__ = ["Campaign", "Component", "Execution", "RunSpec", "load_campaign", "parse_campaign", "DEFAULT_PROFILE"]
+__all__ = ["Campaign", "Component", "Execution", "RunSpec", "load_campaign", "parse_campaign", "DEFAULT_PROFILE",
+           "MAX_RUNS"]

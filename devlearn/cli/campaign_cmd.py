@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..campaign.spec import MAX_RUNS
 from ..errors import ConfigError
 from .common import opts
 
@@ -44,6 +45,8 @@ def add_parser(sub) -> None:
                    help="worker processes (local pool, or LocalCluster size; at most the CPU count; default: the file's)")
     p.add_argument("--parallel-runs", type=int, default=None, help="runs driven at once, sharing the workers")
     p.add_argument("--chunks", type=int, default=None, help="chunks per batch (default: one per worker)")
+    p.add_argument("--max-runs", type=int, default=MAX_RUNS,
+                   help="refuse a grid of more runs than this (a typo such as seeds = 100000 would start a day of work)")
     bars = p.add_mutually_exclusive_group()
     bars.add_argument("--progress", dest="progress", action="store_true", default=None, help="progress bars")
     bars.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
@@ -62,14 +65,19 @@ def execution_from_args(base, args):
 def main(args) -> int:
     from ..campaign import CampaignInterrupted, load_campaign, run_campaign
 
+    if args.max_runs < 1:
+        raise ConfigError("--max-runs", f"must be an integer >= 1, got {args.max_runs}")
     text = read_campaign_text(args.file)
     campaign = load_campaign(args.file, profile=args.profile, oracle=args.oracle,
                              oracle_options=opts(args.oracle_opt, "--oracle-opt") or None)
+    campaign.check_size(args.max_runs)  # from the axes: a refusal comes before any run is built
+    print(f"devlearn: campaign {campaign.name} (profile {campaign.profile}): {campaign.n_runs} runs = "
+          f"{campaign.size_text()}", file=sys.stderr, flush=True)
     execution = execution_from_args(campaign.execution, args)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     try:
         result = run_campaign(campaign, args.out, execution=execution, progress=progress,
-                              source_text=text)
+                              source_text=text, max_runs=args.max_runs)
     except CampaignInterrupted as exc:
         print(f"devlearn: {exc}", file=sys.stderr)
         return 130
