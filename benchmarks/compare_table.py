@@ -311,7 +311,7 @@ def main() -> None:
     root = Path(args.campaign)
     if not (root / "dataset" / "runs").is_dir():
         sys.exit(f"compare_table.py: {root} has no dataset/runs (run the campaign first)")
-    data = load_campaign_data(root)
+    data = load_campaign_data(root, allow_incomplete=True)  # a campaign under way: its whole runs, counted below
     for df in (data.runs, data.evaluations):
         df["case"] = df["case"].astype(str)
         df["algorithm"] = df["algorithm"].astype(str)

@@ -12,6 +12,7 @@ import pytest
 
 from devlearn.campaign import Execution, load_campaign, load_table, run_campaign
 from devlearn.cli import main
+from devlearn.errors import DamagedError, DevlearnWarning
 from devlearn.report import make_report
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
@@ -176,10 +177,14 @@ def test_report_of_an_unfinished_campaign_says_so(smoke, tmp_path):
     victim = load_campaign(FIG7, profile="smoke").runs()[-1]
     for table in ("evaluations", "iterations", "runs"):
         (part / "dataset" / table / f"optimizer={victim.optimizer}" / f"case={victim.case}" / f"{victim.run_id}.parquet").unlink()
-    res = make_report(part, formats=("md",), n_resamples=200)
+    with pytest.raises(DamagedError, match=f"1 of 10 runs are missing or damaged: {victim.run_id} "):
+        make_report(part, formats=("md",), n_resamples=200)
+    with pytest.warns(DevlearnWarning, match=victim.run_id):
+        res = make_report(part, formats=("md",), n_resamples=200, allow_incomplete=True)
     md = (res.path / "report.md").read_text()
-    assert "9 of 10 runs complete (the results below cover the completed runs only)" in md
-    assert victim.run_id not in md and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 9
+    assert "9 of 10 runs complete (the results below cover the complete runs only" in md
+    appendix = md.split("## Appendix: runs")[1]
+    assert victim.run_id not in appendix and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 9
 
 
 def test_load_table_lines_up_runs_with_different_metrics(tmp_path):

@@ -15,6 +15,7 @@ dataset is byte for byte the same however it was executed or interrupted.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from pathlib import Path
 
 import pandas as pd
@@ -58,16 +59,18 @@ def consolidate(root: Path, spec: RunSpec, run_dir: Path) -> None:
         atomic_write_bytes(partition_file(root, table, spec), _parquet_bytes(df))
 
 
-def load_table(root: str | Path, table: str) -> pd.DataFrame:
+def load_table(root: str | Path, table: str, run_ids: Collection[str] | None = None) -> pd.DataFrame:
     """One table of a campaign dataset, with the partition columns ``optimizer`` and ``case``.
 
     Any Parquet reader takes the dataset (``pd.read_parquet(root / table)``); this one reads file by
     file so that runs whose oracles report different metrics still line up (a missing column is NaN),
-    skips temp files (names starting with ``.``) and sorts the rows by run and record."""
+    skips temp files (names starting with ``.``) and sorts the rows by run and record. ``run_ids``:
+    read only those runs' files (a report reads the runs it checked, never a damaged file)."""
     path = Path(root) / table
+    keep = None if run_ids is None else set(run_ids)
     frames = []
     for f in sorted(path.glob("optimizer=*/case=*/*.parquet")):
-        if f.name.startswith("."):
+        if f.name.startswith(".") or (keep is not None and f.stem not in keep):
             continue
         df = read_parquet(f, REPAIR)
         df["optimizer"] = f.parent.parent.name.split("=", 1)[1]

@@ -8,7 +8,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -59,6 +61,15 @@ def extends(old: dict, new: dict) -> list[str] | None:
     return added
 
 
+@dataclass
+class Verification:
+    """What :meth:`CampaignDirectory.verify` found, run by run, in the order asked."""
+
+    whole: list[str] = field(default_factory=list)  # sealed, every sealed file as sealed
+    unsealed: list[str] = field(default_factory=list)  # finished and consolidated, but with no seal to check
+    bad: dict[str, str] = field(default_factory=dict)  # run_id -> why it is not whole (missing, damaged, unfinished)
+
+
 class CampaignDirectory:
     """The files of one campaign (see the module docstring)."""
 
@@ -78,8 +89,8 @@ class CampaignDirectory:
         return [rd / n for n in SEALED_RUN_FILES if (rd / n).exists()] + \
             [partition_file(self.dataset, t, spec) for t in TABLES]
 
-    def _seal_path(self, spec: RunSpec) -> Path:
-        return self.path / VERIFIED_DIR / f"{spec.run_id}.json"
+    def _seal_path(self, run: RunSpec | str) -> Path:
+        return self.path / VERIFIED_DIR / f"{run if isinstance(run, str) else run.run_id}.json"
 
     def seal(self, spec: RunSpec) -> None:
         """Record the size and SHA-256 of a finished, consolidated run's files."""
@@ -87,10 +98,10 @@ class CampaignDirectory:
             str(f.relative_to(self.path)): {"size": f.stat().st_size, "sha256": sha256_file(f)}
             for f in self._sealed_files(spec)}})
 
-    def damaged_files(self, spec: RunSpec) -> list[Path] | None:
-        """Files of a finished run that differ from its seal (None: no readable seal)."""
+    def damaged_files(self, run: RunSpec | str) -> list[Path] | None:
+        """Files of a finished run (its spec or id) that differ from its seal (None: no readable seal)."""
         try:
-            files = read_json_object(self._seal_path(spec), "")["files"]
+            files = read_json_object(self._seal_path(run), "")["files"]
         except (DamagedError, KeyError, TypeError):
             return None
         bad = []
@@ -99,6 +110,36 @@ class CampaignDirectory:
             if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
                 bad.append(f)
         return bad
+
+    def verify(self, run_ids: Iterable[str]) -> Verification:
+        """Which runs are whole, checked as a rerun checks them (:meth:`damaged_files` against each
+        seal), so that a report covers the runs a rerun would keep as they are and names the others.
+
+        A finished run without a seal (written before seals, or the campaign killed between its end
+        and its seal) counts when its three dataset files are there: a rerun seals it without
+        changing them, so refusing it would refuse every campaign written before seals."""
+        present: dict[str, set[str]] = {}
+        for table in TABLES:
+            for f in (self.dataset / table).glob("optimizer=*/case=*/*.parquet"):
+                if not f.name.startswith("."):
+                    present.setdefault(f.stem, set()).add(table)
+        out = Verification()
+        for run_id in run_ids:
+            damaged = self.damaged_files(run_id)
+            if damaged:
+                shown = [f"{f.relative_to(self.path)} {'changed since it was sealed' if f.is_file() else 'missing'}"
+                         for f in damaged[:2]]
+                out.bad[run_id] = ", ".join(shown) + (f" and {len(damaged) - 2} more files" if len(damaged) > 2 else "")
+            elif damaged is not None:
+                out.whole.append(run_id)
+            elif not (self.runs / run_id / SUMMARY).is_file():
+                out.bad[run_id] = "not finished"
+            elif missing := [t for t in TABLES if t not in present.get(run_id, set())]:
+                out.bad[run_id] = f"finished, but its dataset lacks its {' and '.join(missing)} file" + \
+                    ("s" if len(missing) > 1 else "")
+            else:
+                out.unsealed.append(run_id)
+        return out
 
     def reopen(self, spec: RunSpec) -> None:
         """Make a finished run unfinished again (its seal first), so that resuming it rewrites its
@@ -198,4 +239,4 @@ def _clear_torn_start(directory: Path, first_file: str) -> None:
 
 
 __all__ = ["CAMPAIGN_FILE", "DAMAGED_DIR", "LOCK_FILE", "STATUS_FILE", "VERIFIED_DIR", "CampaignDirectory",
-           "campaign_lock", "diff"]
+           "Verification", "campaign_lock", "diff"]

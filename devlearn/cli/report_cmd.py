@@ -26,6 +26,9 @@ def add_parser(sub) -> None:
     p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap generator")
     p.add_argument("--smooth", type=int, default=10, help="moving-average window of the fall-rate curves (iterations)")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="report the whole runs when some are missing or damaged, listing those in the report "
+                        "(default: refuse, naming them)")
     p.set_defaults(func=main)
 
 
@@ -41,6 +44,6 @@ def main(args) -> int:
         raise ConfigError("--smooth", f"must be >= 1, got {args.smooth}")
     formats = ("md", "html") if args.format == "both" else (args.format,)
     res = make_report(args.dir, args.out, formats=formats, targets=_targets(args.targets), seed=args.seed,
-                      n_resamples=args.resamples, smooth=args.smooth)
+                      n_resamples=args.resamples, smooth=args.smooth, allow_incomplete=args.allow_incomplete)
     print(json.dumps({"report": str(res.path), "files": sorted(res.files)}, indent=2))
     return 0

@@ -1,5 +1,9 @@
 """``make_report``: figures, tables and tests of a campaign directory, as Markdown and HTML.
 
+A report covers every run of the grid, each checked against its seal as a rerun of the campaign
+checks it; a missing or damaged run is refused, or with ``allow_incomplete`` left out and listed
+("Missing or damaged runs"), so that no table drops runs silently.
+
 Written under ``<campaign>/report`` (or ``out``)::
 
     report.md, report.html      the report (figures referenced by relative path)
@@ -29,6 +33,7 @@ What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` write
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,9 +42,9 @@ import numpy as np
 import pandas as pd
 
 from . import analysis, sections
-from ..errors import ConfigError
+from ..errors import ConfigError, DevlearnWarning
 from ..storage import atomic_write_bytes
-from .data import load_campaign_data
+from .data import REPAIR_RUNS, load_campaign_data, runs_line
 from .document import Document, to_html, to_markdown
 from .figures import write_csv
 
@@ -76,10 +81,19 @@ def make_report(
     n_resamples: int = 2000,
     smooth: int = 10,
     alpha: float = 0.05,
+    allow_incomplete: bool = False,
 ) -> ReportResult:
-    """Write the report of a campaign directory (see the module docstring)."""
+    """Write the report of a campaign directory (see the module docstring).
+
+    Every run of the grid must be whole (checked against its seal as a rerun checks it): else a
+    :class:`~devlearn.errors.DamagedError` names the runs, since a report that leaves runs out
+    silently reads as the campaign's result. ``allow_incomplete`` reports the whole runs, lists the
+    others in the report and warns (:class:`~devlearn.errors.DevlearnWarning`, one line on stderr)."""
     targets = _check(formats, targets, n_resamples)
-    data = load_campaign_data(campaign_dir)
+    data = load_campaign_data(campaign_dir, allow_incomplete=allow_incomplete)
+    if data.missing:
+        warnings.warn(f"{data.path}: {len(data.missing)} of {data.expected_runs} runs are missing or damaged and left "
+                      f"out of the report: {runs_line(data.missing)}; {REPAIR_RUNS}", DevlearnWarning, stacklevel=2)
     out = Path(out) if out is not None else data.path / "report"
     rng = np.random.default_rng(seed)
     res = ReportResult(out)
@@ -102,6 +116,7 @@ def make_report(
 
     doc = Document(f"Campaign report: {data.record['name']}")
     sections.intro(doc, data)
+    sections.integrity(doc, data)
     sections.overview(doc, summary)
     res.files.update(sections.figures(doc, data, curves, out / "figures", targets, smooth))
     if opts is not None:

@@ -3,7 +3,7 @@ run manifests (provenance)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +12,7 @@ import pandas as pd
 
 from ..campaign.dataset import load_table
 from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
-from ..errors import ConfigError
+from ..errors import ConfigError, DamagedError
 from ..objectives import ObjectiveOptions
 from ..rundir import RunDirectory
 
@@ -26,6 +26,8 @@ class CampaignData:
     evaluations: pd.DataFrame
     manifests: dict[str, dict]  # run_id -> manifest.json
     summaries: dict[str, dict]  # run_id -> summary.json
+    missing: dict[str, str] = field(default_factory=dict)  # run_id -> why it is left out (missing, damaged)
+    unsealed: list[str] = field(default_factory=list)  # runs reported without a seal to check them against
 
     @property
     def algorithms(self) -> list[str]:
@@ -83,17 +85,42 @@ def _algorithm_labels(df: pd.DataFrame, one_schedule: bool, curricula: bool) -> 
     return label
 
 
-def load_campaign_data(path: str | Path) -> CampaignData:
-    """Load a campaign directory for reporting (only runs that completed are in the dataset)."""
+REPAIR_RUNS = "rerun the same devlearn campaign command to repair them"
+SHOWN = 3  # runs named in the one line of a refusal or warning (the report lists them all)
+
+
+def runs_line(runs: dict[str, str]) -> str:
+    """``a (why), b (why), c (why) and 4 more``: the runs a refusal or warning names."""
+    shown = ", ".join(f"{r} ({why})" for r, why in list(runs.items())[:SHOWN])
+    return shown + (f" and {len(runs) - SHOWN} more" if len(runs) > SHOWN else "")
+
+
+def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> CampaignData:
+    """Load a campaign directory for reporting: only its whole runs, checked against their seals as a
+    rerun of the campaign checks them (:meth:`~devlearn.campaign.directory.CampaignDirectory.verify`).
+
+    A run of the grid that is missing, damaged or unfinished is a :class:`DamagedError` naming it:
+    a report that silently leaves runs out reads as the campaign's result. ``allow_incomplete``
+    reports the whole runs instead and lists the others in ``missing``."""
     p = Path(path)
     if not (p / CAMPAIGN_FILE).exists():
         raise ConfigError("campaign directory", f"{p} holds no {CAMPAIGN_FILE}", "a directory written by devlearn campaign")
-    record = CampaignDirectory(p).record()
-    runs = load_table(p / "dataset", "runs")
+    cd = CampaignDirectory(p)
+    record = cd.record()
+    if not isinstance(record.get("runs"), list):
+        raise DamagedError(p / CAMPAIGN_FILE, "has no list of the grid's runs", "restore it from a backup")
+    check = cd.verify(record["runs"])
+    if check.bad and not allow_incomplete:
+        kept = len(check.whole) + len(check.unsealed)
+        raise DamagedError(p, f"{len(check.bad)} of {len(record['runs'])} runs are missing or damaged: "
+                           f"{runs_line(check.bad)}", f"{REPAIR_RUNS}, or pass --allow-incomplete "
+                           f"(allow_incomplete=True) to report the {kept} whole runs")
+    keep = [r for r in record["runs"] if r not in check.bad]
+    runs = load_table(p / "dataset", "runs", keep)
     if runs.empty:
         raise ConfigError("campaign directory", f"{p} holds no complete run yet", "run devlearn campaign first")
-    its = load_table(p / "dataset", "iterations")
-    evs = load_table(p / "dataset", "evaluations")
+    its = load_table(p / "dataset", "iterations", keep)
+    evs = load_table(p / "dataset", "evaluations", keep)
     one_schedule = len(record["grid"]["schedules"]) == 1
     order = record.get("order", {})
     opt_order = order.get("optimizers", list(record["grid"]["optimizers"]))
@@ -120,7 +147,7 @@ def load_campaign_data(path: str | Path) -> CampaignData:
     for run_id in runs["run_id"]:
         rd = RunDirectory(p / "runs" / run_id)
         manifests[run_id], summaries[run_id] = rd.manifest(), rd.summary()
-    return CampaignData(p, record, runs, its, evs, manifests, summaries)
+    return CampaignData(p, record, runs, its, evs, manifests, summaries, dict(check.bad), list(check.unsealed))
 
 
 def final_best(runs: pd.DataFrame) -> np.ndarray:
@@ -129,4 +156,4 @@ def final_best(runs: pd.DataFrame) -> np.ndarray:
     return runs["best_fitness"].fillna(-np.inf).to_numpy(dtype=float)
 
 
-__all__ = ["CampaignData", "final_best", "load_campaign_data"]
+__all__ = ["CampaignData", "final_best", "load_campaign_data", "runs_line", "REPAIR_RUNS"]

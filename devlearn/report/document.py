@@ -81,8 +81,8 @@ text-align:left;padding:.3em 0}code{background:#f5f5f5}"""
 
 
 def _inline(text: str) -> str:
-    """Escape text for HTML; Markdown's inline `code` becomes <code>."""
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    """Escape text for HTML; Markdown's inline `code` becomes <code> and **bold** <strong> (a warning)."""
+    return re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text)))
 
 
 def to_html(doc: Document) -> str:

@@ -12,7 +12,7 @@ import pandas as pd
 from . import formatting as fmt
 from ..objectives import Objective, ObjectiveOptions
 from .analysis import Curves, Series, group_order, power_limit
-from .data import CampaignData
+from .data import REPAIR_RUNS, CampaignData
 from .document import Bullets, Document, Figure, Heading, Paragraph, Table
 from .figures import panel_figure, pareto_figure, stage_figure
 
@@ -26,7 +26,8 @@ def intro(doc: Document, data: CampaignData) -> None:
     n_done, n_all = len(data.runs), data.expected_runs
     doc.add(Paragraph(f"{rec.get('description') or rec['name']}. Profile `{rec['profile']}` of "
                       f"`{rec.get('source', '')}`; {n_done} of {n_all} runs complete"
-                      + ("" if n_done == n_all else " (the results below cover the completed runs only)") + "; "
+                      + ("" if n_done == n_all else " (the results below cover the complete runs only: the others "
+                         "are listed under Missing or damaged runs)") + "; "
                       f"report written {time.strftime('%Y-%m-%d %H:%M:%S %Z')}."))
     budget = []
     if grid.get("iterations") is not None:
@@ -44,6 +45,22 @@ def intro(doc: Document, data: CampaignData) -> None:
         "budget per run: " + " or ".join(budget) + f"; fall penalty {fmt.fall_penalty(grid.get('fall_penalty'))}; "
         f"motor space mode `{grid['motor_space_mode']}`",
     ]))
+
+
+def integrity(doc: Document, data: CampaignData) -> None:
+    """The runs left out (missing, damaged, unfinished) with why, and those no seal could check."""
+    if data.missing:
+        doc.add(Heading("Missing or damaged runs"),
+                Paragraph(f"**Warning: {len(data.missing)} of {data.expected_runs} runs of the grid are left out of "
+                          f"every table, figure and test below**; {REPAIR_RUNS} (then write the report again)."),
+                Table(pd.DataFrame({"run": list(data.missing), "why": list(data.missing.values())}),
+                      "Each run of the grid that is not whole, checked against its seal as a rerun of the campaign "
+                      "checks it."))
+    if data.unsealed:
+        doc.add(Paragraph(f"{len(data.unsealed)} runs have no seal (written before seals, or the campaign was stopped "
+                          "between a run's end and its seal), so their files could not be checked; rerun the same "
+                          "devlearn campaign command to seal them: "
+                          + ", ".join(f"`{r}`" for r in data.unsealed) + "."))
 
 
 def overview(doc: Document, summary: pd.DataFrame) -> None:
