@@ -102,8 +102,8 @@ def test_report_files_and_numbers_match_the_records(smoke, tmp_path):
         row = summary[summary["case"] == case].iloc[0]
         assert row["runs"] == len(ids)
         assert row["best_median"] == pytest.approx(np.median(best), abs=1e-15)
-        assert row["best_ci_low"] <= row["best_median"] <= row["best_ci_high"]
-        assert min(best) - 1e-12 <= row["best_ci_low"] and row["best_ci_high"] <= max(best) + 1e-12
+        assert row["best_low"] <= row["best_median"] <= row["best_high"]
+        assert (row["best_low"], row["best_high"], row["best_band"]) == (min(best), max(best), "range")  # 2 seeds: a range
         assert row["fall_rate_mean"] == pytest.approx(np.mean([summaries[i]["fall_rate"] for i in ids]))
         assert row["psi_median"] == pytest.approx(np.median([summaries[i]["psi_final"] for i in ids]))
         # the Markdown table shows the same median

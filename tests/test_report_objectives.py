@@ -211,6 +211,6 @@ def test_a_plain_campaign_report_has_none_of_the_new_sections(campaigns):
     assert not any(h in md for h in NEW_SECTIONS)
     assert sorted(p.name for p in (res.path / "figures").iterdir()) == sorted(
         f"{n}.{e}" for n in ("best_vs_iteration", "best_vs_rollouts", "fall_rate", "psi", "released_joints",
-                             "ecdf_targets") for e in ("png", "csv"))
+                             "ecdf_targets") for e in ("png", "svg", "csv"))
     assert sorted(p.name for p in (res.path / "tables").iterdir()) == [
         "first_hits.csv", "runs.csv", "summary.csv", "tests.csv"]

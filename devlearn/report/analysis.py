@@ -18,7 +18,7 @@ import pandas as pd
 from ..objectives import Objective, ObjectiveOptions
 from ..pareto import hypervolume, nondominated
 from .data import CampaignData, final_best
-from .stats import bootstrap_median_ci, ecdf_of_hits, ert, first_hits, pairwise_tests
+from .stats import RANGE, ecdf_of_hits, ert, first_hits, median_band, pairwise_tests
 
 
 @dataclass
@@ -32,14 +32,15 @@ class Series:
     low: np.ndarray
     high: np.ndarray
     n: int
+    band: str = ""  # what low..high is: "95 % CI", "range" (min-max over runs) or "" (no band)
 
     def frame(self) -> pd.DataFrame:
         return pd.DataFrame({"panel": self.panel, "line": self.line, "x": self.x, "median": self.median,
-                             "low": self.low, "high": self.high, "n": self.n})
+                             "low": self.low, "high": self.high, "n": self.n, "band": self.band})
 
     def swapped(self) -> Series:
         """The same line with panel and line exchanged (panels per case instead of per optimizer)."""
-        return Series(self.line, self.panel, self.x, self.median, self.low, self.high, self.n)
+        return Series(self.line, self.panel, self.x, self.median, self.low, self.high, self.n, self.band)
 
 
 @dataclass
@@ -61,8 +62,9 @@ def _pivot(its: pd.DataFrame, col: str) -> pd.DataFrame:
 
 def _curve(panel: str, line: str, x: np.ndarray, m: np.ndarray, rng: np.random.Generator,
            n_resamples: int) -> Series:
-    med, lo, hi = bootstrap_median_ci(m, rng, n_resamples=n_resamples)
-    return Series(panel, line, np.asarray(x, dtype=float), med, lo, hi, m.shape[0])
+    """Median over runs and its band (:func:`.stats.median_band`: a 95 % CI from 5 runs, else the range)."""
+    med, lo, hi, band = median_band(m, rng, n_resamples=n_resamples)
+    return Series(panel, line, np.asarray(x, dtype=float), med, lo, hi, m.shape[0], band)
 
 
 def best_matrix(its: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +129,8 @@ def learning_curves(data: CampaignData, targets: Sequence[float], rng: np.random
 
 def summary(data: CampaignData, hits: pd.DataFrame, targets: Sequence[float], rng: np.random.Generator,
             n_resamples: int) -> pd.DataFrame:
-    """One row per (case, optimizer): final best (median, CI), falls, psi, rollouts to each target."""
+    """One row per (case, optimizer): final best (median and band: 95 % CI from 5 runs, else the
+    range, ``best_band`` says which), falls, psi, rollouts to each target."""
     runs = data.runs
     rows = []
     for case in data.cases:
@@ -136,9 +139,10 @@ def summary(data: CampaignData, hits: pd.DataFrame, targets: Sequence[float], rn
             if r.empty:
                 continue
             fb = final_best(r)
-            med, lo, hi = (float(v[0]) for v in bootstrap_median_ci(fb, rng, n_resamples=n_resamples))
+            *values, band = median_band(fb, rng, n_resamples=n_resamples)
+            med, lo, hi = (float(v[0]) for v in values)
             row = {"case": case, "algorithm": alg, "runs": len(r),
-                   "best_median": med, "best_ci_low": lo, "best_ci_high": hi,
+                   "best_median": med, "best_low": lo, "best_high": hi, "best_band": band,
                    "never_stood": int(r["best_fitness"].isna().sum()),
                    "fall_rate_mean": float(r["fall_rate"].mean()), "psi_median": float(r["psi_final"].median()),
                    "released_median": float(r["n_released_final"].median()),
@@ -266,7 +270,7 @@ def _min_max_series(panel: str, line: str, x: np.ndarray, m: np.ndarray) -> Seri
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a column with no value: NaN, not drawn
         return Series(panel, line, np.asarray(x, dtype=float), np.nanmedian(m, axis=0), np.nanmin(m, axis=0),
-                      np.nanmax(m, axis=0), m.shape[0])
+                      np.nanmax(m, axis=0), m.shape[0], RANGE if m.shape[0] >= 2 else "")
 
 
 def hypervolume_curves(data: CampaignData, opts: ObjectiveOptions) -> tuple[list[Series], pd.DataFrame]:

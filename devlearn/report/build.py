@@ -7,14 +7,15 @@ checks it; a missing or damaged run is refused, or with ``allow_incomplete`` lef
 Written under ``<campaign>/report`` (or ``out``)::
 
     report.md, report.html      the report (figures referenced by relative path)
-    figures/*.png, *.csv        each figure and the numbers drawn in it
+    figures/*.png, *.svg, *.csv each figure (PNG at least 1,200 px wide, SVG) and the numbers drawn in it
     tables/*.csv                every table at full precision (summary, runtimes, tests, runs)
 
 What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` writes it up):
 
 * best distance so far (the global best of the candidates that stayed up; -inf, ranked below any
-  distance and not drawn, until one has) per iteration and per rollout: median over runs and 95 %
-  bootstrap band, per optimizer x case (the hill-climber panel is the paper's Fig. 7);
+  distance and not drawn, until one has) per iteration and per rollout: median over runs and a band
+  (a 95 % bootstrap CI from 5 runs, the min-max range below: :func:`.stats.median_band`), per
+  optimizer x case (the hill-climber panel is the paper's Fig. 7);
 * fall rate per iteration (each run's share of fallen rollouts, moving average over ``smooth``
   iterations, then median and band over runs); psi and the number of released joints;
 * the runtime ECDF to distance ``targets`` (COCO style, unsuccessful runs never counted);
@@ -25,7 +26,7 @@ What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` write
   each run's stages (entered at which iteration, best distance in each);
 * the trolley (``hand_support`` / ``trolley_free_at`` metrics in the dataset): median support of the
   rollouts that stood and share of rollouts whose hands came free, per iteration;
-* per case: final best distance (median, 95 % CI), fall rate, psi reached, expected rollouts to each
+* per case: final best distance (median and the same band), fall rate, psi reached, expected rollouts to each
   target; pairwise two-sided Mann-Whitney U tests with Holm's correction and A12 effect sizes
   between cases (per optimizer) and between optimizers (per case).
 """

@@ -7,6 +7,8 @@ from collections.abc import Sequence
 
 import pandas as pd
 
+from .stats import CI, RANGE
+
 
 def metres(v: float | None) -> str:
     if v is None or math.isnan(v):
@@ -18,6 +20,19 @@ def with_ci(med: float, lo: float, hi: float) -> str:
     if math.isnan(lo):
         return metres(med)
     return f"{metres(med)} [{metres(lo)}, {metres(hi)}]"
+
+
+def band_header(bands: Sequence[str]) -> str:
+    """What the brackets of a median column hold, from the rows' bands (:func:`.stats.median_band`):
+    a table never calls a min-max range of fewer than 5 runs a CI."""
+    kinds = {b for b in bands if b}
+    if kinds == {CI}:
+        return "median [95 % CI]"
+    if kinds == {RANGE}:
+        return "median [min, max]"
+    if kinds:
+        return "median [95 % CI with 5 runs or more, else min, max]"
+    return "median"
 
 
 def percent(v: float) -> str:
@@ -45,9 +60,8 @@ def fall_penalty(value: float | None) -> str:
 def overview_table(summary: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({
         "optimizer": summary["algorithm"], "case": summary["case"], "runs": summary["runs"].astype(str),
-        "final best (m), median [95 % CI]": [with_ci(a, b, c) for a, b, c in
-                                             zip(summary["best_median"], summary["best_ci_low"],
-                                                 summary["best_ci_high"])],
+        f"final best (m), {band_header(summary['best_band'])}": [
+            with_ci(a, b, c) for a, b, c in zip(summary["best_median"], summary["best_low"], summary["best_high"])],
         "fall rate": [percent(v) for v in summary["fall_rate_mean"]],
         "psi reached": [f"{v:.2f}" for v in summary["psi_median"]],
     })
@@ -57,8 +71,8 @@ def case_table(s: pd.DataFrame, targets: Sequence[float]) -> pd.DataFrame:
     """The summary rows of one case."""
     return pd.DataFrame({
         "optimizer": s["algorithm"], "runs": s["runs"].astype(str),
-        "final best (m), median [95 % CI]": [with_ci(a, b, c) for a, b, c in
-                                             zip(s["best_median"], s["best_ci_low"], s["best_ci_high"])],
+        f"final best (m), {band_header(s['best_band'])}": [
+            with_ci(a, b, c) for a, b, c in zip(s["best_median"], s["best_low"], s["best_high"])],
         "fall rate": [percent(v) for v in s["fall_rate_mean"]],
         "psi reached": [f"{v:.2f}" for v in s["psi_median"]],
         "released joints": [f"{v:g}" for v in s["released_median"]],

@@ -12,9 +12,10 @@ import pandas as pd
 from . import formatting as fmt
 from ..objectives import Objective, ObjectiveOptions
 from .analysis import Curves, Series, group_order, power_limit
+from .stats import CI, MIN_CI_RUNS, RANGE
 from .data import REPAIR_RUNS, CampaignData
 from .document import Bullets, Document, Figure, Heading, Paragraph, Table
-from .figures import panel_figure, pareto_figure, stage_figure
+from .figures import band_note, figure_files, panel_figure, pareto_figure, stage_figure
 
 
 def _ordered(components: dict, order: list | None) -> list[dict]:
@@ -63,11 +64,23 @@ def integrity(doc: Document, data: CampaignData) -> None:
                           + ", ".join(f"`{r}`" for r in data.unsealed) + "."))
 
 
+def interval_note(bands: Sequence[str]) -> str:
+    """What a table's brackets are, from its rows' bands (a range is never called a CI)."""
+    kinds = {b for b in bands if b}
+    if kinds == {CI}:
+        return "bootstrap 95 % CI"
+    if kinds == {RANGE}:
+        return f"min-max range: fewer than {MIN_CI_RUNS} seeds are too few for a CI"
+    if kinds:
+        return f"bootstrap 95 % CI with {MIN_CI_RUNS} seeds or more, else the min-max range"
+    return "one seed: no interval"
+
+
 def overview(doc: Document, summary: pd.DataFrame) -> None:
     doc.add(Heading("Overview"),
             Table(fmt.overview_table(summary),
-                  "Every optimizer x case: final best distance (median over seeds, bootstrap 95 % CI), share of "
-                  "rollouts that fell (mean over runs), psi at the end (median). Details per case below."))
+                  f"Every optimizer x case: final best distance (median over seeds, {interval_note(summary['best_band'])}), "
+                  "share of rollouts that fell (mean over runs), psi at the end (median). Details per case below."))
 
 
 def figures(doc: Document, data: CampaignData, curves: Curves, figdir: Path, targets: Sequence[float],
@@ -83,37 +96,38 @@ def figures(doc: Document, data: CampaignData, curves: Curves, figdir: Path, tar
     by_case = dict(panels=cases, lines=algs, legend_title="optimizer") if multi_alg else by_alg
     figs = [
         ("best_vs_iteration", curves.best_vs_iteration, by_alg, dict(xlabel="iteration", ylabel="best distance (m)"),
-         "Best distance so far vs iteration: median and 95 % bootstrap band over seeds (the hill-climber "
-         "panel is the paper's Fig. 7)."),
+         "Best distance so far vs iteration: median over seeds; {band} (the hill-climber panel is the paper's "
+         "Fig. 7)."),
         ("best_vs_rollouts", per_case(curves.best_vs_rollouts), by_case,
          dict(xlabel="rollouts", ylabel="best distance (m)"),
-         "Best distance so far vs rollouts (equal cost for every optimizer): median and 95 % bootstrap band."),
+         "Best distance so far vs rollouts (equal cost for every optimizer): median over seeds; {band}."),
         ("fall_rate", curves.fall_rate, by_alg,
          dict(xlabel="iteration", ylabel="fall rate (%)", scale=100.0, ylim=(-2, 102)),
          f"Share of each iteration's rollouts that fell (each run's moving average over {smooth} iterations; "
-         "median and 95 % bootstrap band over seeds)."),
+         "median over seeds; {band})."),
         ("psi", curves.psi, by_alg, dict(xlabel="iteration", ylabel="psi"),
-         "The maturational clock psi after each iteration: median and 95 % bootstrap band."),
+         "The maturational clock psi after each iteration: median over seeds; {band}."),
         ("released_joints", curves.released_joints, by_alg,
          dict(xlabel="iteration", ylabel="released joints", step=True),
-         "Joints with a non-zero motor space at the clock of each iteration: median and 95 % bootstrap band."),
+         "Joints with a non-zero motor space at the clock of each iteration: median over seeds; {band}. Lines "
+         "that coincide are told apart by dash pattern, marker and width (the earlier line wider, underneath)."),
         ("ecdf_targets", per_case(curves.ecdf_targets), by_case,
          dict(xlabel="rollouts", ylabel="fraction of (run, target) pairs", logx=True, step=True,
-              ylim=(-0.02, 1.02), band=False),
+              ylim=(-0.02, 1.02), band=False, reached=True),
          "Runtime ECDF (COCO style): fraction of (run, target) pairs, targets "
          + ", ".join(fmt.centimetres(t) for t in targets) + ", reached by a rollout that stayed up within a "
-         "number of rollouts; a run that never reaches a target is never counted."),
+         "number of rollouts; a run that never reaches a target is never counted. A line that reaches no target "
+         "says so in the legend; a panel where none does says so in place of lines."),
     ]
     files: dict[str, Path] = {}
     doc.add(Heading("Learning curves"))
     for name, series, layout, labels, caption in figs:
         title = caption.split(":")[0].split(" (")[0]
         path = panel_figure(series, figdir / f"{name}.png", title=title, **layout, **labels)  # type: ignore[arg-type]
-        files[f"figures/{name}.png"] = path
-        files[f"figures/{name}.csv"] = path.with_suffix(".csv")
+        files.update(figure_files(path))
         if name in ("fall_rate", "ecdf_targets"):
             doc.add(Heading("Falls and maturation" if name == "fall_rate" else "Rollouts to distance targets"))
-        doc.add(Figure(f"figures/{name}.png", caption))
+        doc.add(Figure(f"figures/{name}.png", caption.replace("{band}", band_note(series))))
     return files
 
 
@@ -161,8 +175,10 @@ def methods(doc: Document, smooth: int, n_resamples: int, seed: int, alpha: floa
         "Best distance: the furthest distance of a rollout that did not fall, so far in the run (falling forward "
         "never counts as progress). A run none of whose rollouts has stayed up yet ranks below every run that has "
         "one (its value is -inf): a median or bound on such runs reads 'none stood' and is not drawn.",
-        f"Bands and intervals: percentile bootstrap of the median over runs, {n_resamples} resamples, "
-        f"generator seed {seed}; none with fewer than 2 runs.",
+        f"Bands and intervals: with {MIN_CI_RUNS} runs or more, the 95 % percentile-bootstrap CI of the median "
+        f"over runs, {n_resamples} resamples, generator seed {seed}; with 2 to {MIN_CI_RUNS - 1} runs, the min-max "
+        "range (so few runs have too few distinct resamples for the bootstrap to be a 95 % interval); none with "
+        "1 run. Legends, captions and table headers say which.",
         "Tests: two-sided Mann-Whitney U (scipy.stats.mannwhitneyu) on one value per run; p-values adjusted by "
         f"Holm's method within each table; significant means adjusted p < {alpha}. Effect size: Vargha-Delaney "
         "A12 = P(A > B) + P(A = B)/2 (0.5: no effect; |A12 - 0.5| >= 0.06 small, 0.14 medium, 0.21 large).",
@@ -170,6 +186,8 @@ def methods(doc: Document, smooth: int, n_resamples: int, seed: int, alpha: floa
         "ERT (COCO's average running time) = rollouts spent by all runs until success or end of budget, divided "
         "by the number of runs that succeeded (∞ if none did).",
         f"Fall rate per iteration: each run's moving average over {smooth} iterations, then median over runs.",
+        "Figures: each PNG (at least 1,200 px wide) has beside it the same figure as SVG (vector) and a CSV of "
+        "the numbers drawn; lines that coincide are told apart by dash pattern, marker and width.",
     ]))
 
 
@@ -218,7 +236,7 @@ def objectives(doc: Document, data: CampaignData, opts: ObjectiveOptions, points
     path = pareto_figure(points, figdir / "pareto_fronts.png", panels=data.cases, lines=data.algorithms,
                          axes_of=[(o.name, _unit(o), o.maximize) for o in objs[:2]],
                          title="Non-dominated rollouts per case")
-    files["figures/pareto_fronts.png"], files["figures/pareto_fronts.csv"] = path, path.with_suffix(".csv")
+    files.update(figure_files(path))
     more = (f" With {len(objs)} objectives the fronts are non-dominated in all of them and drawn in the first "
             "two only, so points may look dominated.") if len(objs) > 2 else ""
     doc.add(Heading("Pareto fronts", 3), Figure(
@@ -233,7 +251,7 @@ def objectives(doc: Document, data: CampaignData, opts: ObjectiveOptions, points
     path = panel_figure(hv_series, figdir / "hypervolume.png", panels=data.cases, lines=data.algorithms,
                         xlabel="rollouts", ylabel="hypervolume", title="Hypervolume vs rollouts", step=True,
                         legend_title="optimizer")
-    files["figures/hypervolume.png"], files["figures/hypervolume.csv"] = path, path.with_suffix(".csv")
+    files.update(figure_files(path))
     hv_unit = " x ".join(_unit(o) for o in objs)
     doc.add(Heading("Hypervolume", 3), Figure(
         "figures/hypervolume.png",
@@ -263,7 +281,7 @@ def stages(doc: Document, data: CampaignData, segments: pd.DataFrame, curves: pd
         Table(fmt.stages_table(segments),
               "Every run's stages in order: the iteration it entered each (the stage changes), the iterations "
               "spent in it and the best distance of a rollout that stood there ('none stood' if none did)."))
-    return {"figures/stage_curves.png": path, "figures/stage_curves.csv": path.with_suffix(".csv")}
+    return figure_files(path)
 
 
 def trolley_support(doc: Document, data: CampaignData, support: list[Series], free: list[Series],
@@ -275,8 +293,8 @@ def trolley_support(doc: Document, data: CampaignData, support: list[Series], fr
     if support:
         path = panel_figure(support, figdir / "trolley_support.png", panels=data.cases, lines=lines,
                             xlabel="iteration", ylabel="hand support (share of weight)",
-                            title="Trolley support vs iteration", legend_title=what, marker="o")
-        files["figures/trolley_support.png"], files["figures/trolley_support.csv"] = path, path.with_suffix(".csv")
+                            title="Trolley support vs iteration", legend_title=what, every_point=True)
+        files.update(figure_files(path))
         doc.add(Figure("figures/trolley_support.png",
                        f"Per case and {what}: each run's median over the iteration's rollouts that stood of the "
                        "handle's mean upward force on the hands, as a share of the robot's weight (negative: the "
@@ -285,8 +303,8 @@ def trolley_support(doc: Document, data: CampaignData, support: list[Series], fr
     if free:
         path = panel_figure(free, figdir / "hands_free.png", panels=data.cases, lines=lines, xlabel="iteration",
                             ylabel="rollouts with hands free (%)", scale=100.0, ylim=(-2, 102),
-                            title="Rollouts whose hands came free", legend_title=what, marker="o")
-        files["figures/hands_free.png"], files["figures/hands_free.csv"] = path, path.with_suffix(".csv")
+                            title="Rollouts whose hands came free", legend_title=what, every_point=True)
+        files.update(figure_files(path))
         doc.add(Figure("figures/hands_free.png",
                        f"Per case and {what}: each run's share of the iteration's rollouts (fallen ones included) "
                        "whose hands were free of the handle at some time (the trolley absent, withdrawn, or the "

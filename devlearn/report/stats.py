@@ -3,9 +3,10 @@ with Holm's correction and the Vargha-Delaney A12 effect size, and COCO-style ru
 
 Conventions (stated in the report):
 
-* bootstrap: percentile intervals of the median over runs, ``n_resamples`` resamples drawn from a
+* bands (:func:`median_band`): with at least ``MIN_CI_RUNS`` (5) runs, the percentile bootstrap
+  95 % interval of the median over runs, ``n_resamples`` resamples drawn from a
   ``numpy.random.Generator`` seeded by the caller (never the global RNG), so a report is
-  reproducible; fewer than 2 runs give no interval (NaN);
+  reproducible; with 2 to 4 runs the min-max range, labelled "range", never "CI"; one run, no band;
 * Mann-Whitney U: two-sided, scipy's default method (exact for small samples without ties);
   the p-values of one table (one family of comparisons) are adjusted together by Holm's step-down
   method;
@@ -63,6 +64,34 @@ def bootstrap_median_ci(
             lo[~const], hi[~const] = res.confidence_interval.low, res.confidence_interval.high
         low[ok], high[ok] = lo, hi
     return med, low, high
+
+
+MIN_CI_RUNS = 5
+CI, RANGE = "95 % CI", "range"
+
+
+def median_band(data: np.ndarray, rng: np.random.Generator, *, n_resamples: int = 2000
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """(median, low, high, kind) over axis 0 of ``data`` (runs x points): the bootstrap 95 % CI of the
+    median (``kind`` "95 % CI") from ``MIN_CI_RUNS`` = 5 runs on, the min-max range ("range") with
+    2 to 4, no band ("", NaN) with one. Under 5 runs the resamples are too few to be an interval
+    (3 runs have 10 distinct resamples, whose medians are the 3 values): calling their spread a
+    95 % CI would claim a coverage it has not. The generator is drawn from only for a CI.
+    ``-inf`` ranks below every value, as in :func:`bootstrap_median_ci`; a column with NaN has no band."""
+    data = np.asarray(data, dtype=float)
+    if data.ndim == 1:
+        data = data[:, None]
+    n = data.shape[0]
+    if n >= MIN_CI_RUNS:
+        return (*bootstrap_median_ci(data, rng, n_resamples=n_resamples), CI)
+    med = np.median(data, axis=0)
+    if n < 2:
+        nan = np.full(data.shape[1], np.nan)
+        return med, nan, nan.copy(), ""
+    ok = ~np.isnan(data).any(axis=0)
+    low, high = np.full(data.shape[1], np.nan), np.full(data.shape[1], np.nan)
+    low[ok], high[ok] = data[:, ok].min(axis=0), data[:, ok].max(axis=0)
+    return med, low, high, RANGE
 
 
 def holm(pvalues: Sequence[float]) -> np.ndarray:
@@ -162,5 +191,5 @@ def ecdf_of_hits(hits: pd.DataFrame, grid: np.ndarray) -> np.ndarray:
     return (r[None, :] <= np.asarray(grid, dtype=float)[:, None]).mean(axis=1)
 
 
-__all__ = ["a12", "a12_magnitude", "bootstrap_median_ci", "ecdf_of_hits", "ert", "first_hits", "holm",
-           "pairwise_tests"]
+__all__ = ["CI", "MIN_CI_RUNS", "RANGE", "a12", "a12_magnitude", "bootstrap_median_ci", "ecdf_of_hits", "ert",
+           "first_hits", "holm", "median_band", "pairwise_tests"]
