@@ -12,6 +12,7 @@ import pytest
 
 from devlearn.campaign import Execution, load_campaign, load_table, run_campaign
 from devlearn.cli import main
+from devlearn.errors import DamagedError, DevlearnWarning
 from devlearn.report import make_report
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
@@ -64,8 +65,8 @@ def test_rerun_skips_and_changed_campaign_is_refused(smoke, tmp_path, capsys):
     assert before == {p: p.stat().st_mtime_ns for p in (smoke / "dataset").rglob("*.parquet")}
     # another profile (another grid) against the same directory: refused, saying what changed
     code = main(["campaign", str(FIG7), "--profile", "quick", "--out", str(smoke), "--no-progress"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1
+    count, err = capsys.readouterr().err.split("\n", 1)  # how many runs, then the refusal in one line
+    assert count.startswith("devlearn: campaign paper_fig7 (profile quick): ") and code == 2 and err.count("\n") == 1
     quick = load_campaign(FIG7, profile="quick")
     assert f"iterations: 4 -> {quick.iterations}" in err and f"seeds: [0, 1] -> {list(quick.seeds)}" in err
     assert "oracle: 'synthetic' -> 'acroban'" in err
@@ -101,8 +102,8 @@ def test_report_files_and_numbers_match_the_records(smoke, tmp_path):
         row = summary[summary["case"] == case].iloc[0]
         assert row["runs"] == len(ids)
         assert row["best_median"] == pytest.approx(np.median(best), abs=1e-15)
-        assert row["best_ci_low"] <= row["best_median"] <= row["best_ci_high"]
-        assert min(best) - 1e-12 <= row["best_ci_low"] and row["best_ci_high"] <= max(best) + 1e-12
+        assert row["best_low"] <= row["best_median"] <= row["best_high"]
+        assert (row["best_low"], row["best_high"], row["best_band"]) == (min(best), max(best), "range")  # 2 seeds: a range
         assert row["fall_rate_mean"] == pytest.approx(np.mean([summaries[i]["fall_rate"] for i in ids]))
         assert row["psi_median"] == pytest.approx(np.median([summaries[i]["psi_final"] for i in ids]))
         # the Markdown table shows the same median
@@ -176,10 +177,14 @@ def test_report_of_an_unfinished_campaign_says_so(smoke, tmp_path):
     victim = load_campaign(FIG7, profile="smoke").runs()[-1]
     for table in ("evaluations", "iterations", "runs"):
         (part / "dataset" / table / f"optimizer={victim.optimizer}" / f"case={victim.case}" / f"{victim.run_id}.parquet").unlink()
-    res = make_report(part, formats=("md",), n_resamples=200)
+    with pytest.raises(DamagedError, match=f"1 of 10 runs are missing or damaged: {victim.run_id} "):
+        make_report(part, formats=("md",), n_resamples=200)
+    with pytest.warns(DevlearnWarning, match=victim.run_id):
+        res = make_report(part, formats=("md",), n_resamples=200, allow_incomplete=True)
     md = (res.path / "report.md").read_text()
-    assert "9 of 10 runs complete (the results below cover the completed runs only)" in md
-    assert victim.run_id not in md and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 9
+    assert "9 of 10 runs complete (the results below cover the complete runs only" in md
+    appendix = md.split("## Appendix: runs")[1]
+    assert victim.run_id not in appendix and len(pd.read_csv(res.path / "tables" / "runs.csv")) == 9
 
 
 def test_load_table_lines_up_runs_with_different_metrics(tmp_path):

@@ -1,16 +1,21 @@
 """``make_report``: figures, tables and tests of a campaign directory, as Markdown and HTML.
 
+A report covers every run of the grid, each checked against its seal as a rerun of the campaign
+checks it; a missing or damaged run is refused, or with ``allow_incomplete`` left out and listed
+("Missing or damaged runs"), so that no table drops runs silently.
+
 Written under ``<campaign>/report`` (or ``out``)::
 
     report.md, report.html      the report (figures referenced by relative path)
-    figures/*.png, *.csv        each figure and the numbers drawn in it
+    figures/*.png, *.svg, *.csv each figure (PNG at least 1,200 px wide, SVG) and the numbers drawn in it
     tables/*.csv                every table at full precision (summary, runtimes, tests, runs)
 
 What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` writes it up):
 
 * best distance so far (the global best of the candidates that stayed up; -inf, ranked below any
-  distance and not drawn, until one has) per iteration and per rollout: median over runs and 95 %
-  bootstrap band, per optimizer x case (the hill-climber panel is the paper's Fig. 7);
+  distance and not drawn, until one has) per iteration and per rollout: median over runs and a band
+  (a 95 % bootstrap CI from 5 runs, the min-max range below: :func:`.stats.median_band`), per
+  optimizer x case (the hill-climber panel is the paper's Fig. 7);
 * fall rate per iteration (each run's share of fallen rollouts, moving average over ``smooth``
   iterations, then median and band over runs); psi and the number of released joints;
 * the runtime ECDF to distance ``targets`` (COCO style, unsuccessful runs never counted);
@@ -21,7 +26,7 @@ What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` write
   each run's stages (entered at which iteration, best distance in each);
 * the trolley (``hand_support`` / ``trolley_free_at`` metrics in the dataset): median support of the
   rollouts that stood and share of rollouts whose hands came free, per iteration;
-* per case: final best distance (median, 95 % CI), fall rate, psi reached, expected rollouts to each
+* per case: final best distance (median and the same band), fall rate, psi reached, expected rollouts to each
   target; pairwise two-sided Mann-Whitney U tests with Holm's correction and A12 effect sizes
   between cases (per optimizer) and between optimizers (per case).
 """
@@ -29,6 +34,7 @@ What is plotted and tested (:mod:`.analysis` computes it, :mod:`.sections` write
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,9 +43,9 @@ import numpy as np
 import pandas as pd
 
 from . import analysis, sections
-from ..errors import ConfigError
+from ..errors import ConfigError, DevlearnWarning
 from ..storage import atomic_write_bytes
-from .data import load_campaign_data
+from .data import REPAIR_RUNS, load_campaign_data, runs_line
 from .document import Document, to_html, to_markdown
 from .figures import write_csv
 
@@ -76,10 +82,19 @@ def make_report(
     n_resamples: int = 2000,
     smooth: int = 10,
     alpha: float = 0.05,
+    allow_incomplete: bool = False,
 ) -> ReportResult:
-    """Write the report of a campaign directory (see the module docstring)."""
+    """Write the report of a campaign directory (see the module docstring).
+
+    Every run of the grid must be whole (checked against its seal as a rerun checks it): else a
+    :class:`~devlearn.errors.DamagedError` names the runs, since a report that leaves runs out
+    silently reads as the campaign's result. ``allow_incomplete`` reports the whole runs, lists the
+    others in the report and warns (:class:`~devlearn.errors.DevlearnWarning`, one line on stderr)."""
     targets = _check(formats, targets, n_resamples)
-    data = load_campaign_data(campaign_dir)
+    data = load_campaign_data(campaign_dir, allow_incomplete=allow_incomplete)
+    if data.missing:
+        warnings.warn(f"{data.path}: {len(data.missing)} of {data.expected_runs} runs are missing or damaged and left "
+                      f"out of the report: {runs_line(data.missing)}; {REPAIR_RUNS}", DevlearnWarning, stacklevel=2)
     out = Path(out) if out is not None else data.path / "report"
     rng = np.random.default_rng(seed)
     res = ReportResult(out)
@@ -102,6 +117,7 @@ def make_report(
 
     doc = Document(f"Campaign report: {data.record['name']}")
     sections.intro(doc, data)
+    sections.integrity(doc, data)
     sections.overview(doc, summary)
     res.files.update(sections.figures(doc, data, curves, out / "figures", targets, smooth))
     if opts is not None:
