@@ -22,6 +22,7 @@ from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare_workers
 from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
+from .memory import check_batches
 from .objectives import Goal, ObjectiveOptions
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
@@ -123,6 +124,7 @@ def build(config: RunConfig) -> Components:
     motor_space = MotorSpace(layout, case, config.motor_space_mode)  # type: ignore[arg-type]
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
+    check_batches(optimizer)  # before the first ask below allocates a batch
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
     policy = LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale)
     goal = Goal(objective_options(config), policy)

@@ -349,3 +349,44 @@ def test_iterations_are_reported_as_asked(tmp_path, capsys):
     summary = json.loads(out)
     assert code == 0 and summary["iterations"] == 3 and summary["batches"] == 4
     assert summary["evaluations"] == 6 + 3 * 3
+
+
+# -- sizes checked against memory before anything is written -----------------------------------------
+def test_a_batch_too_large_for_memory_is_refused_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "r"
+    code, _, err = cli([*ARGS, "--optimizer-opt", "batch_size=100000000000", "--out", out], capsys)
+    line = one_line(err)
+    assert code == 2 and "optimizer 'hill-climber' option 'batch_size'" in line and "batch_size=100000000000" in line
+    assert "accepted: batches of at most" in line
+    assert not out.exists()
+    code, _, err = cli([*ARGS, "--out", out], capsys)  # the corrected command runs: nothing blocks it
+    assert code == 0, err
+
+
+def test_the_memory_rule_is_half_the_available_memory(tmp_path, monkeypatch):
+    import devlearn.memory as memory
+    from devlearn.errors import ConfigError
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 100_000_000)
+    per = memory.BYTES_PER_CANDIDATE + memory.BYTES_PER_PARAMETER * 153  # the synthetic oracle's 153 parameters
+    most = 50_000_000 // per
+    ok = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": str(most)}, iterations=1)
+    from devlearn.run import build
+
+    build(ok)
+    with pytest.raises(ConfigError, match=rf"at most {most:,} candidates"):
+        build(RunConfig(oracle="synthetic", optimizer_options={"initial_samples": str(most + 1)}, iterations=1))
+    with pytest.raises(ConfigError, match="option 'pairs'"):  # an optimizer's batch by the option that sets it
+        build(RunConfig(oracle="synthetic", optimizer="pgpe", optimizer_options={"pairs": str(most)}, iterations=1))
+    with pytest.raises(ConfigError, match="batch_size"):
+        run(RunConfig(oracle="synthetic", optimizer_options={"batch_size": str(10 * most)}, iterations=1), tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+
+
+def test_available_memory_is_known_here():
+    from devlearn.memory import available_memory
+
+    avail = available_memory()
+    assert avail is None or avail > 0
+
+

@@ -182,6 +182,14 @@ class Optimizer(ABC):
         budget can ask exactly what is left instead."""
         return None
 
+    def largest_batch(self) -> tuple[int, str | None] | None:
+        """The largest batch an ``ask(box)`` returns during a run, and the option that sets it (None:
+        unknown). A run checks that such a batch fits in memory before it writes anything
+        (:func:`devlearn.memory.check_batches`). The default, :meth:`next_batch_size` under the option
+        ``batch_size`` when there is one, is right for an optimizer whose batches are all alike."""
+        n = self.next_batch_size()
+        return None if n is None else (n, "batch_size" if hasattr(self.options, "batch_size") else None)
+
     def start_point(self, box: Box) -> np.ndarray:
         """Where a search with a start point begins in ``box``: option ``x0`` if set, else
         ``box.neutral`` (see the module docstring). An ``x0`` outside the box is an error."""

@@ -247,6 +247,10 @@ class CMAES(Optimizer):
             return self.options.popsize or 4 + int(3 * math.log(self.dim))  # pycma's default popsize
         return int(self.es.popsize) - len(self._generation[0])
 
+    def largest_batch(self) -> tuple[int, str | None] | None:
+        """The first population (an IPOP restart multiplies it by ``incpopsize``, unbounded in advance)."""
+        return self.options.popsize or 4 + int(3 * math.log(self.dim)), "popsize"
+
     def _tell(self, feedback: Feedback) -> None:
         cands, losses = self._generation
         cands.extend(self._asked)

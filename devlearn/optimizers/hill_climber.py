@@ -85,6 +85,11 @@ class HillClimber(Optimizer):
     def next_batch_size(self) -> int | None:
         return self.options.initial_samples if self.x_best is None else self.options.batch_size
 
+    def largest_batch(self) -> tuple[int, str | None]:
+        """The initial sample or a later batch, whichever is larger."""
+        o = self.options
+        return max((o.batch_size, "batch_size"), (o.initial_samples, "initial_samples"), key=lambda b: b[0])
+
     def objectives_changed(self) -> None:
         """The global best keeps its place as the search centre, but its loss is of the old task:
         the next batch's best standing candidate replaces it whatever its loss."""

@@ -192,6 +192,9 @@ class NSGA2(Optimizer):
         """The rest of the current generation."""
         return self.options.pop_size - sum(len(p) for p in self._told)
 
+    def largest_batch(self) -> tuple[int, str | None]:
+        return self.options.pop_size, "pop_size"
+
     def _tell(self, feedback: Feedback) -> None:
         from pymoo.core.population import Population
 

@@ -201,6 +201,9 @@ class PGPE(Optimizer):
     def next_batch_size(self) -> int | None:
         return 2 * self.options.pairs
 
+    def largest_batch(self) -> tuple[int, str | None]:
+        return 2 * self.options.pairs, "pairs"
+
     def objectives_changed(self) -> None:
         """The baseline b and the best reward m are of the old task: both restart from the next batch."""
         self.baseline = None
