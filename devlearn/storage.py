@@ -5,6 +5,10 @@
 * :class:`JsonlLog` appends one JSON object per line and fsyncs; :meth:`JsonlLog.read` drops a
   truncated last line (a ``kill -9`` mid-write) and :meth:`JsonlLog.truncate_bytes` cuts the log
   back to a checkpoint on resume (:mod:`devlearn.rundir` decides where).
+
+An ``OSError`` raised by these writers always names the file written (a full disk fails a
+``write`` or an ``fsync``, which carry no file name of their own), so that its one line says which
+file; the temp file of an atomic write is named by its target, the file the user knows.
 """
 
 from __future__ import annotations
@@ -13,8 +17,9 @@ import json
 import math
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 
 _UMASK = os.umask(0)
@@ -34,24 +39,45 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+@contextmanager
+def naming(path: str | Path, *aliases: str) -> Iterator[None]:
+    """Give an ``OSError`` raised in the block the file name ``path`` when it has none, or when it
+    names one of ``aliases`` (a temp file standing in for ``path``)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None or str(exc.filename) in aliases:
+            exc.filename = str(path)
+        raise
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates 0600; give the file the usual permissions
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:  # it names a temp file that never existed
+        exc.filename = str(path)
+        raise
+    _write_replace(fd, tmp, path, data)
+    _fsync_dir(path.parent)
+
+
+def _write_replace(fd: int, tmp: str, path: Path, data: bytes) -> None:
+    try:
+        with naming(path, tmp):
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates 0600; give the file the usual permissions
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
     except BaseException:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
         raise
-    _fsync_dir(path.parent)
 
 
 def json_default(v: Any) -> Any:
@@ -90,7 +116,7 @@ class JsonlLog:
     def append(self, obj: Any) -> bytes:
         """Append ``obj`` as one line and fsync; returns the bytes written."""
         line = (dumps(obj, sort_keys=True) + "\n").encode()
-        with open(self.path, "ab") as f:
+        with naming(self.path), open(self.path, "ab") as f:
             f.write(line)
             f.flush()
             os.fsync(f.fileno())
@@ -109,7 +135,7 @@ class JsonlLog:
 
     def truncate_bytes(self, size: int) -> None:
         """Cut the file back to its first ``size`` bytes (a tail the checkpoint does not cover)."""
-        with open(self.path, "r+b") as f:
+        with naming(self.path), open(self.path, "r+b") as f:
             f.truncate(size)
             f.flush()
             os.fsync(f.fileno())

@@ -390,3 +390,25 @@ def test_available_memory_is_known_here():
     assert avail is None or avail > 0
 
 
+
+
+# -- minor faults ------------------------------------------------------------------------------------
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="names the fsynced file through /proc")
+@pytest.mark.parametrize("target", ["log.jsonl", "checkpoint.pkl", "manifest.json"])
+def test_a_full_disk_names_the_file_it_could_not_write(target, tmp_path, capsys, monkeypatch):
+    import stat
+
+    real_fsync = os.fsync
+
+    def fsync(fd):  # a full disk: fsync fails, and its OSError names no file
+        name = os.readlink(f"/proc/self/fd/{fd}")
+        if stat.S_ISREG(os.fstat(fd).st_mode) and os.path.basename(name).startswith((target, f".{target}.")):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    out = tmp_path / "r"
+    code, _, err = cli([*ARGS, "--out", out], capsys)
+    line = one_line(err)
+    assert code == 1 and line.startswith(f"devlearn: error: {out / target}: No space left on device"), line
+    assert "(no file)" not in line
