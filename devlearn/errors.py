@@ -6,6 +6,8 @@ Every error a user can cause is one line that the CLI prints as is:
   given on the command line); the CLI exits with status 2.
 * :class:`DamagedError` -- a file devlearn wrote earlier is damaged, missing or foreign; the CLI
   exits with status 1, since the fault is in the data, not in the command.
+* :class:`InUseError` -- another devlearn process holds the directory; the CLI exits with status 1,
+  since the same command succeeds unchanged once that process is done.
 
 Operating-system errors (a read-only directory, a full disk) reach the CLI as ``OSError`` and are
 turned into one line by :func:`os_error_line`, also with status 1.
@@ -49,6 +51,20 @@ class DamagedError(DevlearnError):
         self.path = Path(path)
         self.problem = problem
         self.remedy = remedy
+
+
+class InUseError(DevlearnError):
+    """A run or campaign directory is held by another devlearn process (its lock is taken).
+
+    The message names the directory and the holder's pid; nothing was written. Not bad input: the
+    same command succeeds once the holder is done, so the CLI exits with status 1.
+    """
+
+    def __init__(self, path: str | Path, what: str, holder: str):
+        super().__init__(f"{path}: in use by another devlearn {what} (pid {holder}); "
+                         "wait for it to finish, or choose another --out")
+        self.path = Path(path)
+        self.holder = holder
 
 
 class PluginError(DevlearnError):

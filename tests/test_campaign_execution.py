@@ -104,13 +104,13 @@ def test_shipped_smoke_profiles_use_one_in_process_worker():
 
 def test_a_campaign_directory_in_use_is_refused(tmp_path):
     from devlearn.campaign.engine import campaign_lock
-    from devlearn.errors import ConfigError
+    from devlearn.errors import InUseError
 
     c = parse_campaign({"grid": {"oracle": "synthetic", "cases": ["case1"], "seeds": 1, "iterations": 1,
                                  "optimizers": [{"name": "hill-climber", "options": {"initial_samples": 3, "batch_size": 2}}]}})
     CampaignDirectory(tmp_path / "c").prepare(c, None)
     with campaign_lock(tmp_path / "c"):
-        with pytest.raises(ConfigError, match=rf"in use by another devlearn campaign \(pid {os.getpid()}\)"):
+        with pytest.raises(InUseError, match=rf"in use by another devlearn campaign \(pid {os.getpid()}\)"):
             run_campaign(c, tmp_path / "c")
     assert run_campaign(c, tmp_path / "c").complete  # released with its holder
 

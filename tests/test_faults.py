@@ -412,3 +412,34 @@ def test_a_full_disk_names_the_file_it_could_not_write(target, tmp_path, capsys,
     line = one_line(err)
     assert code == 1 and line.startswith(f"devlearn: error: {out / target}: No space left on device"), line
     assert "(no file)" not in line
+
+
+# -- the lock -------------------------------------------------------------------------------------
+def _raises(fn):
+    try:
+        fn()
+    except Exception as exc:  # noqa: BLE001 - the test inspects it
+        return exc
+    return None
+
+
+def test_the_lock_is_reentrant_only_in_its_own_thread(tmp_path):
+    import threading
+
+    from devlearn.errors import InUseError
+    from devlearn.locks import directory_lock
+
+    with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
+        with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
+            pass
+        other = []
+        t = threading.Thread(target=lambda: other.append(
+            _raises(lambda: directory_lock(tmp_path, ".x.lock", "run", reentrant=True).__enter__())))
+        t.start()
+        t.join()
+        assert isinstance(other[0], InUseError)
+        with pytest.raises(InUseError, match=rf"pid {os.getpid()}"):  # not reentrant: refused even here
+            with directory_lock(tmp_path, ".x.lock", "run"):
+                pass
+    with directory_lock(tmp_path, ".x.lock", "campaign"):  # released by the outermost holder
+        pass

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from ..errors import ConfigError, DamagedError
+from ..locks import directory_lock
 from ..provenance import config_hash, provenance
 from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
                       sha256_file)
@@ -167,25 +168,10 @@ LOCK_FILE = ".campaign.lock"
 
 @contextmanager
 def campaign_lock(path: Path) -> Iterator[None]:
-    """Hold an exclusive lock on a campaign directory: a second ``devlearn campaign`` on the same
-    directory would resume the same runs twice. The OS drops the lock when the holder dies, even
-    by ``kill -9``."""
-    import fcntl
-    import os
-
-    fd = os.open(path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
-            raise ConfigError("--out", f"{path} is in use by another devlearn campaign (pid {holder})",
-                              "wait for it to finish, or another --out") from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    """Hold the campaign directory's lock (:func:`devlearn.locks.directory_lock`): a second
+    ``devlearn campaign`` on the same directory would resume the same runs twice."""
+    with directory_lock(path, LOCK_FILE, "campaign"):
         yield
-    finally:
-        os.close(fd)  # releases the lock
 
 
 def _clear_torn_start(directory: Path, first_file: str) -> None:
