@@ -180,6 +180,9 @@ def run(
 ) -> RunDirectory:
     """Run ``config`` into directory ``out`` (resuming it with ``resume=True``).
 
+    The run holds the directory's lock (:meth:`RunDirectory.lock`) from before its first write to
+    its last: a second process on the same directory is refused, naming the holder's pid.
+
     ``progress_desc``, ``progress_position`` and ``progress_leave`` place the progress bar (a
     campaign stacks one bar per concurrent run under its own); they change nothing else."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -188,8 +191,22 @@ def run(
     if own_executor:  # first: the pool's processes start while the run is built
         workers = cap_workers(workers)
         executor = make_executor(workers)
-    comps = build(config)
-    rd = RunDirectory(out)
+    try:
+        comps = build(config)
+        rd = RunDirectory(out)
+        rd.check_openable(resume)  # before the directory or its lock file is created
+        with rd.lock():
+            return _run_locked(config, comps, rd, resume, executor, workers, progress, on_iteration,
+                               progress_desc, progress_position, progress_leave)
+    finally:
+        if own_executor and workers <= 1:
+            executor.shutdown()
+
+
+def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: bool, executor, workers: int,
+                progress: bool, on_iteration: Callable[[IterationRecord], None] | None, progress_desc: str | None,
+                progress_position: int | None, progress_leave: bool) -> RunDirectory:
+    """:func:`run`, once it holds the run directory's lock."""
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
     if resumed and rd.complete:
         rd.rewritten = rd.unreadable_results()
@@ -234,8 +251,6 @@ def run(
     finally:
         if bar is not None:
             bar.close()
-        if own_executor and workers <= 1:
-            executor.shutdown()
     from .results import finalize
 
     finalize(rd, config, loop.state, wall_time=loop.state.wall_time)

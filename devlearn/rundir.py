@@ -8,7 +8,8 @@ A run directory holds
 * ``checkpoint.pkl``   optimizer, schedule and loop state after the last logged iteration (atomic),
   with the size and hash of the log it belongs to;
 * at the end: ``evaluations.parquet`` (one row per rollout), ``iterations.parquet``, ``best.json``
-  and ``summary.json``, whose presence marks the run complete.
+  and ``summary.json``, whose presence marks the run complete;
+* ``.run.lock``        the lock a process writing the directory holds (:mod:`devlearn.locks`).
 
 A checkpoint is a pickle, and unpickling runs code: **a run directory is code**, to be opened
 only when it comes from someone you trust. A checkpoint is loaded only when its SHA-256 is one
@@ -24,12 +25,14 @@ import json
 import pickle
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError, DamagedError
+from .locks import directory_lock
 from .provenance import config_hash, provenance
 from .storage import JsonlLog, atomic_write_bytes, atomic_write_json
 
@@ -40,6 +43,7 @@ EVALUATIONS = "evaluations.parquet"
 ITERATIONS = "iterations.parquet"
 BEST = "best.json"
 SUMMARY = "summary.json"
+RUN_LOCK = ".run.lock"
 RESULT_FILES = (EVALUATIONS, ITERATIONS, BEST, SUMMARY)  # written by finalize, summary last
 _OWN_FILES = (MANIFEST, LOG, CHECKPOINT, *RESULT_FILES)
 LAYOUT = 2  # manifests with checkpoint and robot hashes; older ones (no "layout") are read without them
@@ -122,6 +126,17 @@ class RunDirectory:
     def file(self, name: str) -> Path:
         return self.path / name
 
+    # -- the lock --------------------------------------------------------------------------------
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the run's lock (``.run.lock``) while the block writes the directory, created if need
+        be: two processes appending to one log would interleave their records. A second holder is
+        refused with :class:`~devlearn.errors.InUseError` naming the pid that holds it. Reentrant in
+        the holding thread, so that a campaign holding it can drive the run (:mod:`devlearn.locks`)."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        with directory_lock(self.path, RUN_LOCK, "run", reentrant=True):
+            yield
+
     # -- readers ---------------------------------------------------------------------------------
     @property
     def complete(self) -> bool:
@@ -201,19 +216,27 @@ class RunDirectory:
         return row
 
     # -- creating and reopening --------------------------------------------------------------------
-    def prepare(self, config: dict, resume: bool, resolved: dict | None = None,
-                robot: dict | None = None) -> bool:
-        """Create or reopen the directory. Returns True when an existing run is resumed."""
+    def check_openable(self, resume: bool) -> None:
+        """The refusals of :meth:`prepare` that write nothing: :func:`devlearn.run.run` checks them
+        before it creates the directory or its lock file, and :meth:`prepare` again under the lock."""
         p = self.path
         if p.exists() and not p.is_dir():
             raise ConfigError("--out", f"{p} exists and is not a directory")
-        if p.is_dir() and (resume or all(self._is_temp(f) for f in p.iterdir())):
-            self._clear_temp_files()
-        if p.exists() and any(p.iterdir()):
+        if self._holds_files():
             if not resume:
                 raise ConfigError("--out", f"{p} exists and is not empty", "an empty or new directory, or --resume")
             if not (p / MANIFEST).exists():
                 raise ConfigError("--out", f"{p} is not a devlearn run directory (no {MANIFEST})")
+
+    def prepare(self, config: dict, resume: bool, resolved: dict | None = None,
+                robot: dict | None = None) -> bool:
+        """Create or reopen the directory, under its lock (:meth:`lock`). Returns True when an
+        existing run is resumed."""
+        self.check_openable(resume)
+        p = self.path
+        if p.is_dir() and (resume or not self._holds_files()):
+            self._clear_temp_files()
+        if self._holds_files():  # and resume, as check_openable says
             self.check_same_config(config)
             if not self.complete:  # a finished run mixes nothing
                 self.check_same_robot(robot or {})
@@ -227,6 +250,10 @@ class RunDirectory:
             "robot": robot or {}, "layout": LAYOUT, "checkpoint": {"sha256": None, "pending": None},
         })
         return False
+
+    def _holds_files(self) -> bool:
+        """Whether the directory holds anything but its lock file and temp files of killed writes."""
+        return self.path.is_dir() and any(f.name != RUN_LOCK and not self._is_temp(f) for f in self.path.iterdir())
 
     def _clear_temp_files(self) -> None:
         """Remove the temp files (``.<name>.*.tmp``) a kill left mid atomic write: the file itself is
@@ -348,5 +375,5 @@ class RunDirectory:
                            f"restore it from a backup, or {_NEW_OUT}")
 
 
-__all__ = ["BEST", "CHECKPOINT", "EVALUATIONS", "ITERATIONS", "LOG", "MANIFEST", "RESULT_FILES", "SUMMARY",
+__all__ = ["BEST", "CHECKPOINT", "EVALUATIONS", "ITERATIONS", "LOG", "MANIFEST", "RESULT_FILES", "RUN_LOCK", "SUMMARY",
            "LogCursor", "RunDirectory", "read_json_object", "robot_files", "sha256_file"]

@@ -443,3 +443,90 @@ def test_the_lock_is_reentrant_only_in_its_own_thread(tmp_path):
                 pass
     with directory_lock(tmp_path, ".x.lock", "campaign"):  # released by the outermost holder
         pass
+
+
+# -- two processes on one run directory -------------------------------------------------------------
+HOLD = """
+import sys
+from devlearn.rundir import RunDirectory
+with RunDirectory(sys.argv[1]).lock():
+    print("held", flush=True)
+    sys.stdin.read()  # until the test closes it
+"""
+
+
+@pytest.fixture
+def held(cut):
+    """The ``cut`` run directory with its lock held by another process (the test reads its pid)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", HOLD, str(cut)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            cwd=pathlib.Path(__file__).resolve().parent.parent)
+    assert proc.stdout.readline().strip() == b"held"
+    yield proc
+    proc.stdin.close()
+    proc.wait(timeout=30)
+
+
+def test_a_run_directory_in_use_is_refused_naming_the_holder_and_nothing_is_written(cut, held, reference, capsys):
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and f"in use by another devlearn run (pid {held.pid})" in line and "--out" in line
+    assert files(cut) == before  # not a byte appended to the log, nor a temp file cleared
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
+    assert code == 0, err  # reading a run's best takes no lock
+    held.stdin.close()
+    held.wait(timeout=30)
+    code, _, err = resume(cut, capsys)  # released with its holder
+    assert code == 0, err
+    assert records(cut) == reference
+
+
+def test_a_new_run_into_a_directory_in_use_is_refused(tmp_path, capsys):
+    from devlearn.errors import InUseError
+    from devlearn.rundir import RunDirectory
+
+    out = tmp_path / "r"
+    with RunDirectory(out).lock():  # held by this thread: run() in another thread is refused
+        import threading
+
+        caught = []
+        t = threading.Thread(target=lambda: caught.append(_raises(lambda: run(CFG, out))))
+        t.start()
+        t.join()
+        assert isinstance(caught[0], InUseError) and f"pid {os.getpid()}" in str(caught[0])
+        assert sorted(f.name for f in out.iterdir()) == [".run.lock"]
+    run(CFG, out)  # a directory holding only the lock file of a dead or finished holder is empty
+
+
+def test_a_campaign_holds_the_lock_of_the_run_it_drives(tmp_path, monkeypatch):
+    import threading
+
+    import devlearn.campaign.engine as engine
+    from devlearn.campaign import parse_campaign, run_campaign
+    from devlearn.errors import InUseError
+    from devlearn.rundir import RunDirectory
+
+    refused = []
+    real_run = engine.run
+
+    def run_and_try_the_lock(config, out, **kw):
+        check = kw["on_iteration"]
+
+        def on_iteration(rec):
+            if rec.iteration == 1:  # another thread (as another process would) is refused meanwhile
+                t = threading.Thread(target=lambda: refused.append(_raises(lambda: RunDirectory(out).lock().__enter__())))
+                t.start()
+                t.join()
+            check(rec)
+
+        return real_run(config, out, **{**kw, "on_iteration": on_iteration})
+
+    monkeypatch.setattr(engine, "run", run_and_try_the_lock)
+    c = parse_campaign({"grid": {"oracle": "synthetic", "cases": ["case1"], "seeds": 2, "iterations": 2,
+                                 "optimizers": [{"name": "hill-climber", "options": {"initial_samples": 3,
+                                                                                      "batch_size": 2}}]}})
+    res = run_campaign(c, tmp_path / "c")
+    assert res.complete and len(refused) == 2 and all(isinstance(e, InUseError) for e in refused)

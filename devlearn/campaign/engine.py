@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import DamagedError, DevlearnError
+from ..errors import DamagedError, DevlearnError, InUseError
 from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
@@ -132,7 +132,14 @@ def _say_added(cd: CampaignDirectory) -> None:
 
 
 def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
-    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened or set aside: run it)."""
+    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened or set aside: run it).
+
+    Holds the run's lock: a ``devlearn run --resume`` on the run directory meanwhile is refused."""
+    with RunDirectory(cd.run_dir(spec)).lock():
+        return _check_finished_locked(cd, spec)
+
+
+def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
     rd = cd.run_dir(spec)
     damaged = cd.damaged_files(spec)
     if damaged is None or (damaged and not any(f.is_relative_to(rd) for f in damaged)):
@@ -162,7 +169,11 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
     todo = []
     for spec in specs:
         if cd.run_dir(spec).joinpath(SUMMARY).exists():
-            outcome = _check_finished(cd, spec)
+            try:
+                outcome = _check_finished(cd, spec)
+            except InUseError as exc:  # another process holds the run: leave it to that one
+                result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
+                continue
             if outcome == "rerun":
                 result.repaired.append(spec.run_id)
                 todo.append(spec)
@@ -207,16 +218,17 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
                 progress_position=slot, progress_leave=False)
 
         try:
-            try:
-                go()
-            except DamagedError:  # kept under damaged/, then rerun: records are deterministic
-                cd.set_aside(spec)
-                with lock:
-                    if spec.run_id not in result.repaired:
-                        result.repaired.append(spec.run_id)
-                go()
-            consolidate(cd.dataset, spec, rd)
-            cd.seal(spec)
+            with RunDirectory(rd).lock():  # held from the run to its seal; run() takes it again
+                try:
+                    go()
+                except DamagedError:  # kept under damaged/, then rerun: records are deterministic
+                    cd.set_aside(spec)  # its lock goes with it; the rerun locks the new directory
+                    with lock:
+                        if spec.run_id not in result.repaired:
+                            result.repaired.append(spec.run_id)
+                    go()
+                consolidate(cd.dataset, spec, rd)
+                cd.seal(spec)
         except _Stop:
             return
         except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others

@@ -1,9 +1,9 @@
 """The ``devlearn`` command line. Each sub-command lives in its own module of this package,
 exposing ``add_parser(subparsers)`` and ``main(args) -> int``.
 
-No traceback reaches the user: bad input exits 2 and a damaged file, an OS error or an internal
-fault exits 1, each with one line. ``--debug`` (or ``DEVLEARN_DEBUG=1``) lets the exception through,
-traceback and all, for a bug report.
+No traceback reaches the user: bad input exits 2 and a damaged file, a directory in use by another
+devlearn process, an OS error or an internal fault exits 1, each with one line. ``--debug`` (or
+``DEVLEARN_DEBUG=1``) lets the exception through, traceback and all, for a bug report.
 """
 
 from __future__ import annotations
