@@ -11,7 +11,7 @@ import pandas as pd
 
 from .errors import DamagedError
 from .rundir import BEST, EVALUATIONS, ITERATIONS, SUMMARY, RunDirectory
-from .storage import atomic_write_bytes, atomic_write_json
+from .storage import atomic_write_bytes, atomic_write_json, json_bytes
 
 ITERATION_COLUMNS = ["iteration", "psi", "psi_next", "n_released", "evaluations", "best_fitness",
                      "global_best_fitness", "fall_rate"]
@@ -67,13 +67,14 @@ def fallen_best(rows: list[dict]) -> dict | None:
 
 
 def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
-    """Write evaluations.parquet, iterations.parquet, best.json and (last) summary.json.
+    """Write evaluations.parquet, iterations.parquet, best.json, seal.json and (last) summary.json.
 
     ``best.json`` holds the best candidate that did not fall; when every rollout fell it holds the
     fallen candidate of lowest loss, marked ``"fallen": true``; when none has a finite loss (every
     rollout diverged or failed) there is no ``best.json`` and the summary's ``best_note`` says why.
     The summary's ``iterations`` counts learning iterations as asked (``--iterations``); ``batches``
-    also counts iteration 0, the optimizer's first batch."""
+    also counts iteration 0, the optimizer's first batch. The seal records every file, the summary
+    included, before the summary marks the run complete: a complete run always has its seal."""
     rows = rd.log_rows()
     ev, its = tables(rows)
     atomic_write_bytes(rd.file(EVALUATIONS), _parquet_bytes(ev))
@@ -90,7 +91,7 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
         note = "no best.json: no rollout ended with a finite loss (every one diverged or failed)"
     n = len(ev)
     falls = int((ev["status"] != "ok").sum()) if n else 0
-    atomic_write_json(rd.file(SUMMARY), {
+    summary = json_bytes({
         "complete": True,
         "iterations": max(len(its) - 1, 0),
         "batches": len(its),
@@ -102,6 +103,8 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
         "status_counts": {k: int(v) for k, v in ev["status"].value_counts().items()} if n else {},
         "wall_time_s": wall_time,
     })
+    rd.write_seal(summary)
+    atomic_write_bytes(rd.file(SUMMARY), summary)
 
 
 def load_run(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:

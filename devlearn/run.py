@@ -181,7 +181,8 @@ def run(
     """Run ``config`` into directory ``out`` (resuming it with ``resume=True``).
 
     The run holds the directory's lock (:meth:`RunDirectory.lock`) from before its first write to
-    its last: a second process on the same directory is refused, naming the holder's pid.
+    its last: a second process on the same directory is refused, naming the holder's pid. A
+    finished run is checked against its seal before it is reported complete.
 
     ``progress_desc``, ``progress_position`` and ``progress_leave`` place the progress bar (a
     campaign stacks one bar per concurrent run under its own); they change nothing else."""
@@ -209,7 +210,7 @@ def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: 
     """:func:`run`, once it holds the run directory's lock."""
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
     if resumed and rd.complete:
-        rd.rewritten = rd.unreadable_results()
+        rd.rewritten = rd.check_finished()  # damage it cannot rewrite is a DamagedError
         if not rd.rewritten:
             rd.was_complete = True
             return rd

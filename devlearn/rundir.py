@@ -7,15 +7,19 @@ A run directory holds
 * ``log.jsonl``        one line per iteration (summary + every candidate), appended and fsynced;
 * ``checkpoint.pkl``   optimizer, schedule and loop state after the last logged iteration (atomic),
   with the size and hash of the log it belongs to;
-* at the end: ``evaluations.parquet`` (one row per rollout), ``iterations.parquet``, ``best.json``
-  and ``summary.json``, whose presence marks the run complete;
+* at the end: ``evaluations.parquet`` (one row per rollout), ``iterations.parquet``, ``best.json``,
+  ``seal.json`` (size and SHA-256 of every file above, the summary included) and ``summary.json``,
+  whose presence marks the run complete;
 * ``.run.lock``        the lock a process writing the directory holds (:mod:`devlearn.locks`).
 
 A checkpoint is a pickle, and unpickling runs code: **a run directory is code**, to be opened
 only when it comes from someone you trust. A checkpoint is loaded only when its SHA-256 is one
 this directory's manifest recorded, so a damaged checkpoint or one copied from elsewhere is
 refused before it is unpickled. Resume checks the log against the checkpoint: lines after the
-checkpoint (a torn or corrupt tail) are cut off, a change inside the checkpointed part is refused.
+checkpoint (a torn or corrupt tail) are cut off, a change inside the checkpointed part is refused,
+naming its line (the checkpoint keeps a short hash of every line). A finished run is checked
+against its seal before anything reads or resumes it; one finished before seals existed is checked
+as far as its manifest, checkpoint and log allow.
 """
 
 from __future__ import annotations
@@ -43,10 +47,16 @@ EVALUATIONS = "evaluations.parquet"
 ITERATIONS = "iterations.parquet"
 BEST = "best.json"
 SUMMARY = "summary.json"
+SEAL = "seal.json"
 RUN_LOCK = ".run.lock"
 RESULT_FILES = (EVALUATIONS, ITERATIONS, BEST, SUMMARY)  # written by finalize, summary last
-_OWN_FILES = (MANIFEST, LOG, CHECKPOINT, *RESULT_FILES)
-LAYOUT = 2  # manifests with checkpoint and robot hashes; older ones (no "layout") are read without them
+SEALED_FILES = (MANIFEST, LOG, CHECKPOINT, EVALUATIONS, ITERATIONS, BEST, SUMMARY)
+_CORE_FILES = (MANIFEST, CHECKPOINT, LOG)  # what a resume starts from; damage there cannot be rewritten
+_OWN_FILES = (MANIFEST, LOG, CHECKPOINT, SEAL, *RESULT_FILES)
+# 3: finished runs sealed, checkpoints with a hash per log line; 2: checkpoint and robot hashes;
+# older manifests (no "layout") are read without hashes
+LAYOUT = 3
+_DIGEST = 8  # bytes of a log line's SHA-256 that a checkpoint keeps: enough to name the line that changed
 
 _NEW_OUT = "start a new --out (this directory is left as it is)"
 
@@ -57,6 +67,33 @@ def sha256_file(path: str | Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+def file_seal(path: str | Path) -> dict[str, Any]:
+    """Size and SHA-256 of a file, as a seal records them."""
+    return {"size": Path(path).stat().st_size, "sha256": sha256_file(path)}
+
+
+def seal_damage(base: Path, files: dict[str, Any]) -> list[Path]:
+    """The files of a seal (``{relative path: {"size", "sha256"}}`` under ``base``) that are missing
+    or differ from it, in the seal's order. The size is compared first: it is free."""
+    bad = []
+    for rel, want in files.items():
+        f = base / rel
+        if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
+            bad.append(f)
+    return bad
+
+
+def _complete_lines(data: bytes) -> list[bytes]:
+    """The log's lines that end with a newline (a last line without one is torn), split on ``\\n``
+    alone: JSON escapes every other line break."""
+    parts = data.split(b"\n")
+    return [p + b"\n" for p in parts[:-1]]
+
+
+def _line_digest(line: bytes) -> bytes:
+    return hashlib.sha256(line).digest()[:_DIGEST]
 
 
 def read_json_object(path: Path, remedy: str) -> dict:
@@ -97,16 +134,21 @@ def _diff(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 
 class LogCursor:
-    """Size and running SHA-256 of the log's lines so far (a checkpoint records both)."""
+    """Size and running SHA-256 of the log's lines so far, and a short hash of each line (a
+    checkpoint records all three: the running hash checks the log at once, the line hashes name the
+    line that changed)."""
 
-    def __init__(self, lines: int = 0, size: int = 0, digest: "hashlib._Hash | None" = None):
+    def __init__(self, lines: int = 0, size: int = 0, digest: "hashlib._Hash | None" = None,
+                 line_digests: bytes = b""):
         self.lines, self.size = lines, size
         self._hash = digest or hashlib.sha256()
+        self.line_digests = bytearray(line_digests)
 
     def add(self, line: bytes) -> None:
         self.lines += 1
         self.size += len(line)
         self._hash.update(line)
+        self.line_digests += _line_digest(line)
 
     @property
     def sha256(self) -> str:
@@ -120,7 +162,8 @@ class RunDirectory:
         self.path = Path(path)
         self.log = JsonlLog(self.path / LOG)
         self.was_complete = False  # set by devlearn.run.run when it found the run already complete
-        self.rewritten: list[str] = []  # set by devlearn.run.run: result files it found unreadable and rewrote
+        self.rewritten: list[str] = []  # set by devlearn.run.run: result files it found damaged and rewrote
+        self.unsealed = False  # set by check_finished: a finished run without a seal, checked as far as it can be
         self._on_disk: str | None = None  # SHA-256 of the checkpoint file this process knows is on disk
 
     def file(self, name: str) -> Path:
@@ -148,9 +191,22 @@ class RunDirectory:
     def summary(self) -> dict:
         return read_json_object(self.path / SUMMARY, "rerun with --resume to rewrite it")
 
+    def require_run(self, field: str) -> None:
+        """Refuse a directory without ``manifest.json``: bad input (:class:`ConfigError`) when it holds
+        none of a run's files, a damaged run (:class:`DamagedError`) when it holds some, since then
+        the manifest was lost, not never written."""
+        if (self.path / MANIFEST).exists():
+            return
+        found = [n for n in _OWN_FILES if n != MANIFEST and (self.path / n).exists()]
+        if found:
+            raise DamagedError(self.path / MANIFEST, f"is missing, but the directory holds a run's {', '.join(found)}",
+                               f"restore it from a backup, or {_NEW_OUT}")
+        raise ConfigError(field, f"{self.path} is a directory but not a devlearn run directory (no {MANIFEST})")
+
     def best(self) -> tuple[np.ndarray, dict]:
         """The best candidate: ``best.json`` of a finished run, else the best of the loop state its
-        checkpoint holds (the loop's best is the run's one notion of best)."""
+        checkpoint holds (the loop's best is the run's one notion of best). :meth:`check_whole`
+        checks the directory first."""
         if (self.path / BEST).exists():
             d = read_json_object(self.path / BEST, "rerun with --resume to rewrite it")
             if not isinstance(d.get("params"), list):
@@ -164,6 +220,21 @@ class RunDirectory:
         if state is None or state.best_params is None or state.best_record is None:
             raise ConfigError("run directory", f"{self.path} holds no candidate that did not fall")
         return state.best_params.copy(), {**state.best_record, "params": state.best_params.tolist()}
+
+    def check_whole(self, field: str = "--params") -> None:
+        """Check the directory before a result is read from it (``devlearn evaluate --params RUN``): a
+        finished run against its seal (:meth:`check_finished`), an unfinished one's checkpoint against
+        the manifest and its log against the checkpoint (a torn tail after it is a kill, not damage).
+        Changes nothing; damage is a :class:`DamagedError`, since a best read from a damaged run is
+        not the run's best."""
+        self.require_run(field)
+        if not self.complete:
+            self.check_log(self.load_checkpoint(), finished=False)
+            return
+        bad = self.check_finished()
+        if bad:
+            problem = "does not read back" if self.unsealed else f"is not the file the run finished with (see {SEAL})"
+            raise DamagedError(self.path / bad[0], problem, "rerun devlearn run with --resume to rewrite it")
 
     def unreadable_results(self) -> list[str]:
         """The result files of a finished run that do not read back whole (resuming rewrites them)."""
@@ -184,9 +255,9 @@ class RunDirectory:
         return bad
 
     def reopen(self) -> None:
-        """Make a finished run unfinished again (its summary first), so that resuming it rewrites its
-        results from its checkpoint."""
-        for name in (SUMMARY, EVALUATIONS, ITERATIONS, BEST):
+        """Make a finished run unfinished again (its summary first, then its seal), so that resuming
+        it rewrites its results from its checkpoint."""
+        for name in (SUMMARY, SEAL, EVALUATIONS, ITERATIONS, BEST):
             (self.path / name).unlink(missing_ok=True)
 
     def log_rows(self) -> list[dict]:
@@ -215,6 +286,56 @@ class RunDirectory:
                                f"restore the file from a backup, or {_NEW_OUT}")
         return row
 
+    # -- the seal of a finished run ----------------------------------------------------------------
+    def write_seal(self, summary: bytes) -> None:
+        """Record in ``seal.json`` the size and SHA-256 of the finished run's files, ``summary`` (the
+        bytes of the summary about to be written) included. Written before the summary, so that every
+        complete run of this layout has a seal: later damage to any file is found, not trusted."""
+        files = {n: file_seal(self.path / n) for n in SEALED_FILES if n != SUMMARY and (self.path / n).exists()}
+        files[SUMMARY] = {"size": len(summary), "sha256": hashlib.sha256(summary).hexdigest()}
+        atomic_write_json(self.path / SEAL, {"layout": LAYOUT, "files": files})
+
+    def _seal_files(self) -> dict[str, Any] | None:
+        """The files ``seal.json`` records (None: no seal); an unreadable seal is a :class:`DamagedError`."""
+        path = self.path / SEAL
+        if not path.exists():
+            return None
+        remedy = f"restore it from a backup, or {_NEW_OUT}"
+        files = read_json_object(path, remedy).get("files")
+        if not isinstance(files, dict) or not all(
+                k in SEALED_FILES and isinstance(v, dict) and isinstance(v.get("size"), int)
+                and isinstance(v.get("sha256"), str) for k, v in files.items()):
+            raise DamagedError(path, "is not a seal of this run's files", remedy)
+        return files
+
+    def check_finished(self) -> list[str]:
+        """Check a finished run's files against its seal before anything reads or resumes it, and
+        return the result files that differ (resuming rewrites them from the checkpoint). Damage to
+        the manifest, checkpoint or log cannot be rewritten: a :class:`DamagedError` naming the file
+        (and the log's first damaged line). A run finished before seals (no ``seal.json``) is checked
+        as far as it can be -- its checkpoint against the manifest, its log against the checkpoint,
+        its result files for reading back -- and :attr:`unsealed` says so."""
+        files = self._seal_files()
+        if files is None:
+            self.unsealed = True
+            self.check_log(self.load_checkpoint(), finished=True)
+            return self.unreadable_results()
+        bad = {f.name for f in seal_damage(self.path, files)}
+        remedy = f"restore it from a backup, or {_NEW_OUT}"
+        for name in _CORE_FILES:
+            if name not in bad:
+                continue
+            path = self.path / name
+            if not path.exists():
+                raise DamagedError(path, f"is missing, but the run finished with it (see {SEAL})", remedy)
+            if name == CHECKPOINT:
+                self.load_checkpoint()  # says whether the manifest knows it
+            elif name == LOG:
+                self.check_log(self.load_checkpoint(), finished=True)  # names the first damaged line
+            raise DamagedError(path, f"is not the file the run finished with (its size or SHA-256 differs from {SEAL})",
+                               remedy)
+        return [n for n in RESULT_FILES if n in bad]
+
     # -- creating and reopening --------------------------------------------------------------------
     def check_openable(self, resume: bool) -> None:
         """The refusals of :meth:`prepare` that write nothing: :func:`devlearn.run.run` checks them
@@ -225,8 +346,7 @@ class RunDirectory:
         if self._holds_files():
             if not resume:
                 raise ConfigError("--out", f"{p} exists and is not empty", "an empty or new directory, or --resume")
-            if not (p / MANIFEST).exists():
-                raise ConfigError("--out", f"{p} is not a devlearn run directory (no {MANIFEST})")
+            self.require_run("--out")
 
     def prepare(self, config: dict, resume: bool, resolved: dict | None = None,
                 robot: dict | None = None) -> bool:
@@ -288,7 +408,8 @@ class RunDirectory:
         """Write the checkpoint atomically. The manifest first records its hash as pending beside the
         one on disk, so that a kill between the two writes leaves a checkpoint the manifest accepts."""
         data = pickle.dumps({**payload, "log_lines": cursor.lines, "log_size": cursor.size,
-                             "log_sha256": cursor.sha256}, protocol=pickle.HIGHEST_PROTOCOL)
+                             "log_sha256": cursor.sha256, "log_line_digests": bytes(cursor.line_digests)},
+                            protocol=pickle.HIGHEST_PROTOCOL)
         digest = hashlib.sha256(data).hexdigest()
         m = self.manifest()
         self._write_manifest({**m, "checkpoint": {"sha256": self._on_disk, "pending": digest}})
@@ -325,55 +446,104 @@ class RunDirectory:
             ck = pickle.loads(data)
         except Exception as exc:  # noqa: BLE001 - any unpickling failure is a damaged file
             raise DamagedError(path, f"cannot be read ({type(exc).__name__})", f"restore it, or {_NEW_OUT}") from None
-        if not isinstance(ck, dict) or "log_lines" not in ck:
-            raise DamagedError(path, "is not a devlearn checkpoint", f"restore it, or {_NEW_OUT}")
+        _check_checkpoint(path, ck)
         self._on_disk = digest
         return ck
 
+    # -- the log against its checkpoint ------------------------------------------------------------
     def restore_log(self, ck: dict | None) -> LogCursor:
         """Cut the log back to the checkpoint ``ck`` (None: no checkpoint, an empty log) and return the
         cursor to continue it. A torn or corrupt tail is dropped; damage inside the checkpointed
         part is a :class:`DamagedError` and changes nothing."""
-        lines = 0 if ck is None else int(ck["log_lines"])
-        data = self.log.path.read_bytes() if self.log.path.exists() else b""
-        if lines and not self.log.path.exists():
-            raise DamagedError(self.log.path, f"is missing but the checkpoint covers {lines} iterations",
-                               f"restore it from a backup, or {_NEW_OUT}")
-        size = ck.get("log_size") if ck is not None else 0
-        if size is None:  # a checkpoint older than log hashes: count lines
-            size = self._prefix_size(data, lines)
-        prefix = data[:size]
-        digest = hashlib.sha256(prefix)
-        hashed = ck is not None and "log_sha256" in ck
-        if len(data) < size or prefix.count(b"\n") != lines or (ck is not None and hashed
-                                                                and digest.hexdigest() != ck["log_sha256"]):
-            self._raise_first_damage(prefix, lines)
-        if not hashed:  # an older checkpoint: at least every covered line must be its iteration's record
-            for k, line in enumerate(prefix.splitlines(keepends=True)):
-                self._parse_line(line, k)
+        data = self._log_bytes(ck)
+        size = self._covered_size(data, ck)
         if len(data) != size:
             self.log.truncate_bytes(size)
-        return LogCursor(lines, size, digest)
+        prefix = data[:size]
+        digests = None if ck is None else ck.get("log_line_digests")
+        if digests is None:  # a checkpoint older than line hashes
+            digests = b"".join(_line_digest(line) for line in _complete_lines(prefix))
+        return LogCursor(0 if ck is None else int(ck["log_lines"]), size, hashlib.sha256(prefix), digests)
 
-    def _prefix_size(self, data: bytes, lines: int) -> int:
-        keep = 0
-        for _ in range(lines):
-            nl = data.find(b"\n", keep)
-            if nl < 0:
-                self._raise_first_damage(data, lines)
-            keep = nl + 1
-        return keep
+    def check_log(self, ck: dict | None, *, finished: bool) -> None:
+        """Check the log against the checkpoint ``ck`` and change nothing: damage inside the part it
+        covers is a :class:`DamagedError`, as for :meth:`restore_log`. After the covered part, an
+        unfinished run may hold a torn or corrupt tail (a kill mid-append, which a resume cuts off); a
+        finished run's log ends with its last checkpoint, so anything after it is damage."""
+        data = self._log_bytes(ck)
+        size = self._covered_size(data, ck)
+        if finished and len(data) != size:
+            raise DamagedError(self.log.path, f"holds {len(data) - size} bytes after the last iteration the run "
+                               "finished with", f"restore it from a backup, or {_NEW_OUT}")
 
-    def _raise_first_damage(self, prefix: bytes, lines: int) -> None:
-        parts = prefix.splitlines(keepends=True)
-        for k, line in enumerate(parts[:lines]):
+    def _log_bytes(self, ck: dict | None) -> bytes:
+        lines = 0 if ck is None else int(ck["log_lines"])
+        if not self.log.path.exists():
+            if lines:
+                raise DamagedError(self.log.path, f"is missing but the checkpoint covers {lines} iterations",
+                                   f"restore it from a backup, or {_NEW_OUT}")
+            return b""
+        return self.log.path.read_bytes()
+
+    def _covered_size(self, data: bytes, ck: dict | None) -> int:
+        """The size of the part of the log ``data`` that checkpoint ``ck`` covers, once checked. The
+        checkpoint's size and running hash check it at once; when they disagree, its lines are read in
+        order so that the error names the first damaged one: a line that is not its iteration's
+        record, or one whose hash differs from the checkpoint's (older checkpoints keep no line
+        hashes: their error says only that the log changed). Lines are counted in the file as it is,
+        not within the checkpoint's byte size, so a line replaced by one of another length is named."""
+        if ck is None:
+            return 0
+        lines = int(ck["log_lines"])
+        size, full = ck.get("log_size"), ck.get("log_sha256")
+        hashed = size is not None and full is not None
+        if hashed:
+            prefix = data[:size]
+            if len(prefix) == size and prefix.count(b"\n") == lines and hashlib.sha256(prefix).hexdigest() == full:
+                return size
+        remedy = f"restore it from a backup, or {_NEW_OUT}"
+        whole = _complete_lines(data)
+        digests = ck.get("log_line_digests")
+        for k, line in enumerate(whole[:lines]):
             self._parse_line(line, k)
-        if len(parts) < lines or not prefix.endswith(b"\n"):
-            raise DamagedError(self.log.path, f"is shorter than its checkpoint ({len(parts)} of {lines} lines)",
-                               f"restore it from a backup, or {_NEW_OUT}")
-        raise DamagedError(self.log.path, "was changed after its checkpoint was written",
-                           f"restore it from a backup, or {_NEW_OUT}")
+            if digests is not None and _line_digest(line) != digests[_DIGEST * k:_DIGEST * (k + 1)]:
+                raise DamagedError(self.log.path, f"line {k + 1} was changed after its checkpoint was written", remedy)
+        if len(whole) < lines:
+            raise DamagedError(self.log.path, f"is shorter than its checkpoint ({len(whole)} of {lines} lines)", remedy)
+        if hashed:
+            raise DamagedError(self.log.path, "was changed after its checkpoint was written", remedy)
+        return sum(len(line) for line in whole[:lines])  # a checkpoint older than log hashes: its lines parsed
 
 
-__all__ = ["BEST", "CHECKPOINT", "EVALUATIONS", "ITERATIONS", "LOG", "MANIFEST", "RESULT_FILES", "RUN_LOCK", "SUMMARY",
-           "LogCursor", "RunDirectory", "read_json_object", "robot_files", "sha256_file"]
+_CHECKPOINT_KEYS = ("optimizer", "schedule", "state", "log_lines")  # what resuming reads from a checkpoint
+
+
+def _check_checkpoint(path: Path, ck: Any) -> None:
+    """Refuse, by name, a checkpoint that lacks a key resuming reads or holds a value of another kind
+    (a forged or foreign pickle whose hash the manifest records): a :class:`DamagedError`, not a
+    ``KeyError`` deep inside the resume."""
+    from .loop import LoopState
+
+    remedy = f"restore it from a backup, or {_NEW_OUT}"
+    if not isinstance(ck, dict):
+        raise DamagedError(path, f"is not a devlearn checkpoint (it holds a {type(ck).__name__}, not a dict)", remedy)
+    for key in _CHECKPOINT_KEYS:
+        if key not in ck:
+            raise DamagedError(path, f"lacks the key {key!r} of a devlearn checkpoint", remedy)
+    if not isinstance(ck["state"], LoopState):
+        raise DamagedError(path, f"holds a {type(ck['state']).__name__} under 'state', not the loop's state", remedy)
+    for key in ("log_lines", "log_size"):
+        v = ck.get(key, 0)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+            raise DamagedError(path, f"holds {v!r} under {key!r}, not a count", remedy)
+    if not isinstance(ck.get("log_sha256", ""), (str, type(None))):
+        raise DamagedError(path, "holds no SHA-256 string under 'log_sha256'", remedy)
+    digests = ck.get("log_line_digests")
+    if digests is not None and (not isinstance(digests, bytes) or len(digests) != _DIGEST * ck["log_lines"]):
+        raise DamagedError(path, f"holds no hash per log line under 'log_line_digests' for its {ck['log_lines']} lines",
+                           remedy)
+
+
+__all__ = ["BEST", "CHECKPOINT", "EVALUATIONS", "ITERATIONS", "LOG", "MANIFEST", "RESULT_FILES", "RUN_LOCK", "SEAL",
+           "SEALED_FILES", "SUMMARY", "LogCursor", "RunDirectory", "file_seal", "read_json_object", "robot_files",
+           "seal_damage", "sha256_file"]

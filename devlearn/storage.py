@@ -103,8 +103,13 @@ def dumps(obj: Any, **kw: Any) -> str:
     return json.dumps(_clean(obj), default=json_default, allow_nan=False, **kw)
 
 
+def json_bytes(obj: Any) -> bytes:
+    """The bytes :func:`atomic_write_json` writes for ``obj`` (a seal hashes them before they are written)."""
+    return (dumps(obj, indent=2, sort_keys=True) + "\n").encode()
+
+
 def atomic_write_json(path: str | Path, obj: Any) -> None:
-    atomic_write_bytes(path, (dumps(obj, indent=2, sort_keys=True) + "\n").encode())
+    atomic_write_bytes(path, json_bytes(obj))
 
 
 class JsonlLog:

@@ -88,9 +88,9 @@ def test_a_corrupt_middle_line_is_refused_and_nothing_changes(cut, capsys):
     line = one_line(err)
     assert code == 1 and "log.jsonl" in line and "line 2" in line and "--out" in line
     assert files(cut) == before
-    # the best of an unfinished run is read from its hash-checked checkpoint, not from the damaged log
-    code, out, _ = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
-    assert code == 0 and '"status"' in out
+    # evaluating the run's best refuses the damaged run the same way: its best is not trusted
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
+    assert code == 1 and one_line(err) == line
     assert files(cut) == before
 
 
@@ -130,10 +130,9 @@ def test_a_damaged_result_of_a_finished_run_is_rewritten_on_resume(name, tmp_pat
     data = (out / name).read_bytes()
     (out / name).write_bytes(data[: len(data) // 2])
     code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", out], capsys)
-    if name == "best.json":
-        assert code == 1 and "best.json" in one_line(err) and "--resume" in err
+    assert code == 1 and name in one_line(err) and "--resume" in err  # the seal finds it, whichever file
     code, _, err = resume(out, capsys)
-    assert code == 0 and f"{name} did not read back; rewritten from the checkpoint" in one_line(err)
+    assert code == 0 and f"{name} differed from the run's seal; rewritten from the checkpoint" in one_line(err)
     assert records(out) == reference
 
 
@@ -351,100 +350,6 @@ def test_iterations_are_reported_as_asked(tmp_path, capsys):
     assert summary["evaluations"] == 6 + 3 * 3
 
 
-# -- sizes checked against memory before anything is written -----------------------------------------
-def test_a_batch_too_large_for_memory_is_refused_before_anything_is_written(tmp_path, capsys):
-    out = tmp_path / "r"
-    code, _, err = cli([*ARGS, "--optimizer-opt", "batch_size=100000000000", "--out", out], capsys)
-    line = one_line(err)
-    assert code == 2 and "optimizer 'hill-climber' option 'batch_size'" in line and "batch_size=100000000000" in line
-    assert "accepted: batches of at most" in line
-    assert not out.exists()
-    code, _, err = cli([*ARGS, "--out", out], capsys)  # the corrected command runs: nothing blocks it
-    assert code == 0, err
-
-
-def test_the_memory_rule_is_half_the_available_memory(tmp_path, monkeypatch):
-    import devlearn.memory as memory
-    from devlearn.errors import ConfigError
-
-    monkeypatch.setattr(memory, "available_memory", lambda: 100_000_000)
-    per = memory.BYTES_PER_CANDIDATE + memory.BYTES_PER_PARAMETER * 153  # the synthetic oracle's 153 parameters
-    most = 50_000_000 // per
-    ok = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": str(most)}, iterations=1)
-    from devlearn.run import build
-
-    build(ok)
-    with pytest.raises(ConfigError, match=rf"at most {most:,} candidates"):
-        build(RunConfig(oracle="synthetic", optimizer_options={"initial_samples": str(most + 1)}, iterations=1))
-    with pytest.raises(ConfigError, match="option 'pairs'"):  # an optimizer's batch by the option that sets it
-        build(RunConfig(oracle="synthetic", optimizer="pgpe", optimizer_options={"pairs": str(most)}, iterations=1))
-    with pytest.raises(ConfigError, match="batch_size"):
-        run(RunConfig(oracle="synthetic", optimizer_options={"batch_size": str(10 * most)}, iterations=1), tmp_path / "x")
-    assert not (tmp_path / "x").exists()
-
-
-def test_available_memory_is_known_here():
-    from devlearn.memory import available_memory
-
-    avail = available_memory()
-    assert avail is None or avail > 0
-
-
-
-
-# -- minor faults ------------------------------------------------------------------------------------
-@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="names the fsynced file through /proc")
-@pytest.mark.parametrize("target", ["log.jsonl", "checkpoint.pkl", "manifest.json"])
-def test_a_full_disk_names_the_file_it_could_not_write(target, tmp_path, capsys, monkeypatch):
-    import stat
-
-    real_fsync = os.fsync
-
-    def fsync(fd):  # a full disk: fsync fails, and its OSError names no file
-        name = os.readlink(f"/proc/self/fd/{fd}")
-        if stat.S_ISREG(os.fstat(fd).st_mode) and os.path.basename(name).startswith((target, f".{target}.")):
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real_fsync(fd)
-
-    monkeypatch.setattr(os, "fsync", fsync)
-    out = tmp_path / "r"
-    code, _, err = cli([*ARGS, "--out", out], capsys)
-    line = one_line(err)
-    assert code == 1 and line.startswith(f"devlearn: error: {out / target}: No space left on device"), line
-    assert "(no file)" not in line
-
-
-# -- the lock -------------------------------------------------------------------------------------
-def _raises(fn):
-    try:
-        fn()
-    except Exception as exc:  # noqa: BLE001 - the test inspects it
-        return exc
-    return None
-
-
-def test_the_lock_is_reentrant_only_in_its_own_thread(tmp_path):
-    import threading
-
-    from devlearn.errors import InUseError
-    from devlearn.locks import directory_lock
-
-    with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
-        with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
-            pass
-        other = []
-        t = threading.Thread(target=lambda: other.append(
-            _raises(lambda: directory_lock(tmp_path, ".x.lock", "run", reentrant=True).__enter__())))
-        t.start()
-        t.join()
-        assert isinstance(other[0], InUseError)
-        with pytest.raises(InUseError, match=rf"pid {os.getpid()}"):  # not reentrant: refused even here
-            with directory_lock(tmp_path, ".x.lock", "run"):
-                pass
-    with directory_lock(tmp_path, ".x.lock", "campaign"):  # released by the outermost holder
-        pass
-
-
 # -- two processes on one run directory -------------------------------------------------------------
 HOLD = """
 import sys
@@ -501,6 +406,36 @@ def test_a_new_run_into_a_directory_in_use_is_refused(tmp_path, capsys):
     run(CFG, out)  # a directory holding only the lock file of a dead or finished holder is empty
 
 
+def _raises(fn):
+    try:
+        fn()
+    except Exception as exc:  # noqa: BLE001 - the test inspects it
+        return exc
+    return None
+
+
+def test_the_lock_is_reentrant_only_in_its_own_thread(tmp_path):
+    import threading
+
+    from devlearn.errors import InUseError
+    from devlearn.locks import directory_lock
+
+    with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
+        with directory_lock(tmp_path, ".x.lock", "run", reentrant=True):
+            pass
+        other = []
+        t = threading.Thread(target=lambda: other.append(
+            _raises(lambda: directory_lock(tmp_path, ".x.lock", "run", reentrant=True).__enter__())))
+        t.start()
+        t.join()
+        assert isinstance(other[0], InUseError)
+        with pytest.raises(InUseError, match=rf"pid {os.getpid()}"):  # not reentrant: refused even here
+            with directory_lock(tmp_path, ".x.lock", "run"):
+                pass
+    with directory_lock(tmp_path, ".x.lock", "campaign"):  # released by the outermost holder
+        pass
+
+
 def test_a_campaign_holds_the_lock_of_the_run_it_drives(tmp_path, monkeypatch):
     import threading
 
@@ -530,3 +465,228 @@ def test_a_campaign_holds_the_lock_of_the_run_it_drives(tmp_path, monkeypatch):
                                                                                       "batch_size": 2}}]}})
     res = run_campaign(c, tmp_path / "c")
     assert res.complete and len(refused) == 2 and all(isinstance(e, InUseError) for e in refused)
+
+
+# -- a finished run is checked against its seal ------------------------------------------------------
+@pytest.fixture
+def finished(tmp_path, capsys):
+    out = tmp_path / "done"
+    assert cli([*ARGS, "--out", out], capsys)[0] == 0
+    assert (out / "seal.json").is_file()
+    return out
+
+
+def _replace_line(path: pathlib.Path, k: int, new: bytes) -> None:
+    lines = path.read_bytes().splitlines(keepends=True)
+    lines[k] = new
+    path.write_bytes(b"".join(lines))
+
+
+def _edited(path: pathlib.Path, k: int, longer: bool) -> bytes:
+    """Line ``k`` of the log as other valid JSON of the same iteration, longer or shorter."""
+    row = json.loads(path.read_bytes().splitlines()[k])
+    if longer:
+        row["note"] = "x" * 40
+    else:
+        row["candidates"] = row["candidates"][:1]
+    return (json.dumps(row, sort_keys=True) + "\n").encode()
+
+
+@pytest.mark.parametrize("damage, expect", [
+    ("garbage", "log.jsonl: line 2 is damaged (not the record of iteration 1)"),
+    ("edited", "log.jsonl: line 2 was changed after its checkpoint was written"),
+    ("appended", "log.jsonl: holds 2 bytes after the last iteration the run finished with"),
+    ("checkpoint deleted", "checkpoint.pkl: is missing, but the run finished with it (see seal.json)"),
+    ("log deleted", "log.jsonl: is missing, but the run finished with it (see seal.json)"),
+    ("manifest edited", "manifest.json: is not the file the run finished with (its size or SHA-256 differs"),
+])
+def test_a_finished_run_with_a_damaged_log_checkpoint_or_manifest_is_refused(finished, damage, expect, capsys):
+    log = finished / "log.jsonl"
+    if damage == "garbage":
+        _replace_line(log, 1, b"garbage\n")
+    elif damage == "edited":
+        _replace_line(log, 1, _edited(log, 1, longer=True))
+    elif damage == "appended":
+        with open(log, "ab") as f:
+            f.write(b"{}")
+    elif damage == "checkpoint deleted":
+        (finished / "checkpoint.pkl").unlink()
+    elif damage == "log deleted":
+        log.unlink()
+    else:
+        manifest = json.loads((finished / "manifest.json").read_text())
+        manifest["created"] = "2001-01-01T00:00:00+0000"
+        (finished / "manifest.json").write_text(json.dumps(manifest))
+    before = files(finished)
+    code, _, err = resume(finished, capsys)
+    line = one_line(err)
+    assert code == 1 and expect in line and "already complete" not in line, line
+    assert files(finished) == before
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", finished], capsys)
+    assert code == 1 and one_line(err) == line  # its best is not read from a damaged run either
+
+
+def test_an_edited_but_readable_result_of_a_finished_run_is_rewritten(finished, reference, capsys):
+    best = json.loads((finished / "best.json").read_text())
+    best["fitness"] = 99.0  # still valid JSON with params: only the seal finds it
+    (finished / "best.json").write_text(json.dumps(best))
+    code, _, err = resume(finished, capsys)
+    assert code == 0 and "best.json differed from the run's seal; rewritten from the checkpoint" in one_line(err)
+    assert records(finished) == reference
+
+
+def _unseal(path: pathlib.Path) -> None:
+    """Make a finished run look like one written before seals (layout 2: no seal.json, no line hashes)."""
+    (path / "seal.json").unlink()
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest["layout"] = 2
+    (path / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_a_finished_run_without_a_seal_is_checked_as_far_as_it_can_be(finished, reference, capsys):
+    _unseal(finished)
+    before = files(finished)
+    code, stdout, err = resume(finished, capsys)
+    line = one_line(err)
+    assert code == 0 and "already complete" in line and "no seal.json" in line and "were checked instead" in line
+    assert json.loads(stdout)["iterations"] == 3 and files(finished) == before
+    _replace_line(finished / "log.jsonl", 1, b"garbage\n")  # its log is still checked against its checkpoint
+    code, _, err = resume(finished, capsys)
+    assert code == 1 and "log.jsonl: line 2 is damaged" in one_line(err)
+
+
+def test_an_unreadable_result_of_an_unsealed_finished_run_is_rewritten(finished, reference, capsys):
+    _unseal(finished)
+    (finished / "best.json").write_bytes(b"{")
+    code, _, err = resume(finished, capsys)
+    assert code == 0 and "best.json did not read back; rewritten from the checkpoint" in one_line(err)
+    assert records(finished) == reference and (finished / "seal.json").is_file()  # sealed on the way
+
+
+# -- sizes checked against memory before anything is written -----------------------------------------
+def test_a_batch_too_large_for_memory_is_refused_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "r"
+    code, _, err = cli([*ARGS, "--optimizer-opt", "batch_size=100000000000", "--out", out], capsys)
+    line = one_line(err)
+    assert code == 2 and "optimizer 'hill-climber' option 'batch_size'" in line and "batch_size=100000000000" in line
+    assert "accepted: batches of at most" in line
+    assert not out.exists()
+    code, _, err = cli([*ARGS, "--out", out], capsys)  # the corrected command runs: nothing blocks it
+    assert code == 0, err
+
+
+def test_the_memory_rule_is_half_the_available_memory(tmp_path, monkeypatch):
+    import devlearn.memory as memory
+    from devlearn.errors import ConfigError
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 100_000_000)
+    per = memory.BYTES_PER_CANDIDATE + memory.BYTES_PER_PARAMETER * 153  # the synthetic oracle's 153 parameters
+    most = 50_000_000 // per
+    ok = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": str(most)}, iterations=1)
+    from devlearn.run import build
+
+    build(ok)
+    with pytest.raises(ConfigError, match=rf"at most {most:,} candidates"):
+        build(RunConfig(oracle="synthetic", optimizer_options={"initial_samples": str(most + 1)}, iterations=1))
+    with pytest.raises(ConfigError, match="option 'pairs'"):  # an optimizer's batch by the option that sets it
+        build(RunConfig(oracle="synthetic", optimizer="pgpe", optimizer_options={"pairs": str(most)}, iterations=1))
+    with pytest.raises(ConfigError, match="batch_size"):
+        run(RunConfig(oracle="synthetic", optimizer_options={"batch_size": str(10 * most)}, iterations=1), tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+
+
+def test_available_memory_is_known_here():
+    from devlearn.memory import available_memory
+
+    avail = available_memory()
+    assert avail is None or avail > 0
+
+
+# -- minor faults ------------------------------------------------------------------------------------
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="names the fsynced file through /proc")
+@pytest.mark.parametrize("target", ["log.jsonl", "checkpoint.pkl", "manifest.json"])
+def test_a_full_disk_names_the_file_it_could_not_write(target, tmp_path, capsys, monkeypatch):
+    import stat
+
+    real_fsync = os.fsync
+
+    def fsync(fd):  # a full disk: fsync fails, and its OSError names no file
+        name = os.readlink(f"/proc/self/fd/{fd}")
+        if stat.S_ISREG(os.fstat(fd).st_mode) and os.path.basename(name).startswith((target, f".{target}.")):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    out = tmp_path / "r"
+    code, _, err = cli([*ARGS, "--out", out], capsys)
+    line = one_line(err)
+    assert code == 1 and line.startswith(f"devlearn: error: {out / target}: No space left on device"), line
+    assert "(no file)" not in line
+
+
+@pytest.mark.parametrize("new, expect", [
+    ("longer", "line 2 was changed after its checkpoint was written"),
+    ("shorter", "line 2 was changed after its checkpoint was written"),
+    ("garbage", "line 2 is damaged (not the record of iteration 1)"),
+    ("long garbage", "line 2 is damaged (not the record of iteration 1)"),
+])
+@pytest.mark.parametrize("tail", [b"", b'{"iteration": 3}\n'])
+def test_the_damaged_line_is_named_whatever_the_length_of_its_replacement(cut, new, expect, tail, capsys):
+    log = cut / "log.jsonl"
+    replacement = {"longer": _edited(log, 1, longer=True), "shorter": _edited(log, 1, longer=False),
+                   "garbage": b"x\n", "long garbage": b"x" * 100_000 + b"\n"}[new]
+    _replace_line(log, 1, replacement)
+    with open(log, "ab") as f:
+        f.write(tail)  # a line after the checkpoint, as a kill mid-iteration leaves
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and f"log.jsonl: {expect}" in one_line(err)
+    assert files(cut) == before
+
+
+def test_a_log_cut_short_still_says_so(cut, capsys):
+    data = (cut / "log.jsonl").read_bytes()
+    (cut / "log.jsonl").write_bytes(data[: data.index(b"\n") + 5])  # one line and a torn one
+    code, _, err = resume(cut, capsys)
+    assert code == 1 and "is shorter than its checkpoint (1 of 3 lines)" in one_line(err)
+
+
+@pytest.mark.parametrize("state", ["unfinished", "finished"])
+def test_a_missing_manifest_is_a_damaged_run_exit_1(state, cut, tmp_path, capsys):
+    path = cut
+    if state == "finished":
+        path = tmp_path / "done"
+        assert cli([*ARGS, "--out", path], capsys)[0] == 0
+    (path / "manifest.json").unlink()
+    before = files(path)
+    code, _, err = resume(path, capsys)
+    line = one_line(err)
+    assert code == 1 and "manifest.json: is missing, but the directory holds a run's log.jsonl" in line
+    assert files(path) == before
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", path], capsys)
+    assert code == 1 and one_line(err) == line
+    empty = tmp_path / "not-a-run"  # a directory that holds no run's file is still bad input
+    empty.mkdir()
+    (empty / "notes.txt").write_text("x")
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", empty], capsys)
+    assert code == 2 and "not a devlearn run directory" in one_line(err)
+
+
+@pytest.mark.parametrize("key", ["state", "optimizer", "log_lines"])
+def test_a_forged_checkpoint_lacking_a_key_is_one_line_naming_it(cut, key, capsys):
+    import hashlib
+
+    ck = pickle.loads((cut / "checkpoint.pkl").read_bytes())
+    del ck[key]
+    data = pickle.dumps(ck)
+    (cut / "checkpoint.pkl").write_bytes(data)
+    manifest = json.loads((cut / "manifest.json").read_text())  # its hash recorded: it passes that check
+    manifest["checkpoint"] = {"sha256": hashlib.sha256(data).hexdigest(), "pending": None}
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and f"checkpoint.pkl: lacks the key {key!r} of a devlearn checkpoint" in line
+    assert "internal error" not in line and files(cut) == before
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
+    assert code == 1 and one_line(err) == line

@@ -15,15 +15,14 @@ from typing import Any, Iterator
 from ..errors import ConfigError, DamagedError
 from ..locks import directory_lock
 from ..provenance import config_hash, provenance
-from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
-                      sha256_file)
+from ..rundir import SEALED_FILES, RunDirectory, file_seal, read_json_object, seal_damage
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
 
 CAMPAIGN_FILE, STATUS_FILE = "campaign.json", "status.json"
 VERIFIED_DIR, DAMAGED_DIR = "verified", "damaged"
-SEALED_RUN_FILES = (MANIFEST, LOG, CHECKPOINT, EVALUATIONS, ITERATIONS, BEST, SUMMARY)
+SEALED_RUN_FILES = SEALED_FILES  # those a run seals for itself; the campaign adds its dataset files
 
 
 def diff(old: Any, new: Any, prefix: str = "") -> list[str]:
@@ -85,21 +84,14 @@ class CampaignDirectory:
     def seal(self, spec: RunSpec) -> None:
         """Record the size and SHA-256 of a finished, consolidated run's files."""
         atomic_write_json(self._seal_path(spec), {"run_id": spec.run_id, "files": {
-            str(f.relative_to(self.path)): {"size": f.stat().st_size, "sha256": sha256_file(f)}
-            for f in self._sealed_files(spec)}})
+            str(f.relative_to(self.path)): file_seal(f) for f in self._sealed_files(spec)}})
 
     def damaged_files(self, spec: RunSpec) -> list[Path] | None:
         """Files of a finished run that differ from its seal (None: no readable seal)."""
         try:
-            files = read_json_object(self._seal_path(spec), "")["files"]
+            return seal_damage(self.path, read_json_object(self._seal_path(spec), "")["files"])
         except (DamagedError, KeyError, TypeError):
             return None
-        bad = []
-        for rel, want in files.items():
-            f = self.path / rel
-            if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
-                bad.append(f)
-        return bad
 
     def reopen(self, spec: RunSpec) -> None:
         """Make a finished run unfinished again (its seal first), so that resuming it rewrites its

@@ -143,9 +143,12 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
     rd = cd.run_dir(spec)
     damaged = cd.damaged_files(spec)
     if damaged is None or (damaged and not any(f.is_relative_to(rd) for f in damaged)):
-        try:  # no seal yet (killed just after the run finished), or only dataset files damaged
-            if damaged is None and (rd / BEST).exists():
-                RunDirectory(rd).best()  # consolidation does not read it: check it before sealing it
+        try:  # no campaign seal yet (killed just after the run finished), or only dataset files damaged
+            if damaged is None:  # the run's own seal, before the campaign seals it
+                if RunDirectory(rd).check_finished():
+                    raise DamagedError(rd, "holds damaged result files", "rewritten by resuming")
+                if (rd / BEST).exists():
+                    RunDirectory(rd).best()  # consolidation does not read it: check it before sealing it
             consolidate(cd.dataset, spec, rd)
         except DamagedError:
             cd.reopen(spec)

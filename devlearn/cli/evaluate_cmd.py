@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import ConfigError
-from ..rundir import MANIFEST, RunDirectory
+from ..rundir import RunDirectory
 from ..seeding import evaluation_seeds
 from ..storage import dumps
 from .common import add_component_args, opts
@@ -33,12 +33,15 @@ def add_parser(sub) -> None:
 
 
 def load_params(source: str) -> np.ndarray:
-    """A parameter vector from a JSON file (list or {'params': [...]}) or a run directory's best."""
+    """A parameter vector from a JSON file (list or {'params': [...]}) or a run directory's best.
+
+    A run directory is checked first (:meth:`RunDirectory.check_whole`): a finished run against its
+    seal, an unfinished one's log against its checkpoint; damage is refused as ``--resume`` refuses it."""
     path = Path(source)
-    if path.is_dir():
-        if not (path / MANIFEST).exists():
-            raise ConfigError("--params", f"{path} is a directory but not a devlearn run directory (no {MANIFEST})")
-        return RunDirectory(path).best()[0]
+    if path.is_dir():  # checked whole first: a damaged run's best is not its best
+        rd = RunDirectory(path)
+        rd.check_whole("--params")
+        return rd.best()[0]
     try:
         data = json.loads(path.read_bytes())
     except FileNotFoundError:

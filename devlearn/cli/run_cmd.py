@@ -89,11 +89,13 @@ def main(args) -> int:
     )
     progress = not args.no_progress and sys.stderr.isatty()
     rd = run(config, args.out, workers=workers, resume=args.resume, progress=progress)
+    unsealed = ("; it has no seal.json (finished before runs were sealed): its checkpoint, log and results "
+                "were checked instead") if rd.unsealed else ""
     if rd.rewritten:
-        print(f"devlearn: {rd.path}: {', '.join(rd.rewritten)} did not read back; rewritten from the checkpoint",
-              file=sys.stderr)
+        how = "did not read back" if rd.unsealed else "differed from the run's seal"
+        print(f"devlearn: {rd.path}: {', '.join(rd.rewritten)} {how}; rewritten from the checkpoint", file=sys.stderr)
     if rd.was_complete:
         print(f"devlearn: {rd.path} was already complete: nothing was run; its summary follows "
-              "(a new --out runs again)", file=sys.stderr)
+              f"(a new --out runs again){unsealed}", file=sys.stderr)
     print(json.dumps({"out": str(rd.path), **rd.summary()}, indent=2))
     return 0
