@@ -22,6 +22,7 @@ from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare_workers
 from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
+from .memory import check_batches
 from .objectives import Goal, ObjectiveOptions
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
@@ -124,6 +125,7 @@ def build(config: RunConfig) -> Components:
     motor_space = MotorSpace(layout, case, config.motor_space_mode)  # type: ignore[arg-type]
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
+    check_batches(optimizer)  # before the first ask below allocates a batch
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
     policy = LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale)
     goal = Goal(objective_options(config), policy)
@@ -181,6 +183,10 @@ def run(
 
     ``progress``: False for none, ``"bar"``, ``"lines"`` (a plain line every 30 s, for a log or a
     pipe: :mod:`devlearn.progress`), or True for a bar on a terminal and lines elsewhere.
+
+    The run holds the directory's lock (:meth:`RunDirectory.lock`) from before its first write to
+    its last: a second process on the same directory is refused, naming the holder's pid. A
+    finished run is checked against its seal before it is reported complete.
     ``progress_desc``, ``progress_position`` and ``progress_leave`` place the progress bar (a
     campaign stacks one bar per concurrent run under its own); they change nothing else."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -191,11 +197,25 @@ def run(
     if own_executor:  # first: the pool's processes start while the run is built
         workers = cap_workers(workers)
         executor = make_executor(workers)
-    comps = build(config)
-    rd = RunDirectory(out)
+    try:
+        comps = build(config)
+        rd = RunDirectory(out)
+        rd.check_openable(resume)  # before the directory or its lock file is created
+        with rd.lock():
+            return _run_locked(config, comps, rd, resume, executor, workers, progress, on_iteration,
+                               progress_desc, progress_position, progress_leave)
+    finally:
+        if own_executor and workers <= 1:
+            executor.shutdown()
+
+
+def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: bool, executor, workers: int,
+                progress: bool, on_iteration: Callable[[IterationRecord], None] | None, progress_desc: str | None,
+                progress_position: int | None, progress_leave: bool) -> RunDirectory:
+    """:func:`run`, once it holds the run directory's lock."""
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
     if resumed and rd.complete:
-        rd.rewritten = rd.unreadable_results()
+        rd.rewritten = rd.check_finished()  # damage it cannot rewrite is a DamagedError
         if not rd.rewritten:
             rd.was_complete = True
             return rd
@@ -235,8 +255,6 @@ def run(
     finally:
         if bar is not None:
             bar.close()
-        if own_executor and workers <= 1:
-            executor.shutdown()
     from .results import finalize
 
     finalize(rd, config, loop.state, wall_time=loop.state.wall_time)

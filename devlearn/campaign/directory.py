@@ -15,16 +15,16 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from ..errors import ConfigError, DamagedError
+from ..locks import directory_lock
 from ..provenance import config_hash, provenance
-from ..rundir import (BEST, CHECKPOINT, EVALUATIONS, ITERATIONS, LOG, MANIFEST, SUMMARY, RunDirectory, read_json_object,
-                      sha256_file)
+from ..rundir import SEALED_FILES, RunDirectory, file_seal, read_json_object, seal_damage
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
 
 CAMPAIGN_FILE, STATUS_FILE = "campaign.json", "status.json"
 VERIFIED_DIR, DAMAGED_DIR = "verified", "damaged"
-SEALED_RUN_FILES = (MANIFEST, LOG, CHECKPOINT, EVALUATIONS, ITERATIONS, BEST, SUMMARY)
+SEALED_RUN_FILES = SEALED_FILES  # those a run seals for itself; the campaign adds its dataset files
 
 
 def diff(old: Any, new: Any, prefix: str = "") -> list[str]:
@@ -95,21 +95,14 @@ class CampaignDirectory:
     def seal(self, spec: RunSpec) -> None:
         """Record the size and SHA-256 of a finished, consolidated run's files."""
         atomic_write_json(self._seal_path(spec), {"run_id": spec.run_id, "files": {
-            str(f.relative_to(self.path)): {"size": f.stat().st_size, "sha256": sha256_file(f)}
-            for f in self._sealed_files(spec)}})
+            str(f.relative_to(self.path)): file_seal(f) for f in self._sealed_files(spec)}})
 
     def damaged_files(self, run: RunSpec | str) -> list[Path] | None:
         """Files of a finished run (its spec or id) that differ from its seal (None: no readable seal)."""
         try:
-            files = read_json_object(self._seal_path(run), "")["files"]
+            return seal_damage(self.path, read_json_object(self._seal_path(run), "")["files"])
         except (DamagedError, KeyError, TypeError):
             return None
-        bad = []
-        for rel, want in files.items():
-            f = self.path / rel
-            if not f.is_file() or f.stat().st_size != want["size"] or sha256_file(f) != want["sha256"]:
-                bad.append(f)
-        return bad
 
     def verify(self, run_ids: Iterable[str]) -> Verification:
         """Which runs are whole, checked as a rerun checks them (:meth:`damaged_files` against each
@@ -208,25 +201,10 @@ LOCK_FILE = ".campaign.lock"
 
 @contextmanager
 def campaign_lock(path: Path) -> Iterator[None]:
-    """Hold an exclusive lock on a campaign directory: a second ``devlearn campaign`` on the same
-    directory would resume the same runs twice. The OS drops the lock when the holder dies, even
-    by ``kill -9``."""
-    import fcntl
-    import os
-
-    fd = os.open(path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
-            raise ConfigError("--out", f"{path} is in use by another devlearn campaign (pid {holder})",
-                              "wait for it to finish, or another --out") from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    """Hold the campaign directory's lock (:func:`devlearn.locks.directory_lock`): a second
+    ``devlearn campaign`` on the same directory would resume the same runs twice."""
+    with directory_lock(path, LOCK_FILE, "campaign"):
         yield
-    finally:
-        os.close(fd)  # releases the lock
 
 
 def _clear_torn_start(directory: Path, first_file: str) -> None:
