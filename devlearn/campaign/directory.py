@@ -17,7 +17,7 @@ from typing import Any, Iterator
 from ..errors import ConfigError, DamagedError
 from ..locks import directory_lock
 from ..provenance import config_hash, provenance
-from ..rundir import SEALED_FILES, RunDirectory, file_seal, read_json_object, seal_damage
+from ..rundir import SEALED_FILES, SUMMARY, RunDirectory, file_seal, read_json_object, seal_damage
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
