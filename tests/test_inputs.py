@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import pytest
 
+from devlearn.narrative import OUTCOME_PREFIX
+
 from devlearn import registry
 from devlearn.cli import main, parser
 from devlearn.errors import ConfigError
@@ -147,7 +149,8 @@ def test_workers_above_the_cpu_count_are_capped_with_a_warning(tmp_path, capsys,
     monkeypatch.setattr(executors, "available_cpus", lambda: 1)
     code, _, err = cli(["run", "--oracle", "synthetic", *SMALL, "--iterations", "1", "--workers", "1000",
                         "--out", tmp_path / "r", "--no-progress"], capsys)
-    assert code == 0 and err.strip() == "devlearn: warning: --workers 1000 is more than the 1 CPUs available; using 1"
+    warnings = [ln for ln in err.splitlines() if not ln.startswith(OUTCOME_PREFIX)]
+    assert code == 0 and warnings == ["devlearn: warning: --workers 1000 is more than the 1 CPUs available; using 1"]
 
 
 # -- the robot and the best ------------------------------------------------------------------------
