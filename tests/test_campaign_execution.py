@@ -53,6 +53,7 @@ def killer_registered():
         registry.oracles._entries.pop("test-killer", None)
 
 
+@pytest.mark.slow
 def test_evaluate_batch_survives_a_killed_pool_worker(tmp_path):
     flag = tmp_path / "killed"
     oracle = KillerOracle({"flag": str(flag), "parent": os.getpid()})
@@ -66,6 +67,7 @@ def test_evaluate_batch_survives_a_killed_pool_worker(tmp_path):
     assert [g.to_json() for g in got] == [w.to_json() for w in want]
 
 
+@pytest.mark.slow
 def test_campaign_with_a_killed_worker_completes_with_serial_records(tmp_path, killer_registered):
     grid = {
         "grid": {"oracle": "test-killer", "cases": ["case1", "case2"], "seeds": 1, "iterations": 3,

@@ -150,6 +150,7 @@ def test_first_hits_and_ecdf_are_those_of_the_logs(smoke, tmp_path):
         assert (np.diff(e["median"].to_numpy()) >= 0).all()
 
 
+@pytest.mark.slow
 def test_parallel_runs_and_cli_report(smoke, tmp_path, capsys):
     """Runs driven concurrently (threads sharing one executor) give the same records; the CLI report works."""
     c = load_campaign(FIG7, profile="smoke")
@@ -202,6 +203,7 @@ def test_load_table_lines_up_runs_with_different_metrics(tmp_path):
     assert load_table(tmp_path, "runs").empty
 
 
+@pytest.mark.slow
 def test_report_keeps_the_campaign_files_order(tmp_path):
     from devlearn.campaign import parse_campaign
     from devlearn.report import load_campaign_data

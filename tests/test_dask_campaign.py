@@ -12,6 +12,8 @@ from devlearn.campaign import Execution, load_campaign, run_campaign
 from devlearn.cli import main
 from devlearn.executors import DaskExecutor
 
+pytestmark = pytest.mark.slow  # a Dask cluster per test: seconds each
+
 FIG7 = Path(__file__).resolve().parent.parent / "benchmarks" / "paper_fig7.toml"
 
 

@@ -227,6 +227,25 @@ class Writes:
         monkeypatch.setattr(JsonlLog, "append", append)
 
 
+def test_a_kill_at_the_first_a_middle_and_the_last_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
+    """The everyday version of the sweep below (marked slow): a kill at the first write (the
+    campaign record), at a log line in the middle and at the last write (a seal)."""
+    campaign = load_campaign(spec_file)
+    with pytest.MonkeyPatch.context() as mp:
+        w = Writes(mp)
+        run_campaign(campaign, tmp_path / "ref")
+    reference, n = records(tmp_path / "ref"), w.count
+    for k in sorted({1, n // 2, n}):
+        out = tmp_path / f"kill{k}"
+        with pytest.MonkeyPatch.context() as mp:
+            Writes(mp, crash_at=k)
+            with pytest.raises(Crash):
+                run_campaign(campaign, out)
+        assert run_campaign(campaign, out).complete
+        assert records(out) == reference, f"kill at write {k}"
+
+
+@pytest.mark.slow
 def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
     campaign = load_campaign(spec_file)
     with pytest.MonkeyPatch.context() as mp:

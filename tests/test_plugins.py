@@ -41,6 +41,7 @@ def _devlearn(args, plugin_path, **kw):
                           cwd=plugin_path, **kw)
 
 
+@pytest.mark.slow
 def test_installed_plugins_are_listed_and_usable(plugin_path, tmp_path):
     listing = _devlearn(["list"], plugin_path)
     assert listing.returncode == 0, listing.stderr

@@ -148,6 +148,7 @@ def campaigns(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_multi_objective_campaign_report(campaigns):
     res = make_report(campaigns / "mo", n_resamples=200)
     md = (res.path / "report.md").read_text()
@@ -186,6 +187,7 @@ def test_multi_objective_campaign_report(campaigns):
         assert (np.diff(c["low"]) >= -1e-12).all()  # never decreases
 
 
+@pytest.mark.slow
 def test_curriculum_campaign_report_marks_the_stages(campaigns):
     res = make_report(campaigns / "cu", formats=("md",), n_resamples=200)
     md = (res.path / "report.md").read_text()

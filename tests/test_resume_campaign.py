@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from devlearn.campaign import load_campaign, run_campaign
 
 CAMPAIGN = """
@@ -46,6 +48,7 @@ def _files(root: Path) -> dict[str, bytes]:
             if p.is_file() and (p.name in keep or "dataset" in p.parts)}
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_then_rerun_gives_identical_records(tmp_path):
     toml = tmp_path / "c.toml"
     toml.write_text(CAMPAIGN)
