@@ -88,6 +88,16 @@ _OS_REMEDY = {
 }
 
 
+def one_line(text: str) -> str:
+    """``text`` (a library's message over several lines) joined into one line: lines are joined by
+    "; ", or by a space after a line that ends with ":", so the CLI's one-line rule holds."""
+    lines = [line.strip() for line in str(text).splitlines() if line.strip()]
+    out = ""
+    for line in lines:
+        out += ("" if not out else " " if out.endswith(":") else "; ") + line
+    return out
+
+
 def os_error_line(exc: OSError) -> str:
     """One line for an operating-system error: the file, what the OS said, what to do."""
     where = exc.filename if exc.filename is not None else "(no file)"

@@ -158,6 +158,24 @@ def test_bad_tables_are_config_errors_naming_the_problem(tmp_path):
         make(write_robot(tmp_path), t_end_s=3)
 
 
+@pytest.mark.parametrize("broken", [
+    lambda xml: xml.replace("<freejoint/>", "<freejoint/><joint name='spare' type='hinge'/>"),  # 7 dofs: compile
+    lambda xml: xml[:xml.index("<body name=\"l_thigh\"")],  # truncated: parse
+])
+def test_mujocos_multi_line_messages_are_one_line_naming_the_file(broken, tmp_path, capsys):
+    from devlearn.cli import main
+
+    path = write_robot(tmp_path)
+    xml = tmp_path / "stickbot.xml"
+    xml.write_text(broken(xml.read_text()))
+    assert main(["evaluate", "--oracle", "mjcf", "--oracle-opt", f"joints={path}", "--neutral"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "\n" not in line and str(xml) in line and "MuJoCo could not" in line, line
+    with pytest.raises(ConfigError) as exc:  # the Python API's message is the same one line
+        make(path)
+    assert "\n" not in str(exc.value)
+
+
 def test_a_candidate_that_cannot_be_built_is_an_error_not_a_crash(tmp_path):
     oracle = make(write_robot(tmp_path), t_end=0.2)
     good = oracle.layout.neutral()

@@ -14,7 +14,7 @@ import os
 import sys
 import warnings
 
-from ..errors import ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, os_error_line
+from ..errors import ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, one_line, os_error_line
 
 # Sub-command modules, in the order ``devlearn --help`` lists them.
 COMMANDS = ("list", "run", "evaluate", "campaign", "report", "render")
@@ -92,11 +92,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _one_line(exc: Exception) -> tuple[int, str]:
-    """(exit status, message) for an exception: 2 for bad input, 1 for a fault."""
+    """(exit status, message) for an exception: 2 for bad input, 1 for a fault. The message is one
+    line whatever the exception carries (a library's message quoted over several lines is joined)."""
     if isinstance(exc, (ConfigError, PluginError)):
-        return 2, str(exc)
+        return 2, one_line(str(exc))
     if isinstance(exc, DamagedError):
-        return 1, str(exc)
+        return 1, one_line(str(exc))
     if isinstance(exc, OSError):
         return 1, os_error_line(exc)
     text = " ".join(str(exc).split()) or "(no message)"

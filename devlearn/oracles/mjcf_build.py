@@ -14,7 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, one_line
 from ..joints import JointTable
 from .rollout import CompiledRobot
 from .rollout_options import RolloutOptions, TrolleyRolloutOptions
@@ -63,8 +63,8 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
     where = f"model {table.mjcf}"
     try:
         spec = mujoco.MjSpec.from_file(str(table.mjcf))
-    except Exception as exc:  # a model MuJoCo cannot parse: say which file and why
-        raise ConfigError(where, f"MuJoCo could not load it: {exc}") from None
+    except Exception as exc:  # a model MuJoCo cannot parse: say which file and why, on one line
+        raise ConfigError(where, f"MuJoCo could not load it: {one_line(str(exc))}") from None
     if options.timestep is not None:
         spec.option.timestep = options.timestep
     msec = dict(table.extra.get("model", {}))
@@ -122,8 +122,8 @@ def compile_robot(table: JointTable, options: RolloutOptions) -> CompiledRobot:
 
     try:
         model = spec.compile()
-    except Exception as exc:
-        raise ConfigError(where, f"MuJoCo could not compile it: {exc}") from None
+    except Exception as exc:  # MuJoCo's message spans lines (the error, then the element): one line
+        raise ConfigError(where, f"MuJoCo could not compile it: {one_line(str(exc))}") from None
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
 
     adr = lambda n: int(model.sensor_adr[model.sensor(n).id])  # noqa: E731
