@@ -106,6 +106,23 @@ class Box:
         """``n`` points drawn uniformly in the box, shape (n, dim)."""
         return self.low + rng.random((n, self.dim)) * self.width
 
+    def check_inside(self, x: np.ndarray, names: list[str], field: str = "parameters") -> np.ndarray:
+        """``x`` (dim,) when it lies inside the box up to round-off (:meth:`tolerance`); else a
+        :class:`~devlearn.errors.ConfigError` of one line naming the parameters outside and their
+        ranges (the first five, then how many more), since an oracle evaluates what it is given
+        and a point outside its ranges (a period of 0 s, a joint past its limit) means nothing."""
+        from .errors import ConfigError
+
+        x = np.asarray(x, dtype=float)
+        out = np.flatnonzero(self.excess(x) > self.tolerance())
+        if out.size:
+            shown = [f"{names[i]} = {x[i]:g} not in [{self.low[i]:g}, {self.up[i]:g}]" for i in out[:5]]
+            more = f" and {out.size - 5} more" if out.size > 5 else ""
+            noun = "parameter lies" if out.size == 1 else "parameters lie"
+            raise ConfigError(field, f"{out.size} {noun} outside the motor space: {', '.join(shown)}{more}",
+                              "every parameter inside its range (the joint table's, the period and phase ranges)")
+        return x
+
     def contains_box(self, other: "Box") -> bool:
         return bool(np.all(self.low <= other.low) and np.all(self.up >= other.up))
 

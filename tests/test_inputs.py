@@ -101,6 +101,21 @@ def test_evaluate_rejects_a_negative_seed(capsys):
     bad(["evaluate", "--oracle", "synthetic", "--neutral", "--seed", "-1"], capsys, "--seed", ">= 0")
 
 
+@pytest.mark.parametrize("oracle", ["synthetic", "acroban"])
+def test_evaluate_refuses_params_outside_the_motor_space_naming_them(oracle, tmp_path, capsys):
+    layout = registry.oracles.get(oracle)().layout
+    names = layout.parameter_names()
+    x = layout.neutral()
+    x[0] = 0.0  # the first joint's period, below the period range
+    x[1] = 5.0  # its first keypoint, beyond its joint's range
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(x.tolist()))
+    lo, hi = layout.periods
+    line = bad(["evaluate", "--oracle", oracle, "--params", f], capsys, "--params", "2 parameters",
+               f"{names[0]} = 0 not in [{lo:g}, {hi:g}]", f"{names[1]} = 5 not in [")
+    assert "Warning" not in line
+
+
 def test_evaluate_params_that_is_a_directory_but_not_a_run(tmp_path, capsys):
     bad(["evaluate", "--oracle", "synthetic", "--params", tmp_path], capsys, "--params", "not a devlearn run")
 

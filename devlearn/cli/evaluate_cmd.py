@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import ConfigError
+from ..maturation import MotorSpace, get_case
 from ..rundir import RunDirectory
 from ..seeding import evaluation_seeds
 from ..storage import dumps
@@ -58,14 +59,24 @@ def load_params(source: str) -> np.ndarray:
         raise ConfigError("--params", f"{path} does not hold a list of numbers") from None
 
 
+def checked_params(layout, source: str) -> np.ndarray:
+    """The vector of ``source`` (:func:`load_params`) for ``layout``: one finite vector inside the
+    whole motor space (every joint's range, the period and phase ranges), or one line saying which
+    parameters are not. The loop never asks outside it; a hand-written file may, and an oracle
+    would evaluate it anyway, to a number that means nothing."""
+    x = layout.validate(load_params(source), "--params")
+    if x.ndim != 1:
+        raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({layout.dim},)")
+    whole = MotorSpace(layout, get_case("none")).box(0.0)
+    return whole.check_inside(x, layout.parameter_names(), "--params")
+
+
 def main(args) -> int:
     if args.seed < 0:
         raise ConfigError("--seed", f"must be an integer >= 0, got {args.seed}")
     oracle = registry.oracles.get(args.oracle)(opts(args.oracle_opt, "--oracle-opt"))
     layout = oracle.layout
-    x = layout.neutral() if args.neutral else layout.validate(load_params(args.params), "--params")
-    if x.ndim != 1:
-        raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({layout.dim},)")
+    x = layout.neutral() if args.neutral else checked_params(layout, args.params)
     record = oracle.evaluate(x[None, :], evaluation_seeds(args.seed, 0, 1))[0]
     print(dumps({"oracle": args.oracle, **record.to_json()}, indent=2))
     return 0

@@ -72,12 +72,12 @@ def main(args) -> int:
     if not args.viewer:
         os.environ["MUJOCO_GL"] = offscreen_backend()  # before mujoco is imported
     from ..render import render, render_strip, view_interactive
-    from .evaluate_cmd import load_params
+    from .evaluate_cmd import checked_params
 
     oracle = registry.oracles.get(args.oracle)(opts(args.oracle_opt, "--oracle-opt"))
     if not hasattr(oracle, "compiled"):
         raise ConfigError("--oracle", f"{args.oracle!r} is not a MuJoCo oracle: nothing to render", "acroban, mjcf")
-    x = oracle.layout.neutral() if args.neutral else load_params(args.params)
+    x = oracle.layout.neutral() if args.neutral else checked_params(oracle.layout, args.params)
     if args.viewer:
         record = view_interactive(oracle, x)
     elif args.strip is not None:
