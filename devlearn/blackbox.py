@@ -19,6 +19,8 @@ infinity raises, naming the point, since no loss policy can rank it for a plain 
 
 from __future__ import annotations
 
+import numbers
+import reprlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -65,6 +67,39 @@ class MinimizeResult:
         ends = np.flatnonzero(np.r_[self.history.ask[1:] != self.history.ask[:-1], True])
         best = self.history.best_so_far
         return [(int(e + 1), float(best[e])) for e in ends]
+
+
+def as_value(v: Any) -> float:
+    """What a function returned for one point, as a float; anything but one real number raises one line.
+
+    Accepted: a real number (Python's or numpy's), or an array holding exactly one (as scipy accepts).
+    Refused: a string, even ``"1.0"``; a bool; a complex number; None; an array of several values.
+    Each is a bug in the function that a silent ``float()`` would hide or numpy would report
+    obscurely. The value may still be NaN or infinite: the caller decides what that means."""
+    if isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"the function returned a bool ({v!r}), expected a number")
+    if isinstance(v, numbers.Real):
+        return float(v)
+    if isinstance(v, (np.ndarray, list, tuple)) or hasattr(v, "__array__"):
+        arr = np.asarray(v)
+        what = "an array" if isinstance(v, np.ndarray) else f"a {type(v).__name__}"
+        if arr.dtype.kind in "iuf":
+            if arr.size == 1:
+                return float(arr.reshape(-1)[0])
+            raise ValueError(f"the function returned {what} of shape {arr.shape}, expected a scalar")
+        raise TypeError(f"the function returned {what} of {arr.dtype} {reprlib.repr(v)}, expected a number")
+    raise TypeError(f"the function returned a {type(v).__name__} ({reprlib.repr(v)}), expected a number")
+
+
+def as_values(v: Any, n: int) -> np.ndarray:
+    """What a vectorized function returned for a batch of ``n`` points, as (n,) floats: ``n`` real
+    numbers (shape (n,), or one of (n, 1), (1, n)); else one line saying what came back."""
+    arr = np.asarray(v)
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"the function returned {arr.dtype} values for a batch of {n}, expected numbers")
+    if arr.size != n or np.squeeze(arr).ndim > 1:
+        raise ValueError(f"the function returned shape {arr.shape} for a batch of {n}, expected ({n},)")
+    return arr.astype(float).reshape(n)
 
 
 def _batch_function(fun: Callable, vectorized: bool) -> Callable[[np.ndarray], np.ndarray]:

@@ -4,6 +4,7 @@ budgets, scalar boxes, generic Feedback, start points and the out-of-box rule.""
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import subprocess
 import sys
@@ -26,6 +27,46 @@ from devlearn.testfunctions import get_function, growing_box
 
 def scalar_sphere(x):
     return float(np.sum((np.asarray(x) - 1.0) ** 2))
+
+
+USER_FUNCTIONS = """
+import numpy as np
+
+def positive_raises(x):
+    if x[0] > 0:
+        raise ValueError(f"x[0] = {x[0]} > 0")
+    return float(np.sum(x ** 2))
+
+def batch_positive_raises(x):
+    if np.any(x[:, 0] > 0):
+        raise ValueError("a row has x[0] > 0")
+    return np.sum(x ** 2, axis=1)
+
+def text(x):
+    return "1.0"
+
+def vector(x):
+    return np.asarray(x) * 2.0
+
+def always_raises(x):
+    raise RuntimeError("the simulator is not installed")
+
+def always_nan(x):
+    return float("nan")
+"""
+
+
+@pytest.fixture
+def user_functions(tmp_path, monkeypatch):
+    """A module of user functions, importable as ``userfuncs:<name>``."""
+    (tmp_path / "userfuncs.py").write_text(USER_FUNCTIONS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield "userfuncs"
+    sys.modules.pop("userfuncs", None)
+
+
+def function_oracle(name, **options):
+    return oracles.get("function")({"function": f"userfuncs:{name}", "dim": 3, "low": "-1", "up": "1", **options})
 
 
 @pytest.mark.parametrize("name", ["cma", "hill-climber", "random-search", "pi2", "pgpe", "pso", "ng:TwoPointsDE", "nsga2"])
@@ -165,3 +206,29 @@ def test_the_function_oracle_runs_a_campaign(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert len(list((tmp_path / "out").rglob("summary.json"))) == 4
+
+
+@pytest.mark.parametrize("vectorized", [False, True])
+def test_one_failing_point_costs_only_its_own_record(user_functions, vectorized):
+    name = "batch_positive_raises" if vectorized else "positive_raises"
+    oracle = function_oracle(name, vectorized=str(vectorized).lower())
+    x = np.array([[-0.5, 0.1, 0.2], [0.5, 0.0, 0.0], [-0.1, -0.2, 0.3], [0.25, 0.0, 0.0]])
+    rec = oracle.evaluate(x, [None] * 4)
+    assert [r.status for r in rec] == [Status.OK, Status.ERROR, Status.OK, Status.ERROR]
+    assert rec[0].metrics["value"] == pytest.approx(0.3) and rec[2].metrics["value"] == pytest.approx(0.14)
+    if vectorized:  # the batch raised: each point alone, as a batch of one
+        assert rec[1].metrics["error"] == "ValueError: a row has x[0] > 0"
+    else:  # each point its own exception, type and message
+        assert rec[1].metrics["error"] == "ValueError: x[0] = 0.5 > 0"
+        assert rec[3].metrics["error"] == "ValueError: x[0] = 0.25 > 0"
+    assert all(math.isnan(r.fitness) for r in rec[1::2])
+
+
+@pytest.mark.parametrize("name,message", [
+    ("text", "the function returned a str ('1.0'), expected a number"),
+    ("vector", "the function returned an array of shape (3,), expected a scalar"),
+    ("always_nan", "the function returned nan"),
+])
+def test_a_value_that_is_not_one_finite_number_is_an_error_record_saying_so(user_functions, name, message):
+    rec = function_oracle(name).evaluate(np.zeros((2, 3)), [None, None])
+    assert [r.status for r in rec] == [Status.ERROR] * 2 and rec[0].metrics["error"] == message

@@ -7,6 +7,13 @@ around their neutral value as psi grows. The function is minimised: a record's `
 score, higher is better) is ``-f(x)``, its loss under the loop's policy ``f(x)``; ``metrics["value"]``
 holds ``f(x)``. A non-finite value is an ``error`` record (the loop ranks it worst), never a number.
 
+Each point has its own record: a function of one point is called point by point, and a point that
+raises, or returns anything but one finite number (a string, a vector, NaN), is an ``error`` record
+whose ``metrics["error"]`` says why (``"ValueError: ..."``, ``"the function returned nan"``), the
+other points of the batch unaffected. A vectorized function that raises for a batch is called again
+on each of its points alone, so that one bad point costs only its own record there too (a record
+never depends on which points share its batch, :mod:`devlearn.oracles.base`).
+
 Options: ``function`` is ``sphere``, ``rosenbrock`` or ``rastrigin`` (the shifted test functions of
 :mod:`devlearn.testfunctions`, whose domain is then the default box) or an importable
 ``module:attribute`` taking a point (dim,) -- or a batch (n, dim) with ``vectorized=true`` -- and
@@ -30,8 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..blackbox import as_value, as_values
 from ..coordinates import CoordinateLayout
-from ..errors import ConfigError
+from ..errors import ConfigError, one_line
 from ..evaluation import Evaluation, Status
 from ..registry import oracles
 from ..testfunctions import FUNCTIONS, get_function
@@ -109,38 +117,51 @@ class FunctionOracle(Oracle):
 
     @property
     def function(self) -> Callable:
-        """The function of this process, as a batch function (n, dim) -> (n,)."""
+        """The function of this process: a built-in test function (of a batch) or the user's."""
         if self._fun is None:
             o = self.options
-            if o.function in FUNCTIONS:
-                self._fun = get_function(o.function, o.dim)
-            else:
-                f = _resolve(o.function)
-                self._fun = f if o.vectorized else _Rows(f)
+            self._fun = get_function(o.function, o.dim) if o.function in FUNCTIONS else _resolve(o.function)
         return self._fun
+
+    @property
+    def vectorized(self) -> bool:
+        """Whether :attr:`function` takes a batch (n, dim): the built-in ones do."""
+        return self.options.vectorized or self.options.function in FUNCTIONS
 
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         x = np.atleast_2d(self._layout.validate(params))
         if len(seeds) != len(x):
             raise ValueError(f"need one seed per candidate: {len(x)} candidates, {len(seeds)} seeds")
+        if not self.vectorized:
+            return [self._point(row) for row in x]
         try:
-            values = np.asarray(self.function(x), dtype=float).reshape(len(x))
-        except Exception as exc:  # noqa: BLE001 - the user's function failed: every record says so
-            return [Evaluation(math.nan, Status.ERROR, 0.0, {"error": repr(exc)}) for _ in x]
-        out = []
-        for v in values:
-            if math.isfinite(v):
-                out.append(Evaluation(-float(v), Status.OK, 0.0, {"value": float(v)}))
-            else:
-                out.append(Evaluation(math.nan, Status.ERROR, 0.0, {"error": f"non-finite value {v!r}"}))
-        return out
+            values = as_values(self.function(x.copy()), len(x))
+        except Exception as exc:  # noqa: BLE001 - the batch failed: each point alone, so only bad points fail
+            if len(x) == 1:
+                return [_failed(exc)]
+            return [self.evaluate(row[None, :], [seed])[0] for row, seed in zip(x, seeds)]
+        return [_record(float(v)) for v in values]
+
+    def _point(self, x: np.ndarray) -> Evaluation:
+        """The record of one point under a function of one point: its value, or why it has none."""
+        try:
+            v = self.function(x.copy())  # a copy: the function may change its argument
+        except Exception as exc:  # noqa: BLE001 - the user's function failed for this point only
+            return _failed(exc)
+        try:
+            return _record(as_value(v))
+        except (TypeError, ValueError) as exc:  # not one number: the message says what came back
+            return Evaluation(math.nan, Status.ERROR, 0.0, {"error": str(exc)})
 
 
-class _Rows:
-    """A function of one point applied to each row of a batch (picklable when ``f`` is)."""
+def _record(v: float) -> Evaluation:
+    """The record of a value: ``ok`` with fitness ``-v`` when finite, else ``error`` saying so."""
+    if math.isfinite(v):
+        return Evaluation(-v, Status.OK, 0.0, {"value": v})
+    return Evaluation(math.nan, Status.ERROR, 0.0, {"error": f"the function returned {v!r}"})
 
-    def __init__(self, f: Callable):
-        self.f = f
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.array([float(self.f(row)) for row in x])
+def _failed(exc: BaseException) -> Evaluation:
+    """The ``error`` record of a point whose function raised: the exception's type and message."""
+    text = one_line(str(exc))
+    return Evaluation(math.nan, Status.ERROR, 0.0, {"error": f"{type(exc).__name__}: {text}" if text else type(exc).__name__})
