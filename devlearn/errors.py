@@ -8,6 +8,8 @@ Every error a user can cause is one line that the CLI prints as is:
   exits with status 1, since the fault is in the data, not in the command.
 * :class:`InUseError` -- another devlearn process holds the directory; the CLI exits with status 1,
   since the same command succeeds unchanged once that process is done.
+* :class:`FirstBatchFailed` -- the oracle could evaluate no candidate of a run's first batch; the
+  CLI exits with status 1: the input was well formed, the task is at fault.
 
 Operating-system errors (a read-only directory, a full disk) reach the CLI as ``OSError`` and are
 turned into one line by :func:`os_error_line`, also with status 1.
@@ -65,6 +67,15 @@ class InUseError(DevlearnError):
                          "wait for it to finish, or choose another --out")
         self.path = Path(path)
         self.holder = holder
+
+
+class FirstBatchFailed(DevlearnError):
+    """No candidate of a run's first batch (iteration 0) was evaluated: every record is ``error`` or
+    ``diverged``, one at least ``error``.
+
+    The task itself is broken (a function that always raises or returns NaN, a model that cannot be
+    built), so the rest of the budget would record nothing but the same error; the message quotes
+    the first record's error."""
 
 
 class PluginError(DevlearnError):

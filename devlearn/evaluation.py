@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -62,6 +62,17 @@ class Evaluation:
         fitness = d.get("fitness")
         return cls(math.nan if fitness is None else fitness, Status(d["status"]), d["sim_time"],
                    {k: (math.nan if v is None else v) for k, v in d.get("metrics", {}).items()})
+
+
+def status_counts(statuses: Iterable[Status | str]) -> tuple[tuple[str, int], ...]:
+    """How many of ``statuses`` are of each status that occurs, in :class:`Status` order."""
+    values = [Status(s).value for s in statuses]
+    return tuple((s.value, values.count(s.value)) for s in Status if s.value in values)
+
+
+def describe_counts(counts: Iterable[tuple[str, int]]) -> str:
+    """``"28 fell, 2 diverged"``: the statuses that occurred, so a message names only those."""
+    return ", ".join(f"{n} {s}" for s, n in counts)
 
 
 def _json_value(v: Any) -> Any:

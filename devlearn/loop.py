@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, DevlearnError
-from .evaluation import Evaluation, Status
+from .errors import ConfigError, DevlearnError, FirstBatchFailed
+from .evaluation import Evaluation, Status, describe_counts, status_counts
 from .executors import SerialExecutor
 from .curricula.base import Curriculum, Stage, StageSummary
 from .maturation import MotorSpace
@@ -154,6 +154,24 @@ def evaluate_batch(
     return out
 
 
+def check_first_batch(results: list[Evaluation]) -> None:
+    """Raise :class:`~devlearn.errors.FirstBatchFailed` when no candidate of the first batch was
+    evaluated: every record ``error`` or ``diverged``, one at least ``error``. The rest of the
+    budget would record the same error (a function that always raises or returns NaN, a missing
+    simulator), so the run stops at once, quoting the first error. A batch that only diverged runs
+    on: a divergence is the simulation's answer, recorded as such."""
+    if any(r.status in (Status.OK, Status.FELL) for r in results):
+        return
+    errors = [k for k, r in enumerate(results) if r.status is Status.ERROR]
+    if not errors:
+        return
+    k = errors[0]
+    message = str(results[k].metrics.get("error", "")) or "no message"
+    counts = describe_counts(status_counts(r.status for r in results))
+    raise FirstBatchFailed(f"no candidate of the first batch (iteration 0) was evaluated ({counts}); candidate {k}: "
+                           f"{message}; fix the task (the function, the oracle's options) and run again")
+
+
 @dataclass
 class LoopState:
     """The loop's counters and the run's best candidate that did not fall (its one notion of best);
@@ -248,6 +266,8 @@ class DevelopmentalLoop:
             raise RuntimeError(f"optimizer {self.optimizer.name!r} asked outside the box")
         seeds = evaluation_seeds(self.seed, it, len(x), self.run_key)
         results = evaluate_batch(self.stage_oracle(stage), x, seeds, self.executor, self.workers)
+        if it == 0:
+            check_first_batch(results)
         loss = goal.scalar(results)
         fitness = np.array([r.fitness for r in results])
         status = tuple(r.status for r in results)
@@ -272,7 +292,7 @@ class DevelopmentalLoop:
         st.evaluations += len(x)
         fall_rate = float(np.mean([s is not Status.OK for s in status]))
         summary = IterationSummary(it, st.evaluations, len(x), best, st.global_best_fitness, fall_rate,
-                                   self.fitness_scale)
+                                   self.fitness_scale, status_counts(status))
         psi_next = self.schedule.update(summary)
         st.next_iteration = it + 1
         rec = IterationRecord(

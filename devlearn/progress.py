@@ -41,6 +41,7 @@ class Progress:
         self.interval, self.clock = interval, clock
         self.stream = sys.stderr if stream is None else stream
         self._last = clock()
+        self._fell = False  # whether a rollout fell yet: the progress word follows (update)
         self._bar = None
         if mode == "bar":
             from tqdm.auto import tqdm
@@ -48,10 +49,15 @@ class Progress:
             self._bar = tqdm(total=total, initial=initial, desc=desc, unit="it", dynamic_ncols=True,
                              position=position, leave=leave, file=self.stream)
 
-    def update(self, iteration: int, *, best: float, psi: float, falls: float) -> None:
+    def update(self, iteration: int, *, best: float, psi: float, falls: float, fell: bool = True) -> None:
+        """``falls`` is the share of the iteration that did not end ok; ``fell`` whether any of it fell.
+        The word is "falls" once a rollout fell, "failed" until then: a task that cannot fall (a
+        function oracle) never reads of falls."""
+        self._fell = self._fell or fell
+        word = "falls" if self._fell else "failed"
         if self._bar is not None:
             self._bar.update(1)
-            self._bar.set_postfix(best=f"{best:.3f}{self.unit}", psi=f"{psi:.2f}", falls=f"{falls:.0%}",
+            self._bar.set_postfix(best=f"{best:.3f}{self.unit}", psi=f"{psi:.2f}", **{word: f"{falls:.0%}"},
                                   refresh=False)
             return
         now = self.clock()
@@ -61,7 +67,7 @@ class Progress:
         self._last = now
         of = f"/{self.total - 1}" if self.total is not None else ""
         print(f"{self.desc}: iteration {iteration}{of}, best {best:.3f} {self.unit}, psi {psi:.2f}, "
-              f"falls {falls:.0%}", file=self.stream, flush=True)
+              f"{word} {falls:.0%}", file=self.stream, flush=True)
 
     def write(self, message: str) -> None:
         """One line on the stream, above the bar when there is one."""

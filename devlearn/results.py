@@ -10,6 +10,7 @@ from typing import Any
 import pandas as pd
 
 from .errors import DamagedError
+from .evaluation import describe_counts, status_counts
 from .rundir import BEST, EVALUATIONS, ITERATIONS, SUMMARY, RunDirectory
 from .storage import atomic_write_bytes, atomic_write_json, json_bytes
 
@@ -72,6 +73,7 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
     ``best.json`` holds the best candidate that did not fall; when every rollout fell it holds the
     fallen candidate of lowest loss, marked ``"fallen": true``; when none has a finite loss (every
     rollout diverged or failed) there is no ``best.json`` and the summary's ``best_note`` says why.
+    The note names only the statuses that occurred (a function oracle's run never speaks of falls).
     The summary's ``iterations`` counts learning iterations as asked (``--iterations``); ``batches``
     also counts iteration 0, the optimizer's first batch. The seal records every file, the summary
     included, before the summary marks the run complete: a complete run always has its seal."""
@@ -81,15 +83,16 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
     atomic_write_bytes(rd.file(ITERATIONS), _parquet_bytes(its))
     stage_options = (state.best_record or {}).get("stage", {}).get("oracle_options", {})
     where = {"oracle": config.oracle, "oracle_options": {**config.oracle_options, **stage_options}}
-    note = "the best candidate that did not fall"
-    if state.best_params is not None:
+    n = len(ev)
+    counts = status_counts(ev["status"]) if n else ()
+    if state.best_params is not None:  # the words follow the statuses that occurred: a function never falls
+        note = "the best candidate that did not fall" if "fell" in dict(counts) else "the best candidate that ended ok"
         atomic_write_json(rd.file(BEST), {**state.best_record, "params": state.best_params.tolist(), **where})
     elif (fallen := fallen_best(rows)) is not None:
         note = "every rollout fell: best.json holds the fallen candidate of lowest loss"
         atomic_write_json(rd.file(BEST), {**fallen, "fallen": True, **where})
     else:
-        note = "no best.json: no rollout ended with a finite loss (every one diverged or failed)"
-    n = len(ev)
+        note = f"no best.json: no candidate ended with a finite loss ({describe_counts(counts)})"
     falls = int((ev["status"] != "ok").sum()) if n else 0
     summary = json_bytes({
         "complete": True,

@@ -218,7 +218,7 @@ class RunDirectory:
         ck = self.load_checkpoint()
         state = None if ck is None else ck.get("state")
         if state is None or state.best_params is None or state.best_record is None:
-            raise ConfigError("run directory", f"{self.path} holds no candidate that did not fall")
+            raise ConfigError("run directory", f"{self.path} holds no best candidate yet (none ended ok)")
         return state.best_params.copy(), {**state.best_record, "params": state.best_params.tolist()}
 
     def check_whole(self, field: str = "--params") -> None:

@@ -232,3 +232,43 @@ def test_one_failing_point_costs_only_its_own_record(user_functions, vectorized)
 def test_a_value_that_is_not_one_finite_number_is_an_error_record_saying_so(user_functions, name, message):
     rec = function_oracle(name).evaluate(np.zeros((2, 3)), [None, None])
     assert [r.status for r in rec] == [Status.ERROR] * 2 and rec[0].metrics["error"] == message
+
+
+@pytest.mark.parametrize("name,quote", [
+    ("always_raises", "candidate 0: RuntimeError: the simulator is not installed"),
+    ("always_nan", "candidate 0: the function returned nan"),
+])
+def test_a_run_whose_first_batch_all_failed_is_an_error_quoting_the_first(user_functions, name, quote, tmp_path, capsys):
+    from devlearn.cli import main
+
+    code = main(["run", "--oracle", "function", "--oracle-opt", f"function=userfuncs:{name}", "--oracle-opt", "dim=3",
+                 "--oracle-opt", "low=-1", "--oracle-opt", "up=1", "--optimizer", "cma", "--iterations", "3",
+                 "--workers", "1", "--no-progress", "--out", str(tmp_path / "r")])
+    out, err = capsys.readouterr()
+    line = err.strip()
+    assert code == 1 and not out and "\n" not in line, (code, out, err)
+    assert "first batch (iteration 0)" in line and "7 error" in line and quote in line, line
+    assert "fell" not in line and "fall" not in line
+    assert not (tmp_path / "r" / "summary.json").exists()
+
+
+def test_notes_of_a_function_run_name_its_own_failure_never_a_fall(user_functions, tmp_path, capsys):
+    from devlearn.registry import schedules
+    from devlearn.schedules.base import IterationSummary
+
+    schedule = schedules.get("gradient")()
+    schedule.update(IterationSummary(3, 40, 10, math.nan, -1.0, 1.0, 1.0, (("error", 10),)))
+    assert schedule.note.startswith("no candidate was evaluated (10 error)") and "fell" not in schedule.note
+    schedule.update(IterationSummary(4, 50, 10, math.nan, -1.0, 1.0, 1.0, (("fell", 8), ("diverged", 2))))
+    assert schedule.note.startswith("no rollout stood (8 fell, 2 diverged)")
+    from devlearn.cli import main
+
+    code = main(["run", "--oracle", "function", "--oracle-opt", "function=userfuncs:positive_raises", "--oracle-opt",
+                 "dim=3", "--oracle-opt", "low=-1", "--oracle-opt", "up=1", "--optimizer", "cma", "--case", "none",
+                 "--iterations", "2", "--workers", "1", "--out", str(tmp_path / "r")])
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert code == 0 and summary["status_counts"]["error"] > 0 and summary["status_counts"]["ok"] > 0
+    assert summary["best_note"] == "the best candidate that ended ok"
+    assert "iteration 2/2" in err and "failed " in err and "fall" not in err and "fell" not in err, err
+

@@ -10,9 +10,9 @@ from devlearn.schedules.competence_progress import learning_progress
 from devlearn.schedules.gradient import slope_and_error
 
 
-def summ(it, best, global_best=None, evals=None):
+def summ(it, best, global_best=None, evals=None, counts=()):
     return IterationSummary(it, evals if evals is not None else 200 + 30 * it, 30, best,
-                            best if global_best is None else global_best, 0.0, 1.0)
+                            best if global_best is None else global_best, 0.0, 1.0, counts)
 
 
 @pytest.mark.parametrize("name", ["gradient", "linear", "competence-progress"])
@@ -95,9 +95,9 @@ def test_gradient_a_run_where_every_rollout_fell_says_so():
     s.update(summ(0, 0.0))
     assert s.note == "" and s.held == 0
     for it in (1, 2, 3):
-        s.update(summ(it, math.nan))
+        s.update(summ(it, math.nan, counts=(("fell", 30),)))
     assert s.psi == 0.0 and s.held == 3
-    assert "no rollout stood" in s.note and "3 iterations in a row" in s.note
+    assert "no rollout stood (30 fell)" in s.note and "3 iterations in a row" in s.note
     s.update(summ(4, 0.1))
     s.update(summ(5, 0.2))  # the skipped iterations do not count: 3 points 0, 0.1, 0.2
     assert s.note == "" and s.held == 0
@@ -155,8 +155,8 @@ def test_competence_progress_zero_progress_does_not_advance():
 
 def test_competence_progress_says_when_every_rollout_fell():
     s = schedules.get("competence-progress")()
-    s.update(summ(0, math.nan))
-    assert "no rollout stood" in s.note and s.held == 1
+    s.update(summ(0, math.nan, counts=(("fell", 29), ("diverged", 1))))
+    assert "no rollout stood (29 fell, 1 diverged)" in s.note and s.held == 1
 
 
 def test_linear_clock_has_no_note_when_all_fall():

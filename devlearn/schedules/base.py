@@ -17,6 +17,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from ..evaluation import Status, describe_counts
 from ..options import build_options
 
 
@@ -29,8 +30,21 @@ class IterationSummary:
     batch_size: int
     best_fitness: float  # best distance among the iteration's candidates that did not fall (NaN if none)
     global_best_fitness: float  # best such distance so far (NaN if none yet)
-    fall_rate: float  # share of the iteration's candidates that fell or diverged
+    fall_rate: float  # share of the iteration's candidates that did not end ok (fell, diverged or error)
     fitness_scale: float = math.nan  # the oracle's unit of competence (Oracle.fitness_scale); NaN: none declared
+    status_counts: tuple[tuple[str, int], ...] = ()  # (status, count) of the statuses that occurred
+
+
+def _no_competence(counts: tuple[tuple[str, int], ...]) -> str:
+    """Why an iteration has no competence, in the words of the statuses that occurred: a rollout
+    that fell or diverged did not stand; a task that only failed (a function oracle's errors) names
+    its errors, never a fall it cannot have."""
+    if not counts:
+        return "no candidate ended ok"
+    what = describe_counts(counts)
+    if any(s in (Status.FELL.value, Status.DIVERGED.value) for s, _ in counts):
+        return f"no rollout stood ({what})"
+    return f"no candidate was evaluated ({what})"
 
 
 class Schedule(ABC):
@@ -52,7 +66,7 @@ class Schedule(ABC):
             self.held, self.note = 0, ""
         else:
             self.held += 1
-            self.note = (f"no rollout stood (all fell or diverged): no competence to follow, {self.name} clock held "
+            self.note = (f"{_no_competence(summary.status_counts)}: no competence to follow, {self.name} clock held "
                          f"({self.held} iteration{'s' if self.held > 1 else ''} in a row)")
         dpsi = float(self._dpsi(summary))
         if math.isfinite(dpsi):
