@@ -33,7 +33,7 @@ from .evaluation import Evaluation, Status, describe_counts, status_counts
 from .executors import SerialExecutor
 from .curricula.base import Curriculum, Stage, StageSummary
 from .maturation import MotorSpace
-from .objectives import Goal, ObjectiveOptions
+from .objectives import Goal, ObjectiveOptions, check_metrics
 from .optimizers.base import Feedback, Optimizer
 from .oracles.base import Oracle
 from .outcome import LossPolicy
@@ -268,6 +268,8 @@ class DevelopmentalLoop:
         results = evaluate_batch(self.stage_oracle(stage), x, seeds, self.executor, self.workers)
         if it == 0:
             check_first_batch(results)
+            if self.oracle.metric_names is None:  # undeclared: the objectives are checked against the records
+                self._check_reported_metrics(results)
         loss = goal.scalar(results)
         fitness = np.array([r.fitness for r in results])
         status = tuple(r.status for r in results)
@@ -306,6 +308,15 @@ class DevelopmentalLoop:
             self.optimizer.objectives_changed()
             st.best_loss, st.global_best_fitness, st.best_params, st.best_record = math.inf, math.nan, None, None
         return rec
+
+    def _check_reported_metrics(self, results: list[Evaluation]) -> None:
+        """Every objective of the run (every stage's) reads a metric the first batch reported: an
+        oracle that does not declare :attr:`Oracle.metric_names` is checked here, once."""
+        reported = list(dict.fromkeys(k for r in results if r.status is not Status.ERROR for k in r.metrics))
+        reported = [k for k in reported if k != "error"]
+        stages = self.curriculum.stages() if self.curriculum is not None else [None]
+        for stage in stages:
+            check_metrics(self.stage_goal(stage).objectives, reported, f"the first batch of oracle {self.oracle.name!r}")
 
     def iterate(self) -> Iterator[IterationRecord]:
         while not self.done:

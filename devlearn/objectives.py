@@ -5,7 +5,8 @@ once: "minimizing the energy cost, stabilizing the head or walking without troll
 :class:`Objective`, a row of :data:`OBJECTIVES`: the record field it reads (the fitness or one of
 the oracle's metrics), whether more is better, its unit, and a *reference* (the worst value a
 hypervolume counts). Any metric an oracle reports is an objective too, named ``max:<metric>`` or
-``min:<metric>``.
+``min:<metric>``; a run refuses an objective whose metric its oracle does not report
+(:attr:`Oracle.metric_names <devlearn.oracles.base.Oracle.metric_names>`, :func:`check_metrics`).
 
 A run's :class:`ObjectiveOptions` name its objectives, the first being the *primary* one, and how
 they are combined (:class:`Goal`):
@@ -108,6 +109,18 @@ def get_objective(name: str) -> Objective:
             return Objective(name, metric, prefix == "max:", "", math.nan, f"the metric {metric!r}")
     raise ConfigError("objectives", f"unknown objective {name!r}",
                       [*OBJECTIVES, "max:<metric>", "min:<metric>"])
+
+
+def check_metrics(objectives: Sequence[Objective], reported: Sequence[str], reporter: str) -> None:
+    """Every objective reads the fitness or a metric in ``reported`` (what ``reporter``, e.g.
+    ``"oracle 'synthetic'"``, reports); else one line listing those metrics. A metric no record has
+    reads NaN everywhere: as the primary objective every loss would be the same, as another one it
+    would be ignored, and the run would look valid."""
+    known = set(reported)
+    for o in objectives:
+        if o.metric != "fitness" and o.metric not in known:
+            raise ConfigError("objectives", f"objective {o.name!r} reads the metric {o.metric!r}, which {reporter} "
+                              "does not report", "max: or min: one of " + (", ".join(reported) or "(no metric)"))
 
 
 @dataclass(frozen=True)
@@ -265,4 +278,4 @@ def _lexicographic(losses: np.ndarray, tolerances: Sequence[float], scales: np.n
     return t * (math.floor(losses[0] / t) + _squash(rest / (tolerances[1] if len(tolerances) > 1 else scales[-1])))
 
 
-__all__ = ["OBJECTIVES", "Goal", "Objective", "ObjectiveOptions", "get_objective"]
+__all__ = ["OBJECTIVES", "Goal", "Objective", "ObjectiveOptions", "check_metrics", "get_objective"]

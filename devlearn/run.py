@@ -24,7 +24,7 @@ from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare
 from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
 from .memory import check_batches
-from .objectives import Goal, ObjectiveOptions
+from .objectives import Goal, ObjectiveOptions, check_metrics
 from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import build_options, options_as_dict
@@ -134,12 +134,15 @@ def build(config: RunConfig) -> Components:
         multi = [e.name for e in registry.optimizers.entries() if getattr(e.obj, "multi_objective", False)]
         raise ConfigError("objectives combine", f"'pareto' needs a multi-objective optimizer, not {config.optimizer!r}",
                           multi or "weighted or lexicographic, which every optimizer can use")
+    check_oracle_metrics(oracle, goal.objectives)
     curriculum = registry.curricula.get(config.curriculum)(config.curriculum_options)
     for stage in curriculum.stages():  # every stage's oracle options and objectives, before the run
         try:
-            oracle.with_options(stage.oracle_options)
+            stage_oracle = oracle.with_options(stage.oracle_options)
+            objectives = goal.objectives
             if stage.objectives is not None:
-                build_options(ObjectiveOptions, dict(stage.objectives), owner="objectives")
+                objectives = build_options(ObjectiveOptions, dict(stage.objectives), owner="objectives").objectives
+            check_oracle_metrics(stage_oracle, objectives)
         except ConfigError as exc:
             raise ConfigError(f"curriculum {config.curriculum!r} stage {stage.name!r}", str(exc)) from None
     if config.evaluations is not None:
@@ -150,6 +153,13 @@ def build(config: RunConfig) -> Components:
     return Components(
         oracle, optimizer, schedule, motor_space, Budget(config.iterations, config.evaluations), policy, goal, curriculum,
     )
+
+
+def check_oracle_metrics(oracle: Oracle, objectives) -> None:
+    """The objectives read metrics ``oracle`` declares (:attr:`Oracle.metric_names`); an oracle that
+    declares none is checked at its first batch instead (:mod:`devlearn.loop`)."""
+    if oracle.metric_names is not None:
+        check_metrics(objectives, oracle.metric_names, f"oracle {oracle.name!r}")
 
 
 def resolved_options(comps: Components) -> dict[str, Any]:

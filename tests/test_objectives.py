@@ -120,3 +120,66 @@ def test_weighted_objectives_steer_the_search_and_the_best(tmp_path):
     assert a["fitness"] > b["fitness"]
     manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
     assert manifest["resolved_options"]["objectives"]["weights"] == [1.0, 10.0]
+
+
+# -- metrics an oracle reports ---------------------------------------------------------------------
+SYNTHETIC_METRICS = "instability, energy, time_to_fall"
+
+
+@pytest.mark.parametrize("objectives,fall_penalty", [
+    ({"names": ["max:enrgy"]}, 1.0),  # primary: every loss would be constant
+    ({"names": ["distance", "min:enrgy"], "weights": [1, 0.1]}, None),  # secondary: it would be ignored
+    ({"names": ["distance", "head_stability"], "weights": [1, 0.1]}, None),  # a built-in the oracle lacks
+])
+def test_an_objective_reading_a_metric_the_oracle_does_not_report_is_refused(objectives, fall_penalty):
+    with pytest.raises(ConfigError) as exc:
+        build(RunConfig(oracle="synthetic", iterations=2, objectives=objectives, fall_penalty=fall_penalty))
+    line = str(exc.value)
+    assert "oracle 'synthetic' does not report" in line and SYNTHETIC_METRICS in line, line
+
+
+def test_the_cli_refuses_a_misspelled_metric_before_the_run_directory_exists(tmp_path, capsys):
+    from devlearn.cli import main
+
+    assert main(["run", "--oracle", "function", "--oracle-opt", "dim=2", "--objective", "min:valeu",
+                 "--fall-penalty", "10", "--iterations", "1", "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "\n" not in line and "'valeu'" in line and line.endswith("accepted: max: or min: one of value"), line
+    assert not (tmp_path / "r").exists()
+    assert main(["run", "--oracle", "function", "--oracle-opt", "dim=2", "--objective", "min:value",
+                 "--fall-penalty", "10", "--iterations", "1", "--out", str(tmp_path / "r"), "--no-progress"]) == 0
+
+
+def test_each_oracle_declares_the_metrics_its_records_report():
+    from devlearn.registry import oracles
+
+    for name, options in [("synthetic", {}), ("function", {"dim": 2}), ("acroban", {"t_end": 0.1}),
+                          ("acroban", {"t_end": 0.1, "trolley_mode": "absent"})]:
+        oracle = oracles.get(name)(options)
+        x = oracle.layout.neutral()
+        rec = oracle.evaluate(np.stack([x, x]), [None, None])
+        assert all(set(r.metrics) - {"error"} == set(oracle.metric_names) for r in rec), (name, rec[0].metrics)
+
+
+def test_an_oracle_that_declares_no_metrics_is_checked_at_its_first_batch(tmp_path):
+    from devlearn.oracles.synthetic import SyntheticOracle
+    from devlearn.registry import oracles
+    from devlearn.run import run
+
+    class Undeclared(SyntheticOracle):
+        name = "test-undeclared"
+
+        @property
+        def metric_names(self):
+            return None
+
+    oracles.add("test-undeclared", Undeclared)
+    try:
+        base = dict(oracle="test-undeclared", iterations=1, optimizer_options={"initial_samples": 4, "batch_size": 2})
+        with pytest.raises(ConfigError) as exc:
+            run(RunConfig(**base, objectives={"names": ["distance", "min:enrgy"], "weights": [1, 0.1]}), tmp_path / "a")
+        assert "the first batch of oracle 'test-undeclared' does not report" in str(exc.value)
+        assert SYNTHETIC_METRICS in str(exc.value)
+        run(RunConfig(**base, objectives={"names": ["distance", "min:energy"], "weights": [1, 0.1]}), tmp_path / "b")
+    finally:
+        oracles._entries.pop("test-undeclared", None)

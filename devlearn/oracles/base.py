@@ -11,6 +11,8 @@ by the loop from (iteration, index), see :mod:`devlearn.seeding`) to ``n``
   MuJoCo model is rebuilt lazily in each process;
 * a candidate the oracle cannot evaluate comes back with status ``error`` (message in
   ``metrics['error']``); a simulation that blows up comes back ``diverged``; neither carries a number.
+* :attr:`Oracle.metric_names` declares the other keys its records' metrics hold, so that an
+  objective reading a metric that does not exist is refused before a run.
 """
 
 from __future__ import annotations
@@ -64,6 +66,14 @@ class Oracle(ABC):
         read fitness in it -- the gradient clock's progress, the default fall penalty
         (:data:`~devlearn.outcome.FALL_PENALTY_SCALES` of them). A walking oracle declares the
         robot's standing CoM height, so distances are read in body sizes."""
+
+    @property
+    def metric_names(self) -> tuple[str, ...] | None:
+        """The keys of :attr:`Evaluation.metrics` this oracle's records report (``error`` aside),
+        declared so that an objective naming another (a misspelled ``max:enrgy``) is refused before
+        a run instead of silently reading NaN; None (the default) when they are known only from the
+        records, which the loop then checks at the first batch."""
+        return None
 
     def prepare(self) -> None:
         """Build, in this process, what :meth:`evaluate` builds lazily (a compiled model), so a

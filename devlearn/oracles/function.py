@@ -124,6 +124,11 @@ class FunctionOracle(Oracle):
         return self._fun
 
     @property
+    def metric_names(self) -> tuple[str, ...]:
+        """``value``, the function's value ``f(x)`` (an ``error`` record holds ``error`` instead)."""
+        return ("value",)
+
+    @property
     def vectorized(self) -> bool:
         """Whether :attr:`function` takes a batch (n, dim): the built-in ones do."""
         return self.options.vectorized or self.options.function in FUNCTIONS

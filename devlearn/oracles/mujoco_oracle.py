@@ -98,6 +98,11 @@ class MujocoOracle(Oracle):
         return self.compiled.standing_height
 
     @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The walk task's metrics, and the trolley's for a robot with one (read from the compiled robot)."""
+        return self.compiled.metric_names
+
+    @property
     def compiled(self) -> CompiledRobot:
         """The compiled robot (model, stepping, task, trolley) of this process, shared by every
         oracle of the process with the same table, options and MJCF file (:func:`_compiled_robot`):

@@ -45,6 +45,11 @@ class CompiledRobot:
     def n_steps(self) -> int:
         return self.stepping.n_steps
 
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The metrics of every record: the task's, then the trolley's hooks'."""
+        return tuple(self.task.metric_names) + (self.trolley.metric_names if self.trolley is not None else ())
+
     def rollout(self, targets: np.ndarray, record_qpos: bool = False) -> tuple[list[Evaluation], np.ndarray | None]:
         """Roll out ``targets`` (n, n_steps, J) servo angles: one record per row, and with
         ``record_qpos`` the positions after every physics step (n, n_steps, nq), the last simulated

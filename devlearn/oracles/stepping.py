@@ -158,10 +158,14 @@ class TaskMonitor(Hook, ABC):
 
 
 class Task(Protocol):
-    """What a rollout is scored by: how long it runs and the monitor of each block."""
+    """What a rollout is scored by: how long it runs, the monitor of each block, and the metrics its
+    records hold (declared, so an objective naming another is refused before a run)."""
 
     @property
     def n_steps(self) -> int: ...
+
+    @property
+    def metric_names(self) -> tuple[str, ...]: ...
 
     def monitor(self, n: int) -> TaskMonitor: ...
 

@@ -98,6 +98,11 @@ class SyntheticOracle(Oracle):
         """The ``fitness_scale`` option: Acroban's CoM height, since its distances are Acroban's."""
         return self.options.fitness_scale
 
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The metrics of every record (``time_to_fall`` NaN for a rollout that stood)."""
+        return ("instability", "energy", "time_to_fall")
+
     def normalised_keypoints(self, params: np.ndarray) -> np.ndarray:
         j = self._layout.joints
         theta = self._layout.reshape(params)[..., KEYPOINTS]  # (n, J, 7)

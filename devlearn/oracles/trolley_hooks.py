@@ -104,6 +104,10 @@ class WithdrawParams:
         return math.ceil(self.time / dt - 1e-9) if math.isfinite(self.time) else math.inf
 
 
+GRIP_METRICS = ("hand_force", "grip_released", "hand_support")  # GripRelease.metrics, when there are grips
+WITHDRAWAL_METRICS = ("trolley_free_at", "free_distance")  # TrolleyWithdrawal.metrics
+
+
 @dataclass(frozen=True)
 class TrolleyRig:
     """The trolley of a compiled model: its parts and the parameters of its hooks."""
@@ -121,6 +125,11 @@ class TrolleyRig:
     timestep: float  # s
     withdrawal: WithdrawParams
     drive_prm: tuple[tuple[float, ...], tuple[float, ...]]  # the drive's gainprm and biasprm
+
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The metrics the hooks add to every record: the grips' when there are grips, the withdrawal's."""
+        return (GRIP_METRICS if self.grips else ()) + WITHDRAWAL_METRICS
 
     def hooks(self, n: int, monitor: Hook | None = None) -> tuple[TrolleyDrive, GripRelease, TrolleyWithdrawal]:
         """The block's hooks, in their order. ``monitor``, the task's, gives ``free_distance`` its end

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from .stepping import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
 
 FELL = "fell"
 _STATUS = {RAN_OUT: Status.OK, FELL: Status.FELL, DIVERGED: Status.DIVERGED}
+# the metrics of every record of the task (NaN where a probe is missing), in the order they are written
+METRICS = ("energy", "torso_oscillation", "head_oscillation", "time_to_fall", "lateral", "com_height",
+           "cost_of_transport")
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,7 @@ class WalkForward:
     settle_steps: int  # steps simulated after t_end, only to find falls
     robot_weight: float = math.nan  # N: m g of the robot, for the cost of transport
     distance_floor: float = math.nan  # m: the least distance the cost of transport divides by
+    metric_names: ClassVar[tuple[str, ...]] = METRICS  # what every record's metrics hold (besides "error")
 
     @property
     def n_steps(self) -> int:
