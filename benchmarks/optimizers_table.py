@@ -1,6 +1,6 @@
 """Final losses of every devlearn optimizer on sphere, Rosenbrock and Rastrigin (issue 4, item 7).
 
-Each optimizer runs through the optimizer contract (:func:`devlearn.testfunctions.minimize`) for
+Each optimizer runs through the optimizer contract (:func:`devlearn.minimize`) for
 the same rollout budget -- by default the paper's, 200 + 30 x 300 = 9,200 -- on the whole domain
 ("fixed") and on a box that grows like a maturational schedule ("growing", see
 :func:`devlearn.testfunctions.growing_box`). The table gives the median over seeds of the best
@@ -24,13 +24,19 @@ import time
 
 import numpy as np
 
+from devlearn import minimize
 from devlearn.blackbox import announce_budget
 from devlearn.registry import optimizers
 from devlearn.seeding import optimizer_rng
-from devlearn.testfunctions import FUNCTIONS, get_function, growing_box, minimize, nevergrad_alone
+from devlearn.testfunctions import FUNCTIONS, get_function, growing_box, nevergrad_alone
 
 DEFAULT_OPTIMIZERS = ["random-search", "hill-climber", "cma", "pso", "pi2", "pgpe"]
 NEVERGRAD_METHODS = ["TwoPointsDE", "PSO", "NGOpt"]
+
+
+def best(fn, optimizer, budget: int, box) -> float:
+    """The best value ``optimizer`` finds on ``fn`` in ``budget`` evaluations within ``box``."""
+    return minimize(fn, bounds=fn.box, optimizer=optimizer, budget=budget, vectorized=True, box=box).fun
 
 
 def make(name: str, dim: int, seed: int, budget: int):
@@ -49,8 +55,8 @@ def nevergrad_table(methods: list[str], functions: list[str], dims: list[int], b
             fn = get_function(fname, dim)
             for method in methods:
                 ours = np.median([
-                    minimize(fn, optimizers.get(f"ng:{method}")(dim, optimizer_rng(seed), {"budget": budget}),
-                             budget, fn.box).best_loss for seed in range(seeds)])  # budget announced as alone
+                    best(fn, optimizers.get(f"ng:{method}")(dim, optimizer_rng(seed), {"budget": budget}),
+                         budget, fn.box) for seed in range(seeds)])  # budget announced as alone
                 alone = np.median([nevergrad_alone(fn, method, budget, seed) for seed in range(seeds)])
                 print(f"{fname:<11}{dim:>4} {method:<12}{ours:>12.4g}{alone:>12.4g}{ours / alone:>8.2f}")
 
@@ -86,7 +92,7 @@ def main(argv=None) -> int:
                 cells = []
                 for name in names:
                     losses = [
-                        minimize(fn, make(name, dim, seed, args.budget), args.budget, box).best_loss
+                        best(fn, make(name, dim, seed, args.budget), args.budget, box)
                         for seed in range(args.seeds)
                     ]
                     cells.append(float(np.median(losses)))

@@ -1,11 +1,16 @@
-"""Any black-box function through devlearn's optimizers: :func:`minimize`.
+"""Any black-box function through devlearn's optimizers: :func:`minimize`, in scipy's and pycma's terms.
 
 ::
 
     import devlearn
-    res = devlearn.minimize(lambda x: float((x ** 2).sum()), -5.0, 5.0, dim=20,
+    res = devlearn.minimize(lambda x: float((x ** 2).sum()), bounds=[(-5.0, 5.0)] * 20,
                             optimizer="cma", budget=2000, seed=0)
-    res.x, res.loss, res.history.loss
+    res.x, res.fun, res.nfev, res.success, res.history.loss
+
+The result is a :class:`scipy.optimize.OptimizeResult` (a dict with attribute access): ``x``,
+``fun``, ``nfev``, ``nit``, ``success``, ``status``, ``message``, and devlearn's ``history``. The
+box is ``low``/``up`` or scipy's ``bounds`` (a sequence of ``(lo, hi)`` pairs, or
+:class:`scipy.optimize.Bounds`); ``callback`` follows scipy's convention (see :func:`minimize`).
 
 The optimizer runs exactly as in the developmental loop -- ``ask(box)``, evaluate, ``tell`` -- for
 exactly ``budget`` evaluations: when the optimizer's next batch (:meth:`Optimizer.next_batch_size`)
@@ -13,12 +18,14 @@ would cross the budget, the last ask asks only the evaluations left (``ask(box, 
 that cannot say its next batch has only the first candidates of its last batch evaluated, that
 batch not told.
 ``box`` may grow: pass a schedule ``t -> Box`` of the fraction ``t`` of the budget spent (for
-example :func:`devlearn.testfunctions.growing_box`). A function value must be finite; a NaN or an
-infinity raises, naming the point, since no loss policy can rank it for a plain function.
+example :func:`devlearn.testfunctions.growing_box`). A function value must be one finite number: a
+string, a vector, NaN or an infinity raises one line naming the point, since no loss policy can
+rank it for a plain function.
 """
 
 from __future__ import annotations
 
+import inspect
 import numbers
 import reprlib
 from collections.abc import Callable
@@ -26,11 +33,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.optimize import OptimizeResult
 
 from .box import Box
+from .errors import ConfigError
 from .optimizers.base import Feedback, Optimizer
 
 BoxSchedule = Callable[[float], Box]
+CALLBACK_STOP = 99  # the status of a run the callback stopped (scipy.optimize.minimize's for StopIteration)
 
 
 @dataclass(frozen=True)
@@ -47,25 +57,26 @@ class History:
         return np.minimum.accumulate(self.loss)
 
 
-@dataclass(frozen=True)
-class MinimizeResult:
-    """The best point, its loss, and the history of a :func:`minimize` run."""
+class MinimizeResult(OptimizeResult):
+    """The result of :func:`minimize`: scipy's ``OptimizeResult`` (a dict with attribute access).
 
-    x: np.ndarray
-    loss: float
-    evaluations: int
-    asks: int
-    history: History
+    ``x`` the best point, ``fun`` its value, ``nfev`` the evaluations (the budget, unless the
+    callback stopped the run), ``nit`` the asks (the optimizer's iterations), ``success`` whether
+    the budget was spent, ``status`` 0 (the budget spent) or :data:`CALLBACK_STOP`, ``message``
+    why it ended, ``history`` every evaluation (:class:`History`). Subclassing scipy's class makes
+    the result read, print and index as any scipy optimizer's does."""
 
     @property
-    def best_loss(self) -> float:
-        return self.loss
+    def loss(self) -> float:
+        """``fun``, by the name devlearn's documentation used before it followed scipy."""
+        return self["fun"]
 
     @property
     def trace(self) -> list[tuple[int, float]]:
-        """(evaluations, best loss so far) after each ask."""
-        ends = np.flatnonzero(np.r_[self.history.ask[1:] != self.history.ask[:-1], True])
-        best = self.history.best_so_far
+        """(evaluations, best value so far) after each ask."""
+        hist = self["history"]
+        ends = np.flatnonzero(np.r_[hist.ask[1:] != hist.ask[:-1], True])
+        best = hist.best_so_far
         return [(int(e + 1), float(best[e])) for e in ends]
 
 
@@ -103,10 +114,36 @@ def as_values(v: Any, n: int) -> np.ndarray:
 
 
 def _batch_function(fun: Callable, vectorized: bool) -> Callable[[np.ndarray], np.ndarray]:
-    """``fun`` as a function of a batch (n, dim) -> (n,) losses."""
+    """``fun`` as a function of a batch (n, dim) -> (n,) values, each checked (:func:`as_value`,
+    :func:`as_values`); the function gets a copy, so changing its argument cannot change the history."""
     if vectorized:
-        return lambda x: np.asarray(fun(x), dtype=float).reshape(len(x))
-    return lambda x: np.array([float(fun(row)) for row in x])
+        return lambda x: as_values(fun(x.copy()), len(x))
+
+    def rows(x: np.ndarray) -> np.ndarray:
+        out = np.empty(len(x))
+        for i, row in enumerate(x):
+            v = fun(row.copy())
+            try:
+                out[i] = as_value(v)
+            except (TypeError, ValueError) as exc:  # name the point, as for a NaN
+                raise type(exc)(f"{exc} (at x = {row.tolist()})") from None
+        return out
+
+    return rows
+
+
+def _callback_caller(callback: Callable | None) -> Callable[[OptimizeResult], Any] | None:
+    """``callback`` called scipy's way: with ``intermediate_result=`` (an ``OptimizeResult``) when that
+    is its only parameter, else with a copy of the best point so far (``callback(xk)``)."""
+    if callback is None:
+        return None
+    try:
+        params = set(inspect.signature(callback).parameters)
+    except (TypeError, ValueError):  # a builtin without a signature: the plain form
+        params = set()
+    if params == {"intermediate_result"}:
+        return lambda res: callback(intermediate_result=res)
+    return lambda res: callback(np.copy(res.x))
 
 
 def run_optimizer(
@@ -114,15 +151,15 @@ def run_optimizer(
     optimizer: Optimizer,
     budget: int,
     box: Box | BoxSchedule,
-    check: Callable[[np.ndarray, Box], None] | None = None,
+    callback: Callable | None = None,
 ) -> MinimizeResult:
-    """Drive ``optimizer`` on the batch function ``fun`` for exactly ``budget`` evaluations.
-
-    ``box`` is a fixed :class:`Box` or a schedule ``t -> Box``; ``check(x, box)``, if given, sees
-    every batch (tests assert the box contract there)."""
+    """Drive ``optimizer`` on the batch function ``fun`` for exactly ``budget`` evaluations, or until
+    ``callback`` (scipy's convention, :func:`minimize`) asks to stop. ``box`` is a fixed
+    :class:`Box` or a schedule ``t -> Box``."""
     if isinstance(budget, bool) or int(budget) != budget or budget < 1:
         raise ValueError(f"budget must be an integer >= 1, got {budget!r}")
     fixed = box if isinstance(box, Box) else None
+    call = _callback_caller(callback)
 
     def box_at(t: float) -> Box:
         return fixed if fixed is not None else box(t)  # type: ignore[operator]
@@ -131,14 +168,14 @@ def run_optimizer(
     losses: list[np.ndarray] = []
     asks: list[np.ndarray] = []
     evals = 0
-    while evals < budget:
+    best_x, best = np.empty(0), np.inf
+    stopped = False
+    while evals < budget and not stopped:
         b = box_at(evals / budget)
         left = budget - evals
         nxt = optimizer.next_batch_size()
         asked = optimizer.ask(b, n=left) if nxt is not None and nxt > left else optimizer.ask(b)
         x = asked[:left]
-        if check is not None:
-            check(x, b)
         loss = np.asarray(fun(x), dtype=float)
         if loss.shape != (len(x),):
             raise ValueError(f"the function returned shape {loss.shape} for a batch of {len(x)}")
@@ -152,9 +189,24 @@ def run_optimizer(
         evals += len(x)
         if len(x) == len(asked):  # else the budget ended inside a batch that cannot be told
             optimizer.tell(Feedback.from_loss(x, loss))
+        k = int(np.argmin(loss))
+        if loss[k] < best:
+            best_x, best = x[k].copy(), float(loss[k])
+        if call is not None:
+            try:
+                stopped = bool(call(OptimizeResult(x=best_x.copy(), fun=best, nfev=evals, nit=len(asks))))
+            except StopIteration:
+                stopped = True
     hist = History(np.vstack(xs), np.concatenate(losses), np.concatenate(asks))
     k = int(np.argmin(hist.loss))
-    return MinimizeResult(hist.x[k].copy(), float(hist.loss[k]), evals, len(asks), hist)
+    spent = evals == budget
+    return MinimizeResult(
+        x=hist.x[k].copy(), fun=float(hist.loss[k]), nfev=evals, nit=len(asks), success=spent,
+        status=0 if spent else CALLBACK_STOP,
+        message=f"spent the budget of {budget} evaluations" if spent
+        else f"the callback asked to stop after {evals} of {budget} evaluations",
+        history=hist,
+    )
 
 
 def announce_budget(cls: Any, options: dict[str, Any] | None, budget: int) -> dict[str, Any]:
@@ -169,37 +221,110 @@ def announce_budget(cls: Any, options: dict[str, Any] | None, budget: int) -> di
     return out
 
 
+def search_box(low: Any = None, up: Any = None, bounds: Any = None, dim: int | None = None) -> Box:
+    """The box of :func:`minimize`: ``low``/``up`` (arrays, or scalars with ``dim``), or ``bounds``
+    -- scipy's sequence of ``(lo, hi)`` pairs, a :class:`scipy.optimize.Bounds`, or a devlearn
+    :class:`Box` (its neutral point kept). Every bound must be finite: the optimizers search a box
+    and start from its neutral point, so an unbounded coordinate is refused, not guessed."""
+    if bounds is None:
+        if low is None or up is None:
+            raise ConfigError("bounds", "give the box: low and up, or bounds", "bounds=[(lo, hi), ...] or low=, up=")
+        lo, hi = np.asarray(low, dtype=float), np.asarray(up, dtype=float)
+    elif low is not None or up is not None:
+        raise ConfigError("bounds", "give low and up, or bounds, not both")
+    elif isinstance(bounds, Box):
+        if dim is not None and dim != bounds.dim:
+            raise ConfigError("dim", f"is {dim}, but the bounds have {bounds.dim} dimensions")
+        return bounds
+    elif hasattr(bounds, "lb") and hasattr(bounds, "ub"):  # scipy.optimize.Bounds
+        lo, hi = np.asarray(bounds.lb, dtype=float), np.asarray(bounds.ub, dtype=float)
+    else:
+        try:
+            pairs = [tuple(pair) for pair in bounds]
+        except TypeError:
+            raise ConfigError("bounds", f"must be a sequence of (lo, hi) pairs or scipy.optimize.Bounds, got "
+                              f"{type(bounds).__name__}") from None
+        if not pairs or any(len(pair) != 2 for pair in pairs):
+            raise ConfigError("bounds", "must be a non-empty sequence of (lo, hi) pairs", "[(lo, hi), ...]")
+        lo = np.array([-np.inf if a is None else a for a, _ in pairs], dtype=float)
+        hi = np.array([np.inf if b is None else b for _, b in pairs], dtype=float)
+    try:
+        return _finite_box(lo, hi, dim)
+    except ValueError as exc:
+        raise ConfigError("bounds", str(exc)) from None
+
+
+def _finite_box(lo: np.ndarray, hi: np.ndarray, dim: int | None) -> Box:
+    """``Box(lo, hi, dim)``, naming the first unbounded or empty coordinate when there is one."""
+    flat_lo, flat_hi = np.broadcast_arrays(np.atleast_1d(lo), np.atleast_1d(hi))
+    for i, (a, b) in enumerate(zip(flat_lo, flat_hi)):
+        if not (np.isfinite(a) and np.isfinite(b)):
+            raise ValueError(f"coordinate {i} is unbounded ({a:g}, {b:g}); devlearn's optimizers search a finite box")
+        if a > b:
+            raise ValueError(f"coordinate {i} has lo {a:g} > hi {b:g}")
+    return Box(lo, hi, dim)
+
+
 def minimize(
     fun: Callable[[np.ndarray], Any],
-    low: Any,
-    up: Any,
+    low: Any = None,
+    up: Any = None,
     *,
+    bounds: Any = None,
     dim: int | None = None,
-    optimizer: str = "cma",
+    optimizer: str | Optimizer = "cma",
     budget: int = 1000,
-    seed: int = 0,
+    seed: int | None = None,
     vectorized: bool = False,
     options: dict[str, Any] | None = None,
-    box: BoxSchedule | None = None,
+    box: Box | BoxSchedule | None = None,
     x0: Any = None,
+    callback: Callable | None = None,
 ) -> MinimizeResult:
-    """Minimise ``fun`` over the box ``[low, up]`` with a registered optimizer, for exactly ``budget``
-    evaluations.
+    """Minimise ``fun`` over a box with a devlearn optimizer, for exactly ``budget`` evaluations.
 
-    ``fun`` takes one point (dim,) and returns a number, or with ``vectorized=True`` a batch (n, dim)
-    and returns n numbers. ``low``/``up`` are arrays or scalars (then give ``dim``). ``optimizer`` is
-    any name of :data:`devlearn.registry.optimizers` with its ``options`` (an optimizer with a
-    ``budget`` option is told ``budget``); ``seed`` seeds it (the same stream as a run's).
-    ``box``: an optional growing box ``t -> Box`` inside ``[low, up]``, ``t`` the fraction of
-    the budget spent. ``x0``: the start point (default: the box's neutral point, its centre) for the
-    optimizers that have one. Returns the best point, its loss and the history.
+    ``fun`` takes one point (dim,) and returns one real number, or with ``vectorized=True`` a batch
+    (n, dim) and returns n numbers; a string, a vector or a non-finite value raises one line naming
+    the point. The box: ``low``/``up`` (arrays, or scalars with ``dim``), or ``bounds`` as scipy
+    takes them (a sequence of ``(lo, hi)`` pairs or :class:`scipy.optimize.Bounds`; a
+    :class:`Box` too), every bound finite. ``optimizer``: a name of
+    :data:`devlearn.registry.optimizers` with its ``options`` (an optimizer with a ``budget``
+    option is told ``budget``) and ``seed`` (default 0, the same stream as a run's); or an
+    :class:`~devlearn.optimizers.base.Optimizer` instance, driven as it is (no ``options`` or
+    ``seed`` then). ``box``: an optional fixed or growing box ``t -> Box`` inside the bounds, ``t``
+    the fraction of the budget spent. ``x0``: the start point of the optimizers that have one
+    (default: the box's neutral point, its centre); outside the box it is refused, as the option
+    ``x0`` is (:meth:`Optimizer.start_point`), never clipped.
+
+    ``callback``, scipy's convention: called after each ask is evaluated, as
+    ``callback(intermediate_result=OptimizeResult(x, fun, nfev, nit))`` when its only parameter is
+    named ``intermediate_result``, else as ``callback(xk)``; ``x``/``xk`` is the best point so far
+    and ``fun`` its value. Returning a true value or raising ``StopIteration`` stops the run
+    (``success`` False, ``status`` :data:`CALLBACK_STOP`).
+
+    Returns a :class:`MinimizeResult`: ``x``, ``fun``, ``nfev``, ``nit``, ``success``, ``status``,
+    ``message`` and ``history``.
     """
     from .registry import optimizers
     from .seeding import optimizer_rng
 
-    full = Box(low, up, dim)
-    neutral = full.center if x0 is None else full.clip(np.broadcast_to(np.asarray(x0, dtype=float), (full.dim,)))
+    full = search_box(low, up, bounds, dim)
+    neutral = full.neutral
+    if x0 is not None:
+        try:
+            start = np.broadcast_to(np.asarray(x0, dtype=float), (full.dim,))
+        except ValueError:
+            raise ConfigError("x0", f"has shape {np.shape(x0)}, needs ({full.dim},) or a scalar") from None
+        neutral = full.check_inside(start, [f"x0[{i}]" for i in range(full.dim)], "x0")
     full = Box(full.low, full.up, neutral=neutral)
-    cls = optimizers.get(optimizer)
-    opt = cls(full.dim, optimizer_rng(seed), announce_budget(cls, options, budget))
-    return run_optimizer(_batch_function(fun, vectorized), opt, budget, full if box is None else box)
+    if isinstance(optimizer, Optimizer):
+        if options is not None or seed is not None:
+            raise ConfigError("optimizer", "an Optimizer instance comes with its options and generator",
+                              "options= and seed= with an optimizer's name")
+        if optimizer.dim != full.dim:
+            raise ConfigError("optimizer", f"was built for {optimizer.dim} dimensions, the box has {full.dim}")
+        opt = optimizer
+    else:
+        cls = optimizers.get(optimizer)
+        opt = cls(full.dim, optimizer_rng(0 if seed is None else seed), announce_budget(cls, options, budget))
+    return run_optimizer(_batch_function(fun, vectorized), opt, budget, full if box is None else box, callback)

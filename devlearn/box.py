@@ -106,11 +106,13 @@ class Box:
         """``n`` points drawn uniformly in the box, shape (n, dim)."""
         return self.low + rng.random((n, self.dim)) * self.width
 
-    def check_inside(self, x: np.ndarray, names: list[str], field: str = "parameters") -> np.ndarray:
+    def check_inside(self, x: np.ndarray, names: list[str], field: str = "parameters", space: str = "the box",
+                     accepted: str = "a point inside the box") -> np.ndarray:
         """``x`` (dim,) when it lies inside the box up to round-off (:meth:`tolerance`); else a
-        :class:`~devlearn.errors.ConfigError` of one line naming the parameters outside and their
-        ranges (the first five, then how many more), since an oracle evaluates what it is given
-        and a point outside its ranges (a period of 0 s, a joint past its limit) means nothing."""
+        :class:`~devlearn.errors.ConfigError` of one line naming the coordinates outside ``space``
+        and their ranges (the first five, then how many more): an oracle or a function evaluates what
+        it is given, and a point outside its ranges (a period of 0 s, a joint past its limit) means
+        nothing, while clipping it silently would evaluate another point than the one asked for."""
         from .errors import ConfigError
 
         x = np.asarray(x, dtype=float)
@@ -119,9 +121,8 @@ class Box:
             shown = [f"{names[i]} = {x[i]:g} not in [{self.low[i]:g}, {self.up[i]:g}]" for i in out[:5]]
             more = f" and {out.size - 5} more" if out.size > 5 else ""
             noun = "parameter lies" if out.size == 1 else "parameters lie"
-            raise ConfigError(field, f"{out.size} {noun} outside the motor space: {', '.join(shown)}{more}",
-                              "every parameter inside its range (the joint table's, the period and phase ranges)")
-        return x
+            raise ConfigError(field, f"{out.size} {noun} outside {space}: {', '.join(shown)}{more}", accepted)
+        return self.clip(x)
 
     def contains_box(self, other: "Box") -> bool:
         return bool(np.all(self.low <= other.low) and np.all(self.up >= other.up))

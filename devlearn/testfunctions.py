@@ -4,10 +4,12 @@ Sphere, Rosenbrock and Rastrigin with their optimum *shifted* to a fixed point `
 half of the domain (as in BBOB): an optimizer that starts at the centre of the box must still find
 it. Every function has minimum 0 at ``x*``.
 
-:func:`minimize` runs a registered optimizer exactly as the developmental loop does -- ``ask(box)``,
-evaluate, ``tell(Feedback)`` -- for an exact budget (the last ask asks only the evaluations left).
-The box is either the whole domain or, with :func:`growing_box`, one that grows like a maturational
-schedule (parameters released in groups, each widening from 10 % to the whole domain); the optimum lies in the final box only.
+:func:`devlearn.minimize` runs an optimizer on them exactly as the developmental loop does --
+``ask(box)``, evaluate, ``tell(Feedback)`` -- for an exact budget: ``minimize(fn, bounds=fn.box,
+optimizer=..., budget=..., vectorized=True)``. The box is either the whole domain or, with
+:func:`growing_box` (``box=growing_box(fn)``), one that grows like a maturational schedule
+(parameters released in groups, each widening from 10 % to the whole domain); the optimum lies in
+the final box only.
 """
 
 from __future__ import annotations
@@ -18,8 +20,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .box import Box
-from .blackbox import MinimizeResult, run_optimizer
-from .optimizers.base import Optimizer
 
 
 def sphere(x: np.ndarray) -> np.ndarray:
@@ -97,18 +97,6 @@ def growing_box(fn: TestFunction, groups: int = 5, released_by: float = 0.5, gro
         return Box(c - f * (c - full.low), c + f * (full.up - c))
 
     return box_at
-
-
-def minimize(
-    fn: Callable[[np.ndarray], np.ndarray],
-    optimizer: Optimizer,
-    budget: int,
-    box: Box | Callable[[float], Box],
-    check: Callable[[np.ndarray, Box], None] | None = None,
-) -> MinimizeResult:
-    """Run ``optimizer`` on the batch function ``fn`` for exactly ``budget`` evaluations through
-    ask/tell (:func:`devlearn.blackbox.run_optimizer`); ``check(x, box)`` sees every batch."""
-    return run_optimizer(fn, optimizer, budget, box, check)
 
 
 def nevergrad_alone(fn: TestFunction, method: str, budget: int, seed: int, num_workers: int = 30) -> float:

@@ -72,18 +72,19 @@ def function_oracle(name, **options):
 @pytest.mark.parametrize("name", ["cma", "hill-climber", "random-search", "pi2", "pgpe", "pso", "ng:TwoPointsDE", "nsga2"])
 def test_minimize_takes_a_scalar_function_and_meets_the_budget_exactly(name):
     res = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=4, optimizer=name, budget=97, seed=3)
-    assert res.evaluations == 97 and res.history.x.shape == (97, 4) and res.history.loss.shape == (97,)
+    assert res.nfev == 97 and res.history.x.shape == (97, 4) and res.history.loss.shape == (97,)
+    assert res.success and res.status == 0 and res.nit == len(res.trace)
     k = int(np.argmin(res.history.loss))
-    assert res.loss == res.history.loss[k] and np.array_equal(res.x, res.history.x[k])
-    assert res.loss == pytest.approx(scalar_sphere(res.x)) and np.all(np.abs(res.history.x) <= 5.0)
-    assert res.trace[-1] == (97, res.loss)
+    assert res.fun == res.history.loss[k] and np.array_equal(res.x, res.history.x[k])
+    assert res.fun == pytest.approx(scalar_sphere(res.x)) and np.all(np.abs(res.history.x) <= 5.0)
+    assert res.trace[-1] == (97, res.fun)
 
 
 def test_minimize_is_reproducible_and_vectorized_gives_the_same_run():
     vec = lambda x: np.sum((np.atleast_2d(x) - 1.0) ** 2, axis=1)  # noqa: E731
     a = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, budget=200, seed=1)
     b = devlearn.minimize(vec, -5.0, 5.0, dim=3, budget=200, seed=1, vectorized=True)
-    assert np.array_equal(a.history.x, b.history.x) and a.loss < 1e-3
+    assert np.array_equal(a.history.x, b.history.x) and a.fun < 1e-3
 
 
 def test_minimize_follows_a_growing_box_and_refuses_non_finite_values():
@@ -272,3 +273,70 @@ def test_notes_of_a_function_run_name_its_own_failure_never_a_fall(user_function
     assert summary["best_note"] == "the best candidate that ended ok"
     assert "iteration 2/2" in err and "failed " in err and "fall" not in err and "fell" not in err, err
 
+
+# -- devlearn.minimize in scipy's terms --------------------------------------------------------------
+def test_minimize_returns_scipys_optimize_result_and_takes_scipys_bounds():
+    from scipy.optimize import Bounds, OptimizeResult
+
+    a = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, budget=60, seed=2)
+    assert isinstance(a, OptimizeResult) and {"x", "fun", "nfev", "nit", "success", "status", "message"} <= set(a)
+    assert a.success and a.nfev == 60 and a.message == "spent the budget of 60 evaluations" and a.loss == a.fun
+    for bounds in ([(-5.0, 5.0)] * 3, Bounds([-5.0] * 3, [5.0] * 3), Box(-5.0, 5.0, dim=3)):
+        b = devlearn.minimize(scalar_sphere, bounds=bounds, budget=60, seed=2)
+        assert np.array_equal(a.history.x, b.history.x) and a.fun == b.fun
+    with pytest.raises(ConfigError, match="coordinate 1 is unbounded"):
+        devlearn.minimize(scalar_sphere, bounds=[(-1, 1), (None, 1)], budget=10)
+    with pytest.raises(ConfigError, match="not both"):
+        devlearn.minimize(scalar_sphere, -1.0, 1.0, bounds=[(-1, 1)], budget=10)
+
+
+def test_minimize_takes_an_optimizer_instance_as_the_test_functions_did():
+    fn = get_function("sphere", 3)
+    opt = optimizers.get("cma")(3, optimizer_rng(4))
+    res = devlearn.minimize(fn, bounds=fn.box, optimizer=opt, budget=50, vectorized=True, box=growing_box(fn))
+    twin = devlearn.minimize(fn, bounds=fn.box, optimizer="cma", seed=4, budget=50, vectorized=True, box=growing_box(fn))
+    assert res.nfev == 50 and np.array_equal(res.history.x, twin.history.x)
+    assert not hasattr(devlearn.testfunctions, "minimize")  # one minimize
+    with pytest.raises(ConfigError, match="comes with its options"):
+        devlearn.minimize(fn, bounds=fn.box, optimizer=opt, seed=1, budget=10, vectorized=True)
+
+
+@pytest.mark.parametrize("style", ["intermediate_result", "xk", "StopIteration"])
+def test_a_callback_sees_the_best_so_far_after_each_ask_and_may_stop_the_run(style):
+    seen = []
+
+    def by_result(intermediate_result):
+        seen.append((intermediate_result.nfev, intermediate_result.fun, intermediate_result.x.copy()))
+        return intermediate_result.nfev >= 18
+
+    def by_point(xk):
+        seen.append(xk.copy())
+        return len(seen) == 3
+
+    def by_raising(xk):
+        seen.append(xk)
+        if len(seen) == 3:
+            raise StopIteration
+
+    callback = {"intermediate_result": by_result, "xk": by_point, "StopIteration": by_raising}[style]
+    res = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=2, optimizer="cma", options={"popsize": 6}, budget=600,
+                            callback=callback)
+    assert not res.success and res.status == 99 and res.nfev == 18 and res.nit == 3 == len(seen)
+    assert res.message == "the callback asked to stop after 18 of 600 evaluations"
+    if style == "intermediate_result":
+        nfev, fun, x = seen[-1]
+        assert nfev == 18 and fun == res.fun and np.array_equal(x, res.x)
+    else:
+        assert np.array_equal(seen[-1], res.x)
+
+
+def test_minimize_refuses_an_x0_outside_the_box_and_values_that_are_not_one_number():
+    with pytest.raises(ConfigError, match=r"x0: 1 parameter lies outside the box: x0\[1\] = 7 not in \[-5, 5\]"):
+        devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, x0=[0.0, 7.0, 0.0], budget=10)
+    res = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, x0=[1.0, 2.0, 3.0], budget=10)
+    assert res.nfev == 10
+    with pytest.raises(TypeError, match=r"^the function returned a str \('1.0'\), expected a number \(at x = "):
+        devlearn.minimize(lambda x: "1.0", -1.0, 1.0, dim=2, budget=10)
+    with pytest.raises(ValueError, match=r"^the function returned an array of shape \(3,\), expected a scalar"):
+        devlearn.minimize(lambda x: np.asarray(x) * 2, -1.0, 1.0, dim=3, budget=10)
+    assert devlearn.minimize(lambda x: np.array([scalar_sphere(x)]), -1.0, 1.0, dim=2, budget=10).nfev == 10

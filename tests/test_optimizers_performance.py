@@ -1,4 +1,4 @@
-"""Evidence that each optimizer works (issue 4, item 7): on shifted sphere, Rosenbrock and Rastrigin
+"""Evidence that each optimizer works: on shifted sphere, Rosenbrock and Rastrigin
 in 10 and 153 dimensions, through the optimizer contract, at the same rollout budget as
 random-search, every optimizer beats it by an asserted margin; CMA-ES reaches 1e-8 on the 10-D sphere.
 
@@ -22,7 +22,8 @@ import pytest
 
 from devlearn.registry import optimizers
 from devlearn.seeding import optimizer_rng
-from devlearn.testfunctions import get_function, growing_box, minimize, nevergrad_alone
+from devlearn import minimize
+from devlearn.testfunctions import get_function, growing_box, nevergrad_alone
 
 BUDGET = 3000
 SEEDS = (0, 1, 2)
@@ -33,12 +34,17 @@ MARGIN = {  # optimizer median <= MARGIN * random-search median
 }
 
 
+def run(fn, optimizer, budget, box):
+    """``optimizer`` on the test function ``fn`` through devlearn.minimize (its result)."""
+    return minimize(fn, bounds=fn.box, optimizer=optimizer, budget=budget, vectorized=True, box=box)
+
+
 @functools.lru_cache(maxsize=None)
 def median_best(name: str, fname: str, dim: int, growing: bool = False) -> float:
     fn = get_function(fname, dim)
     box = growing_box(fn) if growing else fn.box
     return float(np.median([
-        minimize(fn, optimizers.get(name)(dim, optimizer_rng(seed)), BUDGET, box).best_loss for seed in SEEDS
+        run(fn, optimizers.get(name)(dim, optimizer_rng(seed)), BUDGET, box).fun for seed in SEEDS
     ]))
 
 
@@ -63,15 +69,15 @@ def test_beats_random_search_in_a_growing_box(name, fname):
 def test_cma_reaches_1e_8_on_the_10d_sphere():
     fn = get_function("sphere", 10)
     for seed in SEEDS:
-        result = minimize(fn, optimizers.get("cma")(10, optimizer_rng(seed)), 2000, fn.box)
-        assert result.best_loss < 1e-8, (seed, result.best_loss)
+        result = run(fn, optimizers.get("cma")(10, optimizer_rng(seed)), 2000, fn.box)
+        assert result.fun < 1e-8, (seed, result.fun)
 
 
 def test_the_budget_is_exact_whatever_the_batch_size():
     fn = get_function("sphere", 3)
     for name, opts in [("cma", {"popsize": 7}), ("pso", {"batch_size": 30}), ("pgpe", {"pairs": 4})]:
-        r = minimize(fn, optimizers.get(name)(3, optimizer_rng(0), opts), 100, fn.box)
-        assert r.evaluations == 100 and r.trace[-1][0] == 100
+        r = run(fn, optimizers.get(name)(3, optimizer_rng(0), opts), 100, fn.box)
+        assert r.nfev == 100 and r.trace[-1][0] == 100
 
 
 @pytest.mark.parametrize("method", ["TwoPointsDE", "PSO"])
@@ -79,7 +85,7 @@ def test_the_budget_is_exact_whatever_the_batch_size():
 def test_nevergrad_through_devlearn_is_within_3x_of_nevergrad_alone(method, fname):
     """10-D, 1,000 evaluations, median of 3 seeds (the issue's bar; the table measures 20-D and NGOpt)."""
     fn = get_function(fname, 10)
-    ours = np.median([minimize(fn, optimizers.get(f"ng:{method}")(10, optimizer_rng(s)), 1000, fn.box).best_loss
+    ours = np.median([run(fn, optimizers.get(f"ng:{method}")(10, optimizer_rng(s)), 1000, fn.box).fun
                       for s in SEEDS])
     alone = np.median([nevergrad_alone(fn, method, 1000, s) for s in SEEDS])
     assert ours <= 3 * alone, f"ng:{method} {ours:.4g} vs nevergrad alone {alone:.4g}"

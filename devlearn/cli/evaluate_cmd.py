@@ -68,7 +68,8 @@ def checked_params(layout, source: str) -> np.ndarray:
     if x.ndim != 1:
         raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({layout.dim},)")
     whole = MotorSpace(layout, get_case("none")).box(0.0)
-    return whole.check_inside(x, layout.parameter_names(), "--params")
+    return whole.check_inside(x, layout.parameter_names(), "--params", "the motor space",
+                              "every parameter inside its range (the joint table's, the period and phase ranges)")
 
 
 def main(args) -> int:
