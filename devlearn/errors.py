@@ -8,8 +8,9 @@ Every error a user can cause is one line that the CLI prints as is:
   exits with status 1, since the fault is in the data, not in the command.
 * :class:`InUseError` -- another devlearn process holds the directory; the CLI exits with status 1,
   since the same command succeeds unchanged once that process is done.
-* :class:`FirstBatchFailed` -- the oracle could evaluate no candidate of a run's first batch; the
-  CLI exits with status 1: the input was well formed, the task is at fault.
+* :class:`FirstBatchFailed` -- the oracle could evaluate no candidate of a run's first batch; and
+  :class:`OptimizerFailed` -- a third-party optimizer failed inside its own code in a way devlearn
+  knows. Both exit with status 1: the input was well formed, the task or a library is at fault.
 
 Operating-system errors (a read-only directory, a full disk) reach the CLI as ``OSError`` and are
 turned into one line by :func:`os_error_line`, also with status 1.
@@ -76,6 +77,11 @@ class FirstBatchFailed(DevlearnError):
     The task itself is broken (a function that always raises or returns NaN, a model that cannot be
     built), so the rest of the budget would record nothing but the same error; the message quotes
     the first record's error."""
+
+
+class OptimizerFailed(DevlearnError):
+    """A third-party optimizer failed inside its own code in a way devlearn knows; the message names
+    the versions involved and what works instead."""
 
 
 class PluginError(DevlearnError):

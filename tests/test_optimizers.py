@@ -229,6 +229,36 @@ def test_a_sequential_nevergrad_optimizer_refuses_batches():
     assert opt.ask(Box(-np.ones(3), np.ones(3))).shape == (1, 3)
 
 
+def _numpy_refuses_float_of_an_array() -> bool:
+    try:
+        float(np.zeros(1))
+    except TypeError:
+        return True
+    return False
+
+
+@pytest.mark.skipif(not _numpy_refuses_float_of_an_array(), reason="nevergrad's metamodel works with this numpy")
+def test_nevergrads_metamodel_failing_under_this_numpy_is_one_line_saying_what_works(tmp_path, capsys):
+    """nevergrad 1.0.12's metamodel calls float() on a one-element array, which numpy 2.4 refuses; NGOpt
+    picks a metamodel in one dimension at any batch size, in a few more at batch_size=1 (or small budgets)."""
+    import devlearn
+    from devlearn.cli import main
+    from devlearn.errors import OptimizerFailed
+
+    with pytest.raises(OptimizerFailed) as err:
+        devlearn.minimize(lambda x: float(np.sum(x ** 2)), -1.0, 1.0, dim=5, optimizer="ng:NGOpt",
+                          options={"batch_size": 1}, budget=1000)
+    line = str(err.value)
+    assert "\n" not in line and line.startswith("optimizer 'ng:NGOpt': nevergrad ") and f"numpy {np.__version__}" in line
+    assert "NGOpt chose ParametrizedMetaModel" in line and "another optimizer (cma, ng:TwoPointsDE)" in line, line
+    assert line.endswith("or with batch_size=2 NGOpt chooses CMA > CMAbounded"), line
+    rc = main(["run", "--oracle", "function", "--oracle-opt", "function=sphere", "--oracle-opt", "dim=1",
+               "--optimizer", "ng:NGOpt", "--optimizer-opt", "batch_size=1", "--optimizer-opt", "budget=300",
+               "--evaluations", "300", "--out", str(tmp_path / "r"), "--no-progress", "--workers", "1"])
+    err_line = capsys.readouterr().err.strip()
+    assert rc == 1 and "\n" not in err_line and "NGOpt chose MetaModel for 1 dimensions" in err_line, err_line
+
+
 def test_cli_rejects_a_misspelled_optimizer_option(tmp_path, capsys):
     from devlearn.cli import main
 

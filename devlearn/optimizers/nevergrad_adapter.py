@@ -75,13 +75,14 @@ Several objectives (``multi_objective = True``)
 
 from __future__ import annotations
 
+import traceback
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
 from ..box import Box
-from ..errors import ConfigError
+from ..errors import ConfigError, OptimizerFailed
 from ..pareto import nondominated
 from ..registry import optimizers
 from ._bounds import FixedScaleProjection
@@ -144,6 +145,22 @@ def _nevergrad():
         finally:
             np.random.set_state(state)
     return sys.modules["nevergrad"]
+
+
+def _in_metamodel(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised inside nevergrad's ``metamodel.py``: nevergrad 1.0.12 calls
+    ``float()`` on a one-element array there (``learn_on_k_best``), which numpy 2.4 refuses."""
+    return any(f.filename.replace("\\", "/").endswith("nevergrad/optimization/metamodel.py")
+               for f in traceback.extract_tb(exc.__traceback__))
+
+
+def _chain(optimizer: Any) -> list[str]:
+    """The names of a nevergrad optimizer and of the ones it delegates to (NGOpt's ``optim``)."""
+    names: list[str] = []
+    while optimizer is not None and len(names) < 8:
+        names.append(str(getattr(optimizer, "name", type(optimizer).__name__)))
+        optimizer = getattr(optimizer, "optim", None)
+    return names
 
 
 def nevergrad_names() -> list[str]:
@@ -238,6 +255,10 @@ class NevergradOptimizer(Optimizer):
                 raise ConfigError(f"optimizer {self.name!r} option 'budget'",
                                   f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
             raise
+        except TypeError as exc:
+            if _in_metamodel(exc):
+                raise OptimizerFailed(self._metamodel_failure(exc)) from exc
+            raise
         z = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
         if self.projection is None:
             return from_unit(z, box)
@@ -246,6 +267,42 @@ class NevergradOptimizer(Optimizer):
 
     def next_batch_size(self) -> int | None:
         return self.options.batch_size
+
+    def _metamodel_failure(self, exc: TypeError) -> str:
+        """One line for nevergrad's metamodel failing under this numpy: the versions, what nevergrad
+        chose, and what works (a batch size for which NGOpt chooses no metamodel, when one does)."""
+        ng = _nevergrad()
+        o = self.options
+        chose = _chain(self.ng_optimizer)
+        works = "use another optimizer (cma, ng:TwoPointsDE)"
+        if chose[0] != self.method or len(chose) > 1:  # a selector (NGOpt and kin) chose the metamodel
+            picked = " > ".join(chose[1:]) or chose[0]
+            chose_text = f"; {self.method} chose {picked} for {self.dim} dimensions, budget {o.budget}, " \
+                         f"batch_size {o.batch_size}"
+            for k in (2, 4, 8, 16, 30):
+                alt = self._choice(k) if k != o.batch_size else None
+                if alt is not None and not any("MetaModel" in name for name in alt):
+                    works += f", or with batch_size={k} {self.method} chooses {' > '.join(alt[1:]) or alt[0]}"
+                    break
+        else:
+            chose_text = ""
+        return (f"optimizer {self.name!r}: nevergrad {ng.__version__}'s metamodel fails under numpy {np.__version__} "
+                f"({type(exc).__name__}: {exc}, in nevergrad/optimization/metamodel.py){chose_text}; {works}")
+
+    def _choice(self, batch_size: int) -> list[str] | None:
+        """The chain of optimizers ``method`` would choose at ``batch_size`` (a throw-away instance;
+        the global numpy RNG left as it was); None when nevergrad cannot say."""
+        ng = _nevergrad()
+        state = np.random.get_state()
+        try:
+            bounded = self.options.bounds == "nevergrad"
+            param = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0) if bounded else ng.p.Array(shape=(self.dim,))
+            probe = ng.optimizers.registry[self.method](param, budget=self.options.budget, num_workers=batch_size)
+            return _chain(probe)
+        except Exception:  # noqa: BLE001 - only a hint for the message: no hint rather than a second error
+            return None
+        finally:
+            np.random.set_state(state)
 
     def _tell(self, feedback: Feedback) -> None:
         penalty = 0.0 if self._moved is None else self.options.bound_penalty * self._moved
