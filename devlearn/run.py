@@ -29,7 +29,7 @@ from .optimizers.base import Optimizer
 from .oracles.base import Oracle
 from .options import build_options, options_as_dict
 from .outcome import LossPolicy
-from .progress import Progress, auto_mode
+from .progress import Mode, Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
 from .seeding import optimizer_rng
@@ -221,7 +221,7 @@ def run(
 
 
 def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: bool, executor, workers: int,
-                progress: bool, on_iteration: Callable[[IterationRecord], None] | None, progress_desc: str | None,
+                progress: bool | str, on_iteration: Callable[[IterationRecord], None] | None, progress_desc: str | None,
                 progress_position: int | None, progress_leave: bool) -> RunDirectory:
     """:func:`run`, once it holds the run directory's lock."""
     resumed = rd.prepare(config.to_json(), resume, resolved_options(comps), robot_files(comps.oracle))
@@ -285,7 +285,7 @@ def _progress(comps, state: LoopState, progress: bool | str, *, desc: str, posit
               leave: bool = True) -> Progress | None:
     if progress is False:
         return None
-    mode = auto_mode() if progress is True else progress
+    mode: Mode = auto_mode() if progress is True else "bar" if progress == "bar" else "lines"  # run() checked it
     budget: Budget = comps.budget
     total = budget.iterations + 1 if budget.iterations is not None else None
     return Progress(total, state.next_iteration, mode=mode, desc=desc, unit=comps.oracle.fitness_unit,
