@@ -106,7 +106,7 @@ def cma_best(oracle, box: Box, x0: np.ndarray, budget: int, seed: int) -> float:
         es.tell(list(z), list(np.where(ok, -d, 1.0)))
         best = max(best, float(np.nanmax(np.where(ok, d, -np.inf))))
         used, gen = used + len(z), gen + 1
-    return best
+    return best if math.isfinite(best) else math.nan  # every rollout fell: no distance to report
 
 
 def curve(oracle, family: str, n: int, budget: int) -> list[dict]:

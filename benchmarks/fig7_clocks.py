@@ -1,0 +1,174 @@
+"""Order or clock? Fig. 7 under several clocks and release orders, in one table, with tests.
+
+Each ``--campaign LABEL=DIR`` is a Fig. 7 campaign directory (``benchmarks/paper_fig7.toml`` for
+the gradient clock, ``benchmarks/order_or_clock.toml`` for the linear clock in either order),
+labelled ``CLOCK/ORDER`` (e.g. ``gradient/paper``, ``linear/paper``, ``linear/tip-first``). Only
+finished runs count (a run directory with its ``summary.json``; its iterations from the campaign's
+dataset, or the run directory's own table); the table says how many.
+
+Per (clock, order, case): the final best distance (median, min, max over seeds), the iterations
+to reach 10 and 30 cm (median over the runs that did, and how many did), the share of rollouts
+that fell, and the final psi. Tests (two-sided Mann-Whitney U on the final best, Holm-adjusted
+within each family, A12 effect sizes; :mod:`devlearn.report.stats`):
+
+* ``vs-none``: each case against ``none`` under the same clock and order;
+* ``between-cases``: every pair of cases under the same clock and order;
+* ``order``: each case, paper order against tip-first, under the same clock: the test that
+  separates the order of release from the clock.
+
+Figures: one per clock, the best so far against the iteration per case and order (median line,
+and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median from 5 on).
+
+    python benchmarks/fig7_clocks.py --campaign gradient/paper=out/fig7 --campaign linear/paper=out/ooc-paper \\
+        --campaign linear/tip-first=out/ooc-tip --out benchmarks/results/fig7_clocks
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from devlearn.report.stats import median_band, pairwise_tests  # noqa: E402
+
+CASES = ("case1", "case2", "case3", "case4", "none")
+FELL = -1.0  # m: the final best of a run in which every rollout fell, below every distance a gait that stood covers
+TARGETS = (0.10, 0.30)
+
+
+def load_runs(label: str, directory: Path) -> pd.DataFrame:
+    """One row per finished run of the campaign in ``directory`` (its curve in ``curve``)."""
+    clock, _, order = label.partition("/")
+    rows = []
+    for rd in sorted((directory / "runs").glob("*")):
+        if not (rd / "summary.json").is_file():
+            continue
+        summary = json.loads((rd / "summary.json").read_text())
+        config = json.loads((rd / "manifest.json").read_text())["config"]
+        part = list((directory / "dataset" / "iterations").glob(f"optimizer=*/case=*/{rd.name}.parquet"))
+        its = pd.read_parquet(part[0] if part else rd / "iterations.parquet").sort_values("iteration")
+        best = its["global_best_fitness"].to_numpy(float)
+        first = {t: next((int(i) for i, b in zip(its["iteration"], best) if b >= t), None) for t in TARGETS}
+        rows.append({"clock": clock, "order": order or "paper", "case": config["case"], "seed": config["seed"],
+                     "best": summary["best_fitness"] if summary["best_fitness"] is not None else FELL,
+                     "fall_rate": summary["fall_rate"], "psi_final": summary["psi_final"],
+                     "it_10cm": first[0.10], "it_30cm": first[0.30], "curve": best})
+    return pd.DataFrame(rows)
+
+
+def _median_hits(values: pd.Series) -> str:
+    hit = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    return f"{int(np.median(hit))} ({len(hit)}/{len(values)})" if hit else f"never (0/{len(values)})"
+
+
+def cell_table(runs: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (clock, order, case), g in runs.groupby(["clock", "order", "case"], sort=False):
+        b = g["best"].to_numpy(float)
+        rows.append({"clock": clock, "order": order, "case": case, "seeds": len(g), "runs_all_fell": int((b == FELL).sum()),
+                     "best_median_m": float(np.median(b)), "best_min_m": float(b.min()),
+                     "best_max_m": float(b.max()), "to_10cm": _median_hits(g["it_10cm"]),
+                     "to_30cm": _median_hits(g["it_30cm"]), "falls": float(g["fall_rate"].mean()),
+                     "psi_final_median": float(g["psi_final"].median())})
+    out = pd.DataFrame(rows)
+    out["case"] = pd.Categorical(out["case"], CASES, ordered=True)
+    return out.sort_values(["clock", "order", "case"]).reset_index(drop=True)
+
+
+def tests(runs: pd.DataFrame) -> pd.DataFrame:
+    frames = []
+    for (clock, order), g in runs.groupby(["clock", "order"], sort=False):
+        samples = {c: g.loc[g["case"] == c, "best"].to_numpy(float) for c in CASES if (g["case"] == c).any()}
+        if "none" in samples:
+            vs = pairwise_tests({c: v for c, v in samples.items()})
+            vs = vs[(vs["A"] == "none") | (vs["B"] == "none")].copy()
+            vs["p_holm"] = _holm(vs["p"])
+            frames.append(vs.assign(family="vs-none", clock=clock, order=order))
+        gated = {c: v for c, v in samples.items() if c != "none"}
+        frames.append(pairwise_tests(gated).assign(family="between-cases", clock=clock, order=order))
+    for clock, g in runs.groupby("clock", sort=False):
+        orders = sorted(g["order"].unique())
+        if len(orders) < 2:
+            continue
+        rows = []
+        for case in CASES:
+            s = {o: g.loc[(g["order"] == o) & (g["case"] == case), "best"].to_numpy(float) for o in orders}
+            if all(len(v) for v in s.values()):
+                rows.append(pairwise_tests({f"{case}/{o}": v for o, v in s.items()}))
+        if rows:
+            fam = pd.concat(rows, ignore_index=True)
+            fam["p_holm"] = _holm(fam["p"])
+            frames.append(fam.assign(family="order", clock=clock, order="paper vs tip-first"))
+    out = pd.concat(frames, ignore_index=True)
+    out["significant"] = out["p_holm"] < 0.05
+    return out[["family", "clock", "order", "A", "B", "n_A", "n_B", "median_A", "median_B", "U", "p", "p_holm",
+                "A12", "effect", "significant"]]
+
+
+def _holm(p: pd.Series) -> np.ndarray:
+    from devlearn.report.stats import holm
+
+    return holm(p.to_numpy(float))
+
+
+def figure(runs: pd.DataFrame, clock: str, path: Path) -> None:
+    g = runs[runs["clock"] == clock]
+    fig, ax = plt.subplots(figsize=(8, 5))
+    rng = np.random.default_rng(0)
+    styles = {"paper": "-", "tip-first": "--"}
+    colours = dict(zip(CASES, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    for (order, case), cell in g.groupby(["order", "case"], sort=False):
+        curves = np.vstack([c for c in cell["curve"]])
+        med, lo, hi, kind = median_band(curves, rng)
+        x = np.arange(curves.shape[1])
+        ax.plot(x, med, styles.get(order, ":"), color=colours[case], lw=1.8,
+                label=f"{case} {order} (n={len(cell)}, band: {kind or 'none'})")
+        if kind:
+            ax.fill_between(x, lo, hi, color=colours[case], alpha=0.12, lw=0)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best distance so far (m)")
+    ax.set_title(f"Fig. 7 under the {clock} clock")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3)
+    fig.savefig(path.with_suffix(".png"), dpi=200, bbox_inches="tight")
+    fig.savefig(path.with_suffix(".svg"), bbox_inches="tight", metadata={"Date": None})
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--campaign", action="append", required=True, metavar="CLOCK/ORDER=DIR")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    frames = []
+    for item in args.campaign:
+        label, sep, directory = item.partition("=")
+        if not sep:
+            raise SystemExit(f"fig7_clocks.py: --campaign {item!r}: expected CLOCK/ORDER=DIR")
+        frames.append(load_runs(label, Path(directory)))
+    runs = pd.concat(frames, ignore_index=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    cells, tested = cell_table(runs), tests(runs)
+    cells.to_csv(args.out / "cells.csv", index=False, float_format="%.4g")
+    tested.to_csv(args.out / "tests.csv", index=False, float_format="%.4g")
+    curves = pd.DataFrame([{"clock": r.clock, "order": r.order, "case": r.case, "seed": r.seed, "iteration": i,
+                            "global_best_fitness": v} for r in runs.itertuples() for i, v in enumerate(r.curve)])
+    curves.to_csv(args.out / "curves.csv", index=False, float_format="%.5g")
+    for clock in runs["clock"].unique():
+        figure(runs, clock, args.out / f"best_vs_iteration_{clock}")
+    with pd.option_context("display.width", 220, "display.max_columns", 30):
+        print(cells.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+        print()
+        print(tested.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+
+
+if __name__ == "__main__":
+    main()
