@@ -197,6 +197,7 @@ def test_the_function_oracle_runs_through_run_and_resumes(tmp_path):
     assert bad.evaluate(np.array([[-0.5]]), [None])[0].status is Status.ERROR
 
 
+@pytest.mark.slow
 def test_the_function_oracle_runs_a_campaign(tmp_path):
     spec = tmp_path / "c.toml"
     spec.write_text(

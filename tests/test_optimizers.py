@@ -164,6 +164,7 @@ def test_no_optimizer_touches_the_global_rngs():
     assert torch.equal(torch.random.get_rng_state(), torch_state)
 
 
+@pytest.mark.slow
 def test_importing_nevergrad_through_devlearn_leaves_numpy_global_rng_alone():
     code = (
         "import numpy as np\n"

@@ -48,6 +48,7 @@ def median_best(name: str, fname: str, dim: int, growing: bool = False) -> float
     ]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fname,dim", list(MARGIN))
 @pytest.mark.parametrize("name", OPTIMIZERS)
 def test_beats_random_search_at_equal_budget(name, fname, dim):
@@ -55,6 +56,7 @@ def test_beats_random_search_at_equal_budget(name, fname, dim):
     assert ours <= MARGIN[fname, dim] * floor, f"{name} {ours:.4g} vs random-search {floor:.4g}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fname", ["sphere", "rastrigin"])
 @pytest.mark.parametrize("name", OPTIMIZERS)
 def test_beats_random_search_in_a_growing_box(name, fname):
@@ -80,6 +82,7 @@ def test_the_budget_is_exact_whatever_the_batch_size():
         assert r.nfev == 100 and r.trace[-1][0] == 100
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["TwoPointsDE", "PSO"])
 @pytest.mark.parametrize("fname", ["sphere", "rosenbrock"])
 def test_nevergrad_through_devlearn_is_within_3x_of_nevergrad_alone(method, fname):
