@@ -227,33 +227,16 @@ class Writes:
         monkeypatch.setattr(JsonlLog, "append", append)
 
 
-def test_a_kill_at_the_first_a_middle_and_the_last_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
-    """The everyday version of the sweep below (marked slow): a kill at the first write (the
-    campaign record), at a log line in the middle and at the last write (a seal)."""
-    campaign = load_campaign(spec_file)
-    with pytest.MonkeyPatch.context() as mp:
-        w = Writes(mp)
-        run_campaign(campaign, tmp_path / "ref")
-    reference, n = records(tmp_path / "ref"), w.count
-    for k in sorted({1, n // 2, n}):
-        out = tmp_path / f"kill{k}"
-        with pytest.MonkeyPatch.context() as mp:
-            Writes(mp, crash_at=k)
-            with pytest.raises(Crash):
-                run_campaign(campaign, out)
-        assert run_campaign(campaign, out).complete
-        assert records(out) == reference, f"kill at write {k}"
-
-
-@pytest.mark.slow
-def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
+def _kill_at_writes(spec_file, tmp_path, pick) -> None:
+    """Run the campaign once counting its writes, then for each write ``pick(n)`` names: kill the
+    campaign there, rerun it, and compare its records with the uninterrupted ones."""
     campaign = load_campaign(spec_file)
     with pytest.MonkeyPatch.context() as mp:
         w = Writes(mp)
         run_campaign(campaign, tmp_path / "ref")
     reference, n = records(tmp_path / "ref"), w.count
     assert n > 30
-    for k in range(1, n + 1, 2):  # every other write: the suite stays fast, each kind of write is hit
+    for k in pick(n):
         out = tmp_path / f"kill{k}"
         with pytest.MonkeyPatch.context() as mp:
             Writes(mp, crash_at=k)
@@ -262,3 +245,15 @@ def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, 
         assert run_campaign(campaign, out).complete
         assert records(out) == reference, f"kill at write {k}"
         shutil.rmtree(out)
+
+
+def test_a_kill_at_the_first_a_middle_and_the_last_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
+    """The everyday version of the sweep below (marked slow): a kill at the first write (the
+    campaign record), at a log line in the middle and at the last write (a seal)."""
+    _kill_at_writes(spec_file, tmp_path, lambda n: sorted({1, n // 2, n}))
+
+
+@pytest.mark.slow
+def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
+    # every other write: the suite stays fast, each kind of write is hit
+    _kill_at_writes(spec_file, tmp_path, lambda n: range(1, n + 1, 2))
