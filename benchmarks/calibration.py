@@ -1,4 +1,4 @@
-"""Calibration evidence for the acroban oracle (issue 3, item 9).
+"""Calibration evidence for the acroban oracle: does it stand, walk and fall where a robot would.
 
 * the standing robot (every joint at its neutral angle) over t_end: status, CoM displacement,
   hand support (the trolley must not carry it);

@@ -1,4 +1,4 @@
-"""Can a small motor space move the robot? Random gaits per maturation case and psi (issue 9).
+"""Can a small motor space move the robot? Random gaits per maturation case and psi.
 
 A clock that moves only on real progress (``devlearn/schedules/gradient.py``) starts only if the
 first, small motor spaces hold gaits that travel further than a robot standing in the trolley.

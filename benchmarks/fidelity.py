@@ -1,4 +1,4 @@
-"""Does the fast Acroban model behave like the reference one? (issue 8, item 1)
+"""Does the fast Acroban model behave like the reference one?
 
 The candidate is the shipped ``models/acroban/acroban.xml``; the reference is
 ``benchmarks/reference/acroban-19399cf.xml``, the model as it was before the speed work (a 2 ms

@@ -1,4 +1,4 @@
-"""Final losses of every devlearn optimizer on sphere, Rosenbrock and Rastrigin (issue 4, item 7).
+"""Final losses of every devlearn optimizer on sphere, Rosenbrock and Rastrigin.
 
 Each optimizer runs through the optimizer contract (:func:`devlearn.minimize`) for
 the same rollout budget -- by default the paper's, 200 + 30 x 300 = 9,200 -- on the whole domain

@@ -1,4 +1,4 @@
-"""What an Acroban rollout costs in instructions, counted by Valgrind's callgrind (issue 8).
+"""What an Acroban rollout costs in instructions, counted by Valgrind's callgrind.
 
 Wall and CPU times on a shared VM move by 20 % within an hour (``rollout_speed.py`` and its six
 runs), which is more than most of the changes they are asked to judge. An instruction count does
@@ -13,7 +13,7 @@ so every rollout is a full ``t_end`` plus the settle time. A block of 15 is what
 processes of the default layout evaluates per hill-climber iteration.
 
 1. the shipped model against the reference model of ``benchmarks/reference/`` (2 ms steps), both
-   through the oracle on one thread (issue 8's first target: >= 2.5);
+   through the oracle on one thread (target: >= 2.5);
 2. the oracle against bare ``mujoco.rollout`` on the shipped model (no hooks, no trolley feedback,
    no metrics; target <= 1.10);
 3. where the oracle's instructions go: MuJoCo's step by stage (inclusive counts of its functions),

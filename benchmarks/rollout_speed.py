@@ -1,4 +1,4 @@
-"""What an Acroban rollout costs, and how well two cores are used (issue 8).
+"""What an Acroban rollout costs, and how well two cores are used.
 
 Every figure is a ratio of two timings taken in this one run, interleaved (best of ``--repeat``),
 so the machine's load cancels out as far as it can:

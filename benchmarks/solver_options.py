@@ -1,4 +1,4 @@
-"""What each remaining per-step option of the shipped model would buy, and what it would change (issue 8).
+"""What each remaining per-step option of the shipped model would buy, and what it would change.
 
 The shipped model (4 ms steps, Newton, pyramidal cones, explicit contact pairs) is stepped by bare
 ``mujoco.rollout`` through the oracle's own targets for ``--n`` random gaits (case 1 at psi = 2, as in

@@ -28,7 +28,8 @@ Choice (the paper does not say how a fraction maps to angles; option ``MotorSpac
     the neutral, but a joint whose neutral is off-centre never reaches its whole range.
 
 Only the 7 angular keypoints of each joint are gated; the period and the phase keep the fixed
-ranges of the :class:`ParameterLayout` (issue #2, item 2).
+ranges of the :class:`ParameterLayout`, because the paper's constraint is on each joint's angular
+range (its motor space), and timing is not an angle.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The command line end to end on the synthetic oracle, and every bad input of issue #2 item 11."""
+"""The command line end to end on the synthetic oracle, and every bad input the CLI must reject with a message."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""Multi-objective search (issue 13): ``nsga2`` (pymoo), nevergrad's loss vectors, devlearn.pareto.
+"""Multi-objective search: ``nsga2`` (pymoo), nevergrad's loss vectors, devlearn.pareto.
 
 Pure numpy problems: a ZDT1-like pair of objectives in a box that grows at a set iteration."""
 

@@ -1,4 +1,4 @@
-"""The optimizer contract for every optimizer of issue 4: the growing box, pickling, seeding, options."""
+"""The optimizer contract for every registered optimizer: the growing box, pickling, seeding, options."""
 
 from __future__ import annotations
 

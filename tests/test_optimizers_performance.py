@@ -86,7 +86,7 @@ def test_the_budget_is_exact_whatever_the_batch_size():
 @pytest.mark.parametrize("method", ["TwoPointsDE", "PSO"])
 @pytest.mark.parametrize("fname", ["sphere", "rosenbrock"])
 def test_nevergrad_through_devlearn_is_within_3x_of_nevergrad_alone(method, fname):
-    """10-D, 1,000 evaluations, median of 3 seeds (the issue's bar; the table measures 20-D and NGOpt)."""
+    """10-D, 1,000 evaluations, median of 3 seeds (the bar this adapter was held to; the table measures 20-D and NGOpt)."""
     fn = get_function(fname, 10)
     ours = np.median([run(fn, optimizers.get(f"ng:{method}")(10, optimizer_rng(s)), 1000, fn.box).fun
                       for s in SEEDS])

@@ -1,4 +1,4 @@
-"""Walking without the trolley (issue #13): absent, released, unpowered, a reduced pull; the metrics
+"""Walking without the trolley: absent, released, unpowered, a reduced pull; the metrics
 they add; strict options; records that do not depend on the batch."""
 
 from __future__ import annotations

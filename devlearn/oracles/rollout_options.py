@@ -23,7 +23,7 @@ With a ``[trolley]`` (:class:`TrolleyRolloutOptions`): ``trolley_gain``, ``troll
 ``grip_strength`` (N on one hand; default ``inf``: a force limit depends on the robot, set it for
 yours) and ``support_limit`` (fraction of the weight the handle may bear, smoothed over 0.5 s;
 default 0.15): the hands let go beyond either, because the trolley guides, it does not carry.
-Taking the trolley away (issue #13; :mod:`devlearn.oracles.trolley_hooks`): ``trolley_mode``
+Taking the trolley away, so that a gait can be learnt to walk alone (:mod:`devlearn.oracles.trolley_hooks`): ``trolley_mode``
 ``"hold"`` (default) or ``"absent"`` (the robot walks alone: grips off, wheels parked);
 ``withdraw`` ``"none"`` (default), ``"release"`` (both hands let go) or ``"unpowered"`` (the hands
 hold, the wheel motor gives no force), at the first of ``withdraw_time`` (s) and

@@ -13,31 +13,25 @@ what compiling such a robot finds (actuator, sensor addresses, the equalities ho
   ``grip_released`` (s, NaN when no hand let go) and ``hand_support`` (mean upward force of the
   handle on the hands, as a fraction of the robot's weight).
 
-* :class:`TrolleyWithdrawal` takes the trolley away (:class:`WithdrawParams`, issue #13): with
-  ``mode="absent"`` the robot walks alone from step 0 -- the grips' equalities off and the wheels
-  parked (command 0). Acroban's model has no contact pair between robot and trolley (only floor
-  pairs and foot-foot), so with the equalities off nothing couples the two kinematic trees: the
-  robot's motion is that of the robot without a trolley (the trolley's idle degrees of freedom stay
-  in the model: the example gait's CoM path differs from the trolley-less model's by 5e-15 m over
-  1.5 s, round-off). ``withdraw`` takes the trolley away during a rollout,
-  at the first control update (every ``1/control_rate``) at which ``withdraw_time`` has passed or
-  the whole-body CoM has moved ``withdraw_distance`` forward since the start, and only during the
-  scored steps: ``"release"`` lets both hands go for good; ``"unpowered"`` keeps the hands on the
-  handle but takes the wheel motor's force away, so the trolley rolls freely and the robot must
-  push it. Unpowered is exact: the drive's gain and bias (``actuator_gainprm``/``biasprm``, given
-  per-simulation values with ``Batch.expand``) are set to 0 for that simulation, so the velocity
-  servo ``kv (ctrl - v)`` gives exactly 0 N, its implicit damping included; writing ``ctrl = v``
-  instead would leave ``kv (v(chunk start) - v)`` within each chunk and the implicit term
-  ``dt kv`` (0.24 kg against the trolley's 2 kg on Acroban). It reports ``trolley_free_at`` (s: the
-  time from which the robot is no longer guided -- no hand holds the handle, both having let go by
-  a withdrawal or by the grips' own rules, or the drive is off; 0 when absent, NaN when guided to
-  the end of the scored rollout or the fall) and ``free_distance`` (m: forward displacement of the
-  whole-body CoM from ``trolley_free_at`` to where the fitness is read, t_end or the fall; the
-  fitness when absent, 0 when never free, NaN when the rollout diverged).
+* :class:`TrolleyWithdrawal` takes the trolley away (:class:`WithdrawParams`), so that a gait
+  learnt with the trolley can be made to walk alone. ``mode="absent"``: the robot walks alone from
+  step 0, the grips' equalities off and the wheels parked (command 0); this is the robot without a
+  trolley as long as the model has no contact pair between robot and trolley (Acroban's has none),
+  because nothing else couples the two kinematic trees. ``withdraw`` takes the trolley away during
+  the scored steps, at the first control update at which ``withdraw_time`` has passed or the CoM
+  has moved ``withdraw_distance`` forward: ``"release"`` lets both hands go for good;
+  ``"unpowered"`` keeps the hands on the handle and sets the drive's gain and bias to 0 for that
+  simulation (per-simulation values through ``Batch.expand``), so the velocity servo gives exactly
+  0 N, its implicit damping included -- writing ``ctrl = v`` instead would still drag the trolley.
+  It reports ``trolley_free_at`` (s from which no hand holds the handle or the drive is off; 0
+  when absent, NaN when guided to the end of the scored rollout or the fall) and
+  ``free_distance`` (m of forward CoM displacement from ``trolley_free_at`` to where the fitness
+  is read; the fitness when absent, 0 when never free, NaN when the rollout diverged).
 
 With ``mode="absent"`` the hands never hold: ``hand_force`` and ``hand_support`` are 0 and
-``grip_released`` 0 (a released hand's force sensor still reads the grip body's own load, 0.1 N for
-Acroban's 10 g grips, and the metrics of the other modes keep counting it, as they always have).
+``grip_released`` 0. A released hand's force sensor in the other modes still reads the grip body's
+own weight, and their metrics keep counting it, so that records stay comparable across versions.
+Why these are exact, measured: ``benchmarks/results/trolley_stage.md``.
 """
 
 from __future__ import annotations
