@@ -8,6 +8,7 @@ loss found (every function has minimum 0).
 
     python benchmarks/optimizers_table.py                      # 10 and 153 dimensions, 3 seeds
     python benchmarks/optimizers_table.py --dims 10 --budget 2000 --seeds 1
+    python benchmarks/optimizers_table.py --optimizers cma,pi2,pgpe --dims 153 --boxes growing --widen scale
 
 ``--nevergrad`` instead puts devlearn's ``ng:<Name>`` (nevergrad on its own bounds, the unit cube
 mapped onto the box: :mod:`devlearn.optimizers.nevergrad_adapter`) side by side with nevergrad
@@ -39,10 +40,10 @@ def best(fn, optimizer, budget: int, box) -> float:
     return minimize(fn, bounds=fn.box, optimizer=optimizer, budget=budget, vectorized=True, box=box).fun
 
 
-def make(name: str, dim: int, seed: int, budget: int):
+def make(name: str, dim: int, seed: int, budget: int, options: dict | None = None):
     """Optimizer ``name`` seeded as a run, told the budget when it takes one (nevergrad's)."""
     cls = optimizers.get(name)
-    return cls(dim, optimizer_rng(seed), announce_budget(cls, None, budget))
+    return cls(dim, optimizer_rng(seed), announce_budget(cls, options, budget))
 
 
 def nevergrad_table(methods: list[str], functions: list[str], dims: list[int], budget: int, seeds: int) -> None:
@@ -71,6 +72,8 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--nevergrad", action="store_true", help="devlearn's ng:<Name> next to nevergrad alone")
     p.add_argument("--methods", default=",".join(NEVERGRAD_METHODS), help="nevergrad names for --nevergrad")
+    p.add_argument("--widen", choices=["keep", "scale"], help="the widen option of every optimizer listed "
+                   "(cma, pi2, pgpe take it; default: each one's own)")
     args = p.parse_args(argv)
     if args.nevergrad:
         t0 = time.perf_counter()
@@ -79,6 +82,7 @@ def main(argv=None) -> int:
         print(f"({time.perf_counter() - t0:.0f} s)")
         return 0
     names = args.optimizers.split(",")
+    options = {"widen": args.widen} if args.widen else None
     for n in names:
         optimizers.get(n)  # fail early on a misspelled name
     dims = [int(d) for d in args.dims.split(",")]
@@ -92,7 +96,7 @@ def main(argv=None) -> int:
                 cells = []
                 for name in names:
                     losses = [
-                        best(fn, make(name, dim, seed, args.budget), args.budget, box)
+                        best(fn, make(name, dim, seed, args.budget, options), args.budget, box)
                         for seed in range(args.seeds)
                     ]
                     cells.append(float(np.median(losses)))

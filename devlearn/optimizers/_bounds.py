@@ -17,15 +17,10 @@ current box (:mod:`devlearn.optimizers.nevergrad_adapter`) and follow rule 1:
    (``keep``) or has it stretched with the box (``scale``: multiplied by ``width_new / width_old``,
    so the search keeps its size relative to the open motor space and a converged parameter stays
    converged in proportion). Either way it stays within ``[min_std, max_std] * width`` of the
-   *current* box (``max_std`` defaults to pycma's ``maxstd_boundrange``, 1/3). Defaults, measured
-   on the growing-box benchmark (median of 3 seeds, 9,200 rollouts, 153-D, keep vs scale):
-
-   * ``cma`` and ``pi2``: ``keep``. CMA's step-size control grows sigma by itself when the box
-     opens (sphere 0.017 vs 2.5, Rosenbrock 237 vs 6.3e4, Rastrigin 314 vs 1660); PI-BB re-estimates
-     its variances from the samples (Rastrigin 784 vs 1210, sphere 3.0 vs 3.3, Rosenbrock 1050 vs 834);
-   * ``pgpe``: ``scale``. PGPE has no mechanism that grows a step size quickly, so a sigma learned
-     in a narrow box stays narrow (sphere 46 vs 0.69, Rosenbrock 2.9e4 vs 1.5e3); only on Rastrigin
-     does the narrow search of ``keep`` win (299 vs 1420).
+   *current* box (``max_std`` defaults to pycma's ``maxstd_boundrange``, 1/3). Defaults: ``keep``
+   for ``cma`` and ``pi2``, whose own adaptation grows the step size when the box opens, ``scale``
+   for ``pgpe``, which has no mechanism that grows it quickly (measured:
+   ``benchmarks/results/widen.md``).
 """
 
 from __future__ import annotations
