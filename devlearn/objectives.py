@@ -73,10 +73,10 @@ class Objective:
 
 # The built-in objectives (paper VI). References: 0 m for distances (no progress); the grips'
 # limits for the trolley's share (support_limit 0.15, grip_strength 15 N: beyond them the hands let
-# go); for energy, cost of transport and oscillations the 99th percentile of the 69,095 rollouts
-# that stood in the Fig. 7 campaign (benchmarks/objective_references.py and its output in
-# benchmarks/results/objective_references.txt), a property of Acroban's
-# motor space, not of any learning result. Set ``references`` for another robot.
+# go); for energy, cost of transport and oscillations the 99th percentile over the rollouts that
+# stood in the Fig. 7 campaign, a property of Acroban's motor space rather than of any learning
+# result (measured: benchmarks/objective_references.py, many_objectives.md). Set ``references``
+# for another robot.
 OBJECTIVES: dict[str, Objective] = {o.name: o for o in (
     Objective("distance", "fitness", True, "m", 0.0,
               "forward displacement of the whole-body CoM in t_end (the paper's fitness)"),

@@ -14,9 +14,9 @@ current stage (:class:`~devlearn.loop.LoopState`), so a run that withdrew the tr
 best gait without it.
 
 What *succeeds* means is :class:`Success`: the iteration's best rollout that stood walked at least
-``success_distance`` (default one fitness scale, the robot's standing CoM height: 0.38 m on
-Acroban, twenty-five times the 1.4 cm a standing robot drifts, and only reachable by stepping:
-a lunge that far falls, and a fall never counts), in ``patience`` (3) iterations in a row, so that
+``success_distance`` (default one fitness scale, the robot's standing CoM height: far beyond what
+a robot standing in the trolley drifts, and only reachable by stepping, since a lunge that far
+falls and a fall never counts), in ``patience`` (3) iterations in a row, so that
 one lucky rollout does not end a stage. ``max_stage_iterations`` (default None: never) also ends a
 stage after that many iterations in it, success or not: a caregiver who lets go at a set age, for a
 budget split between stages fixed in advance.
