@@ -124,9 +124,6 @@ class Box:
             raise ConfigError(field, f"{out.size} {noun} outside {space}: {', '.join(shown)}{more}", accepted)
         return self.clip(x)
 
-    def contains_box(self, other: "Box") -> bool:
-        return bool(np.all(self.low <= other.low) and np.all(self.up >= other.up))
-
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, Box) and np.array_equal(self.low, other.low) and np.array_equal(self.up, other.up)
                 and np.array_equal(self.neutral, other.neutral))

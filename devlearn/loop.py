@@ -223,9 +223,6 @@ class DevelopmentalLoop:
         self.goal = goal or Goal(ObjectiveOptions(), self.loss_policy)
         self.curriculum = curriculum
         self._oracles: dict[str, Oracle] = {}
-        st = self.state
-        if st.best_loss == math.inf and math.isfinite(st.global_best_fitness) and self.goal.is_default:
-            st.best_loss = -st.global_best_fitness  # a checkpoint from before best_loss was kept
 
     def stage_oracle(self, stage: Stage | None) -> Oracle:
         """The oracle of a stage: the run's, with the stage's option overrides (built once)."""
@@ -275,7 +272,7 @@ class DevelopmentalLoop:
         status = tuple(r.status for r in results)
         if goal.pareto or len(goal.names) > 1:
             feedback = Feedback(x, fitness, status, loss, goal.losses(results) if goal.pareto else None,
-                                goal.violation(results), goal.names if goal.pareto else ("loss",))
+                                goal.violation(results))
         else:
             feedback = Feedback(x, fitness, status, loss)
         self.optimizer.tell(feedback)

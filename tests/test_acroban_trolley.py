@@ -25,7 +25,6 @@ def test_command_needs_reset_and_valid_params():
         TrolleyController(TrolleyParams()).command(np.zeros(1), np.zeros(1))
     with pytest.raises(ConfigError):
         TrolleyParams(rate=0.0)
-    assert TrolleyParams(rate=100.0).period_steps(0.002) == 5
 
 
 def test_trolley_guides_without_dragging_and_follows_a_lagging_robot():

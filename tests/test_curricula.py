@@ -78,12 +78,6 @@ def test_a_stage_ends_after_max_stage_iterations_success_or_not():
     assert f.update(summary(0.1)) and f.stage.name == "without-trolley"
 
 
-def test_a_checkpointed_success_from_before_the_stage_limit_resumes():
-    s = Success(SuccessOptions())
-    del s.__dict__["in_stage"]  # as unpickled from an older checkpoint
-    assert not s.update(summary(0.5)) and s.in_stage == 1
-
-
 def test_trolley_withdrawal_stages_are_the_papers_example():
     c = registry.curricula.get("trolley-withdrawal")()
     assert [s.name for s in c.stages()] == ["with-trolley", "without-trolley"]

@@ -149,7 +149,7 @@ def test_box_grows_with_psi(acroban_layout):
     ms = MotorSpace(acroban_layout, CASES["case4"])
     boxes = [ms.box(p) for p in np.linspace(0, 10, 21)]
     for small, big in zip(boxes, boxes[1:]):
-        assert big.contains_box(small)
+        assert np.all(big.low <= small.low) and np.all(big.up >= small.up)
 
 
 @pytest.mark.parametrize("mode", ["scaled", "symmetric"])

@@ -32,7 +32,7 @@ def feedback(x: np.ndarray, f: np.ndarray, violation: np.ndarray | None = None) 
     v = np.zeros(len(x)) if violation is None else violation
     status = tuple(Status.OK if vi <= 0 else Status.FELL for vi in v)
     loss = f.sum(axis=1) + 10 * (v > 0)
-    return Feedback(x, -loss, status, loss, objectives=f, violation=v, objective_names=("a", "b"))
+    return Feedback(x, -loss, status, loss, objectives=f, violation=v)
 
 
 def box_at(k: int) -> Box:

@@ -100,8 +100,6 @@ class Success:
     """Counts the iterations in a row whose best standing rollout walked ``success_distance``, and
     the iterations of the stage (for ``max_stage_iterations``)."""
 
-    in_stage = 0  # a class default: checkpoints written before the option existed resume
-
     def __init__(self, options: SuccessOptions):
         self.options = options
         self.streak = 0

@@ -62,7 +62,7 @@ class Feedback:
     loss policy). A single-objective optimizer ranks by ``loss``.
 
     With several objectives, ``objectives`` holds each one's loss (n, m), finite, lower is better,
-    in the order of ``objective_names``, and ``violation`` (n,) how far each candidate is from
+    in the order of the run's objectives, and ``violation`` (n,) how far each candidate is from
     feasible: 0 when its rollout stood, > 0 when it fell, diverged or failed (larger is worse). A
     multi-objective optimizer (``multi_objective = True``) searches on these two; with one
     objective they are ``loss[:, None]`` and the same violation.
@@ -75,7 +75,6 @@ class Feedback:
     loss: np.ndarray  # (n,) finite, lower is better: the objectives combined (devlearn.objectives)
     objectives: np.ndarray | None = None  # (n, m) finite, lower is better; None: loss[:, None]
     violation: np.ndarray | None = None  # (n,) >= 0, 0 when feasible; None: from status
-    objective_names: tuple[str, ...] = ("distance",)
 
     @property
     def objective_losses(self) -> np.ndarray:
@@ -125,7 +124,6 @@ class Optimizer(ABC):
         self.rng = rng
         self.options = build_options(self.Options, options, owner=f"optimizer {self.name!r}")
         self._pending: np.ndarray | None = None
-        self.n_asks = 0
 
     def ask(self, box: Box, n: int | None = None) -> np.ndarray:
         """Return the next batch of candidates, shape (n, dim), every one inside ``box``.
@@ -156,7 +154,6 @@ class Optimizer(ABC):
                            f"{x[i, j]!r} not in [{box.low[j]!r}, {box.up[j]!r}]")
         x = box.clip(x)  # round-off only
         self._pending = x
-        self.n_asks += 1
         return x.copy()
 
     def tell(self, feedback: Feedback) -> None:

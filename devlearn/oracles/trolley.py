@@ -65,10 +65,6 @@ class TrolleyParams:
         if not 0.0 <= self.pull <= 1.0:
             raise ConfigError("trolley_pull", f"must lie in [0, 1] (1: the full lead, 0: follow only), got {self.pull!r}")
 
-    def period_steps(self, timestep: float) -> int:
-        """Physics steps between two command updates (at least 1)."""
-        return max(1, int(round(1.0 / (self.rate * timestep))))
-
 
 class TrolleyController:
     """Vectorised controller for a batch: ``command(front_x, follow_x)`` -> wheel velocities.
@@ -89,14 +85,11 @@ class TrolleyController:
     def reset(self, front_x: np.ndarray, follow_x: np.ndarray) -> None:
         self.d0 = self.distance(front_x, follow_x).copy()
 
-    def command(self, front_x: np.ndarray, follow_x: np.ndarray, rows: np.ndarray | None = None,
-                d0: np.ndarray | None = None) -> np.ndarray:
-        """Wheel velocity command (m/s) for the simulations ``rows`` (all when None); ``d0`` may
-        pass ``self.d0[rows]`` precomputed."""
+    def command(self, front_x: np.ndarray, follow_x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Wheel velocity command (m/s) for the simulations ``rows`` (all when None)."""
         if self.d0 is None:
             raise RuntimeError("TrolleyController.command called before reset")
-        if d0 is None:
-            d0 = self.d0 if rows is None else self.d0[rows]
+        d0 = self.d0 if rows is None else self.d0[rows]
         p = self.params
         v = p.gain * (d0 - self.distance(front_x, follow_x)) + p.pull * p.speed
         return np.clip(v, -p.max_speed, p.max_speed)
