@@ -65,7 +65,9 @@ def camera_distance(model) -> float:
     return 1.75 * float(model.stat.extent)
 
 
-def _camera(model, data, view: View, root_body: int, standing_height: float):
+def view_camera(model, data, view: View, root_body: int, standing_height: float):
+    """The MuJoCo camera of ``view`` and its per-frame update (None for a fixed model camera): a free
+    camera follows the CoM of ``root_body``'s tree; shared by the renderer and the Gymnasium env."""
     import mujoco
 
     cam = mujoco.MjvCamera()
@@ -97,7 +99,7 @@ def frames(oracle, qpos: np.ndarray, steps: np.ndarray, view: View) -> Generator
     model.vis.global_.offheight = max(model.vis.global_.offheight, view.height)
     data = mujoco.MjData(model)
     root = int(model.body_rootid[model.jnt_bodyid[model.actuator_trnid[oracle.compiled.servo_actuators[0], 0]]])
-    cam, follow = _camera(model, data, view, root, oracle.compiled.standing_height)
+    cam, follow = view_camera(model, data, view, root, oracle.compiled.standing_height)
     try:
         renderer = mujoco.Renderer(model, view.height, view.width)
     except Exception as exc:  # noqa: BLE001 - no GL context: the backend's library or driver is missing

@@ -47,7 +47,8 @@ def tables(log_rows: list[dict]) -> tuple[pd.DataFrame, pd.DataFrame]:
     return ev, its
 
 
-def _parquet_bytes(df: pd.DataFrame) -> bytes:
+def parquet_bytes(df: pd.DataFrame) -> bytes:
+    """``df`` as Parquet file bytes (no index), for an atomic write; shared with the campaign dataset."""
     buf = io.BytesIO()
     df.to_parquet(buf, index=False)
     return buf.getvalue()
@@ -79,8 +80,8 @@ def finalize(rd: RunDirectory, config, state, wall_time: float) -> None:
     included, before the summary marks the run complete: a complete run always has its seal."""
     rows = rd.log_rows()
     ev, its = tables(rows)
-    atomic_write_bytes(rd.file(EVALUATIONS), _parquet_bytes(ev))
-    atomic_write_bytes(rd.file(ITERATIONS), _parquet_bytes(its))
+    atomic_write_bytes(rd.file(EVALUATIONS), parquet_bytes(ev))
+    atomic_write_bytes(rd.file(ITERATIONS), parquet_bytes(its))
     stage_options = (state.best_record or {}).get("stage", {}).get("oracle_options", {})
     where = {"oracle": config.oracle, "oracle_options": {**config.oracle_options, **stage_options}}
     n = len(ev)
@@ -128,4 +129,4 @@ def read_parquet(path: Path, remedy: str = "rerun the same command with --resume
         raise DamagedError(path, f"is not a readable Parquet file ({type(exc).__name__})", remedy) from None
 
 
-__all__ = ["fallen_best", "finalize", "load_run", "read_parquet", "tables"]
+__all__ = ["fallen_best", "finalize", "load_run", "parquet_bytes", "read_parquet", "tables"]

@@ -103,9 +103,9 @@ def nevergrad_alone(fn: TestFunction, method: str, budget: int, seed: int, num_w
     """Best loss of nevergrad's own ``method`` on ``fn``'s box, as a nevergrad user runs it: a bounded
     ``ng.p.Array(lower=, upper=)``, ``num_workers`` asks then their tells, for exactly ``budget``
     evaluations (the reference :mod:`devlearn.optimizers.nevergrad_adapter` is measured against)."""
-    from .optimizers.nevergrad_adapter import _nevergrad
+    from .optimizers.nevergrad_adapter import import_nevergrad
 
-    ng = _nevergrad()
+    ng = import_nevergrad()
     state = np.random.get_state()  # building a bounded Array draws a throw-away seed from np.random
     try:
         param = ng.p.Array(shape=(fn.dim,), lower=fn.low, upper=fn.up)

@@ -150,9 +150,9 @@ def test_same_seed_same_run_and_another_seed_another(name, options):
 def test_no_optimizer_touches_the_global_rngs():
     import torch
 
-    from devlearn.optimizers.nevergrad_adapter import _nevergrad
+    from devlearn.optimizers.nevergrad_adapter import import_nevergrad
 
-    _nevergrad()  # (its import is guarded separately, see below)
+    import_nevergrad()  # (its import is guarded separately, see below)
     import cma  # noqa: F401
 
     np_state = np.random.get_state()
@@ -169,8 +169,8 @@ def test_importing_nevergrad_through_devlearn_leaves_numpy_global_rng_alone():
     code = (
         "import numpy as np\n"
         "s = np.random.get_state()\n"
-        "from devlearn.optimizers.nevergrad_adapter import _nevergrad\n"
-        "_nevergrad()\n"
+        "from devlearn.optimizers.nevergrad_adapter import import_nevergrad\n"
+        "import_nevergrad()\n"
         "t = np.random.get_state()\n"
         "assert (s[1] == t[1]).all() and s[2] == t[2], 'nevergrad import moved np.random'\n"
     )

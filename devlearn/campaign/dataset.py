@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..results import _parquet_bytes, load_run, read_parquet
+from ..results import parquet_bytes, load_run, read_parquet
 from ..rundir import RunDirectory
 from ..storage import atomic_write_bytes
 from .spec import RunSpec
@@ -56,7 +56,7 @@ def consolidate(root: Path, spec: RunSpec, run_dir: Path) -> None:
     }
     runs = pd.DataFrame([row])
     for table, df in (("evaluations", ev), ("iterations", its), ("runs", runs)):
-        atomic_write_bytes(partition_file(root, table, spec), _parquet_bytes(df))
+        atomic_write_bytes(partition_file(root, table, spec), parquet_bytes(df))
 
 
 def load_table(root: str | Path, table: str, run_ids: Collection[str] | None = None) -> pd.DataFrame:

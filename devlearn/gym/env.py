@@ -64,7 +64,7 @@ from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
-from ..render import View, _camera
+from ..render import View, view_camera
 from .offscreen import Offscreen
 
 _ROWS = np.zeros(1, dtype=int)  # the env is simulation 0 of a block of one
@@ -402,7 +402,7 @@ class WalkEnv(gym.Env):
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, self._view.width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, self._view.height)
             self._renderer = Offscreen(m, self._view.width, self._view.height)
-            self._camera = _camera(m, self.data, self._view, self._root, self.robot.standing_height)
+            self._camera = view_camera(m, self.data, self._view, self._root, self.robot.standing_height)
         cam, follow = self._camera
         if follow is not None:
             follow()

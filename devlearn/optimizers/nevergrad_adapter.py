@@ -130,7 +130,7 @@ class NevergradOptions:
             raise ValueError(f"budget must be >= 1 or none, got {self.budget}")
 
 
-def _nevergrad():
+def import_nevergrad():
     """``import nevergrad``, leaving the global numpy RNG as it was.
 
     Importing nevergrad 1.0 draws from ``np.random`` at import time; devlearn promises never to
@@ -165,7 +165,7 @@ def _chain(optimizer: Any) -> list[str]:
 
 def nevergrad_names() -> list[str]:
     """The exact names of ``nevergrad.optimizers.registry``."""
-    return sorted(_nevergrad().optimizers.registry)
+    return sorted(import_nevergrad().optimizers.registry)
 
 
 def unit_point(x: np.ndarray, box: Box) -> np.ndarray:
@@ -197,7 +197,7 @@ class NevergradOptimizer(Optimizer):
     def __init__(self, dim, rng, options=None, *, method: str, name: str | None = None):
         self.name = name or f"ng:{method}"  # before super(): option errors name the optimizer
         super().__init__(dim, rng, options)
-        ng = _nevergrad()
+        ng = import_nevergrad()
 
         if method not in ng.optimizers.registry:
             raise ConfigError("optimizer", f"unknown nevergrad optimizer {method!r}", "see devlearn list --all")
@@ -219,7 +219,7 @@ class NevergradOptimizer(Optimizer):
         self.n_told = 0
 
     def _build(self, box: Box, start_z: np.ndarray | None = None) -> None:
-        ng = _nevergrad()
+        ng = import_nevergrad()
 
         o = self.options
         x0 = self.start_point(box)
@@ -271,7 +271,7 @@ class NevergradOptimizer(Optimizer):
     def _metamodel_failure(self, exc: TypeError) -> str:
         """One line for nevergrad's metamodel failing under this numpy: the versions, what nevergrad
         chose, and what works (a batch size for which NGOpt chooses no metamodel, when one does)."""
-        ng = _nevergrad()
+        ng = import_nevergrad()
         o = self.options
         chose = _chain(self.ng_optimizer)
         works = "use another optimizer (cma, ng:TwoPointsDE)"
@@ -292,7 +292,7 @@ class NevergradOptimizer(Optimizer):
     def _choice(self, batch_size: int) -> list[str] | None:
         """The chain of optimizers ``method`` would choose at ``batch_size`` (a throw-away instance;
         the global numpy RNG left as it was); None when nevergrad cannot say."""
-        ng = _nevergrad()
+        ng = import_nevergrad()
         state = np.random.get_state()
         try:
             bounded = self.options.bounds == "nevergrad"
@@ -319,7 +319,7 @@ class NevergradOptimizer(Optimizer):
 
     def _tell_objectives(self, feedback: Feedback, penalty: Any) -> None:
         """Loss vectors, the reference point and fallen candidates (module docstring)."""
-        ng = _nevergrad()
+        ng = import_nevergrad()
         raw = feedback.objective_losses
         f = raw + np.reshape(penalty, (-1, 1))
         v = feedback.constraint_violation
