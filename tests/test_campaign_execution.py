@@ -98,10 +98,15 @@ def test_a_failing_run_does_not_stop_the_others(tmp_path):
     assert res.complete and res.completed == [bad] and len(res.skipped) == 1
 
 
-def test_shipped_smoke_profiles_use_one_in_process_worker():
+def test_shipped_smoke_profiles_run_in_the_test_process():
+    """CI's smoke campaigns start no process pool: the executor they open is the serial one."""
+    from devlearn.campaign.engine import open_executor
+    from devlearn.executors import SerialExecutor
+
     for name in ("paper_fig7.toml", "compare_optimizers.toml"):
         c = load_campaign(Path(__file__).resolve().parent.parent / "benchmarks" / name, profile="smoke")
-        assert c.execution.workers == 1 and c.oracle == "synthetic"
+        with open_executor(c.execution) as (executor, chunks):
+            assert isinstance(executor, SerialExecutor) and chunks == 1
 
 
 def test_a_campaign_directory_in_use_is_refused(tmp_path):

@@ -78,12 +78,25 @@ def test_a_stage_ends_after_max_stage_iterations_success_or_not():
     assert f.update(summary(0.1)) and f.stage.name == "without-trolley"
 
 
-def test_trolley_withdrawal_stages_are_the_papers_example():
-    c = registry.curricula.get("trolley-withdrawal")()
-    assert [s.name for s in c.stages()] == ["with-trolley", "without-trolley"]
-    assert c.stages()[1].oracle_options == {"trolley_mode": "absent"}
-    r = registry.curricula.get("trolley-withdrawal")({"without": "release", "withdraw_time": 2.0})
-    assert r.stages()[1].oracle_options == {"withdraw": "release", "withdraw_time": 2.0}
+def test_trolley_withdrawal_hands_the_robot_from_the_trolley_to_walking_alone():
+    """The paper's example, on Acroban: held by the trolley until a success, then without it."""
+    from devlearn.seeding import evaluation_seeds
+
+    acroban = registry.oracles.get("acroban")({"t_end": 0.5, "settle_time": 0.0, "threads": 1})
+    stand, seeds = acroban.layout.neutral()[None], evaluation_seeds(0, 0, 1)
+
+    def faced(curriculum):
+        return acroban.with_options(curriculum.stage.oracle_options).evaluate(stand, seeds)[0].metrics
+
+    for options, free_from in (({}, (0.0, 0.0)), ({"without": "release", "withdraw_time": 0.2}, (0.2, 0.25))):
+        c = registry.curricula.get("trolley-withdrawal")({"patience": 1, "success_distance": 0.2, **options})
+        held = faced(c)
+        assert held["hand_support"] > 0 and math.isnan(held["trolley_free_at"])  # guided to the end
+        assert c.update(summary(0.3))
+        alone = faced(c)
+        assert free_from[0] <= alone["trolley_free_at"] <= free_from[1]
+        if not options:  # absent: the hands never hold
+            assert alone["hand_support"] == 0.0
 
 
 def test_trolley_fading_lowers_the_pull_and_the_support_by_steps_then_removes_it():

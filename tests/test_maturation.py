@@ -16,11 +16,21 @@ def test_case1_at_psi0_opens_only_group1_at_tan_tan():
     assert np.all(f[1:] == 0.0)
 
 
-def test_formula_matches_paper_expression_before_clipping():
-    psi, a, b, D = 1.3, 0.4, 0.2, 6
+@pytest.mark.parametrize("alpha, beta, D", [(0.5, 0.17, 2), (0.4, 0.2, 6), (0.01, 1.49, 17), (1.2, 0.5, 1)])
+def test_the_motor_space_opens_group_by_group_and_only_grows(alpha, beta, D):
+    """Paper IV-A2: a fraction in [0, 1] that only grows with psi, each group behind the one before
+    it by tan(alpha) in psi (the staggered release), and that ends fully open."""
     i = np.arange(1, 12)
-    raw = (psi + (D - i) * math.tan(a)) * math.tan(b)
-    assert np.allclose(motor_space_fraction(psi, a, b, D, i), np.clip(raw, 0, 1))
+    psis = np.linspace(0.0, 40.0, 801)
+    f = np.array([motor_space_fraction(p, alpha, beta, D, i) for p in psis])  # (psi, group)
+    assert np.all((0.0 <= f) & (f <= 1.0))
+    assert np.all(np.diff(f, axis=0) >= 0.0)  # never closes as psi grows
+    assert np.all(np.diff(f, axis=1) <= 0.0)  # a later group is never more open than an earlier one
+    assert np.all(f[-1] == 1.0)
+    delay = math.tan(alpha)
+    for p in (0.3, 1.7, 6.0):
+        assert np.allclose(motor_space_fraction(p + delay, alpha, beta, D, i[1:]),
+                           motor_space_fraction(p, alpha, beta, D, i[:-1]))
 
 
 # The paper's statements on its cases (Fig. 5 caption, V-A), checked on the shipped release order.

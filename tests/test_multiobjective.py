@@ -284,6 +284,17 @@ def test_nevergrad_one_objective_still_tells_the_scalar_loss():
     assert told == [0.0, 1.0, 2.0, 3.0, 4.0] and opt.reference is None
 
 
-def test_single_objective_optimizers_are_marked_so():
-    assert not optimizers.get("cma").multi_objective and not optimizers.get("random-search").multi_objective
-    assert optimizers.get("nsga2").multi_objective and optimizers.get("pso").multi_objective
+def test_a_pareto_run_takes_the_multi_objective_optimizers_and_offers_them_to_the_others():
+    from devlearn.errors import ConfigError
+    from devlearn.run import RunConfig, build
+
+    def config(name):
+        return RunConfig(oracle="synthetic", optimizer=name, iterations=2,
+                         objectives={"names": ["distance", "energy"], "combine": "pareto"})
+
+    for name in ("nsga2", "pso", "ng:DE"):
+        build(config(name))
+    for name in ("cma", "random-search"):
+        with pytest.raises(ConfigError, match="multi-objective optimizer") as e:
+            build(config(name))
+        assert "nsga2" in str(e.value) and "pso" in str(e.value)

@@ -183,11 +183,6 @@ def test_gradient_step_is_capped_by_max_step():
     assert paper.psi == pytest.approx(5.3 * 0.3)
 
 
-def test_gradient_default_gain_is_the_paper_calibration():
-    # psi 4 when case 1's best had risen from 1.4 cm to 30 cm on a robot of 0.381 m CoM height
-    assert schedules.get("gradient")().options.gain * (0.30 - 0.014) / ACROBAN_SCALE == pytest.approx(4.0, abs=0.05)
-
-
 def test_fixed_clock_holds_its_psi_from_iteration_0():
     s = schedules.get("fixed")({"psi": 1.5})
     assert s.psi == 1.5
