@@ -1,4 +1,4 @@
-"""Multi-objective search (issue 13): ``nsga2`` (pymoo), nevergrad's loss vectors, devlearn.pareto.
+"""Multi-objective search: ``nsga2`` (pymoo), nevergrad's loss vectors, devlearn.pareto.
 
 Pure numpy problems: a ZDT1-like pair of objectives in a box that grows at a set iteration."""
 
@@ -32,7 +32,7 @@ def feedback(x: np.ndarray, f: np.ndarray, violation: np.ndarray | None = None) 
     v = np.zeros(len(x)) if violation is None else violation
     status = tuple(Status.OK if vi <= 0 else Status.FELL for vi in v)
     loss = f.sum(axis=1) + 10 * (v > 0)
-    return Feedback(x, -loss, status, loss, objectives=f, violation=v, objective_names=("a", "b"))
+    return Feedback(x, -loss, status, loss, objectives=f, violation=v)
 
 
 def box_at(k: int) -> Box:
@@ -284,6 +284,17 @@ def test_nevergrad_one_objective_still_tells_the_scalar_loss():
     assert told == [0.0, 1.0, 2.0, 3.0, 4.0] and opt.reference is None
 
 
-def test_single_objective_optimizers_are_marked_so():
-    assert not optimizers.get("cma").multi_objective and not optimizers.get("random-search").multi_objective
-    assert optimizers.get("nsga2").multi_objective and optimizers.get("pso").multi_objective
+def test_a_pareto_run_takes_the_multi_objective_optimizers_and_offers_them_to_the_others():
+    from devlearn.errors import ConfigError
+    from devlearn.run import RunConfig, build
+
+    def config(name):
+        return RunConfig(oracle="synthetic", optimizer=name, iterations=2,
+                         objectives={"names": ["distance", "energy"], "combine": "pareto"})
+
+    for name in ("nsga2", "pso", "ng:DE"):
+        build(config(name))
+    for name in ("cma", "random-search"):
+        with pytest.raises(ConfigError, match="multi-objective optimizer") as e:
+            build(config(name))
+        assert "nsga2" in str(e.value) and "pso" in str(e.value)
