@@ -2,7 +2,8 @@
 
 Every objective is minimised (devlearn's losses: lower is better). A point *dominates* another when
 it is no worse in every objective and better in at least one; equal points do not dominate each
-other, so duplicates of a front point are all kept.
+other, so duplicates of a front point are all kept. Objective values must be finite: NaN or inf
+raises ``ValueError`` (NaN compares false both ways, so it has no place in a dominance order).
 """
 
 from __future__ import annotations
@@ -26,15 +27,18 @@ def _as_points(F: Any) -> np.ndarray:
 def nondominated(F: Any) -> np.ndarray:
     """Mask (n,) of the rows of ``F`` (n, m) that no other row dominates (minimisation).
 
-    O(n^2 m) with numpy: reports hold a population or an archive (thousands of points at most).
+    Duplicates of a non-dominated row are all kept (module docstring); a 1-D ``F`` is one
+    objective, so every row at its minimum is kept. pymoo's ``find_non_dominated`` (moocore's
+    ``is_nondominated`` keeping weakly dominated duplicates): O(n log n) for two objectives and no
+    (n, n, m) comparison arrays, which reach gigabytes at ~25,000 points.
     """
     f = _as_points(F)
-    if len(f) == 0:
-        return np.zeros(0, dtype=bool)
-    le = np.all(f[:, None, :] <= f[None, :, :], axis=2)  # le[i, j]: i no worse than j everywhere
-    lt = np.any(f[:, None, :] < f[None, :, :], axis=2)  # lt[i, j]: i better than j somewhere
-    dominated = np.any(le & lt, axis=0)  # some i dominates j
-    return ~dominated
+    mask = np.zeros(len(f), dtype=bool)
+    if len(f):
+        from pymoo.util.nds.non_dominated_sorting import find_non_dominated
+
+        mask[find_non_dominated(f)] = True
+    return mask
 
 
 def hypervolume(F: Any, reference: Any) -> float:

@@ -8,6 +8,9 @@ import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from devlearn.box import Box
 from devlearn.evaluation import Status
@@ -65,6 +68,50 @@ def test_nondominated_by_hand():
     assert nondominated(F).tolist() == [True, True, True, False, True, False, False]
     assert nondominated(np.empty((0, 2))).tolist() == []
     assert nondominated(np.array([3.0, 1.0, 1.0])).tolist() == [False, True, True]  # one objective
+
+
+def brute_force_nondominated(f: np.ndarray) -> np.ndarray:
+    """The definition, pair by pair: j is dominated when some i is <= everywhere and < somewhere."""
+    n = len(f)
+    return np.array([not any(np.all(f[i] <= f[j]) and np.any(f[i] < f[j]) for i in range(n))
+                     for j in range(n)], dtype=bool)
+
+
+# small integer grids: ties in single objectives and whole duplicate points are common
+point_sets = st.integers(1, 4).flatmap(
+    lambda m: arrays(np.float64, st.tuples(st.integers(0, 12), st.just(m)),
+                     elements=st.integers(-2, 2).map(float)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(F=point_sets)
+def test_nondominated_matches_the_definition_on_small_sets_with_ties(F):
+    got = nondominated(F)
+    assert got.dtype == bool and got.shape == (len(F),)
+    assert got.tolist() == brute_force_nondominated(F).tolist()
+    if len(F):  # every duplicate of a kept point is kept too, and something is always kept
+        assert got.any()
+        for i in np.flatnonzero(got):
+            assert got[np.all(F == F[i], axis=1)].all()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nondominated_refuses_non_finite_objectives(bad):
+    with pytest.raises(ValueError, match="finite"):
+        nondominated(np.array([[0.0, 1.0], [bad, 0.0]]))
+
+
+def test_nondominated_scales_past_the_pairwise_arrays():
+    # 30,000 points: (n, n, m) comparison arrays would need ~1.8 GB each; pymoo's sort does not
+    rng = np.random.default_rng(0)
+    f = rng.random((30_000, 2))
+    mask = nondominated(f)
+    # a 2-D front by hand (random floats: no ties): f2 below every f2 of a smaller f1
+    order = np.argsort(f[:, 0])
+    best = np.minimum.accumulate(f[order, 1])
+    want = np.zeros(len(f), dtype=bool)
+    want[order] = f[order, 1] < np.r_[np.inf, best[:-1]]
+    assert mask.tolist() == want.tolist()
 
 
 def test_hypervolume_by_hand():
