@@ -231,6 +231,30 @@ def test_nsga2_infeasible_candidates_never_dominate_feasible_ones():
     assert np.all(np.diff(v[v > 0]) >= 0) and np.all(v[: np.sum(v == 0)] == 0)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_nsga2_front_is_pymoo_opt_equal_to_the_feasible_non_dominated_survivors(seed):
+    # the front comes from pymoo's algorithm.opt: it must be the definition applied to the
+    # survivors, in their order, with rounded objectives (ties, duplicates), falls, partial asks,
+    # a growing box, stale objectives, and generations where nobody stands
+    rng = np.random.default_rng(seed)
+    opt = make("nsga2", seed, pop_size=9, eliminate_duplicates=bool(seed % 2))
+    nobody_stood = 0
+    for k in range(16):
+        x = opt.ask(box_at(k), int(rng.integers(1, 7)) if seed == 3 else None)
+        f = np.round(zdt1(x), 1)
+        v = np.where(rng.random(len(x)) < (1.0 if k < 4 else 0.3), rng.random(len(x)) + 0.1, 0.0)
+        opt.tell(feedback(x, f, v))
+        if k == 8 and seed == 2:
+            opt.objectives_changed()
+        px, pf, pv = opt.population()
+        keep = np.flatnonzero(pv <= 0)
+        keep = keep[brute_force_nondominated(pf[keep])]
+        fx, ff = opt.pareto_front()
+        assert np.array_equal(fx, px[keep]) and np.array_equal(ff, pf[keep])
+        nobody_stood += len(pf) > 0 and not np.any(pv <= 0)
+    assert nobody_stood > 0  # pymoo's opt is then the least infeasible survivor: no front
+
+
 def test_nsga2_runs_on_one_objective():
     opt = make("nsga2", 0, pop_size=10)
     best = []

@@ -35,6 +35,19 @@ import numpy as np
 from ..box import Box
 
 
+def unit_point(x: np.ndarray, box: Box) -> np.ndarray:
+    """``x`` in the box's unit-cube coordinates ``(x - low) / width`` (0.5 where frozen)."""
+    w = box.width
+    return np.divide(np.asarray(x, dtype=float) - box.low, w, out=np.full(box.dim, 0.5), where=w > 0)
+
+
+def from_unit(u: np.ndarray, box: Box) -> np.ndarray:
+    """The points ``low + u * width`` of the box for unit-cube rows ``u`` (inside up to round-off):
+    how the optimizers that search a fixed unit cube (nevergrad's bounds, pymoo's NSGA-II) map it
+    onto the current box."""
+    return box.clip(box.low + np.clip(u, 0.0, 1.0) * box.width)
+
+
 def searchable(box: Box, rtol: float = 1e-12) -> np.ndarray:
     """Mask of the parameters wide enough to search: width > ``rtol * max(1, |low|, |up|)``.
 

@@ -85,7 +85,7 @@ from ..box import Box
 from ..errors import ConfigError, OptimizerFailed
 from ..pareto import nondominated
 from ..registry import optimizers
-from ._bounds import FixedScaleProjection
+from ._bounds import FixedScaleProjection, from_unit, unit_point
 from ._rng import random_state
 from .base import Feedback, Optimizer
 
@@ -166,17 +166,6 @@ def _chain(optimizer: Any) -> list[str]:
 def nevergrad_names() -> list[str]:
     """The exact names of ``nevergrad.optimizers.registry``."""
     return sorted(_nevergrad().optimizers.registry)
-
-
-def unit_point(x: np.ndarray, box: Box) -> np.ndarray:
-    """``x`` in the box's unit-cube coordinates ``(x - low) / width`` (0.5 where frozen)."""
-    w = box.width
-    return np.divide(np.asarray(x, dtype=float) - box.low, w, out=np.full(box.dim, 0.5), where=w > 0)
-
-
-def from_unit(u: np.ndarray, box: Box) -> np.ndarray:
-    """The points ``low + u * width`` of the box for unit-cube rows ``u`` (inside up to round-off)."""
-    return box.clip(box.low + np.clip(u, 0.0, 1.0) * box.width)
 
 
 @dataclass(frozen=True)

@@ -66,10 +66,9 @@ import numpy as np
 
 from ..box import Box
 from ..registry import optimizers
+from ._bounds import from_unit
 from ._rng import child_seed
 from .base import Feedback, Optimizer
-from .nevergrad_adapter import from_unit
-from ..pareto import nondominated
 
 
 @dataclass(frozen=True)
@@ -238,9 +237,17 @@ class NSGA2(Optimizer):
         return x, np.asarray(pop.get("F"), dtype=float), np.asarray(pop.get("G"), dtype=float)[:, 0]
 
     def pareto_front(self) -> tuple[np.ndarray, np.ndarray]:
-        """The non-dominated feasible survivors: parameters (k, dim) and objectives (k, m)."""
-        x, f, v = self.population()
-        ok = v <= 0
-        x, f = x[ok], f[ok]
-        keep = nondominated(f) if len(f) else np.zeros(0, dtype=bool)
-        return x[keep], f[keep]
+        """The non-dominated feasible survivors: parameters (k, dim) in the current box and
+        objectives (k, m), in the survivors' order.
+
+        pymoo's own front, ``algorithm.opt``: the survivors of rank 0, ranked among the feasible
+        ones by the last survival (its fronts are kept whole or truncated last, so the survivors
+        of rank 0 are exactly the non-dominated feasible survivors, duplicates included). With no
+        feasible survivor pymoo's ``opt`` is the least infeasible one; that is no front here.
+        """
+        opt = None if self.algorithm is None else self.algorithm.opt
+        if opt is None or len(opt) == 0 or self.box is None:
+            return np.empty((0, self.dim)), np.empty((0, self.n_objectives or 1))
+        feasible = np.asarray(opt.get("G"), dtype=float)[:, 0] <= 0
+        x = from_unit(opt.get("X")[feasible], self.box)
+        return x, np.asarray(opt.get("F"), dtype=float)[feasible]
