@@ -5,6 +5,11 @@ attribute). :func:`build_options` turns a mapping -- from Python, a TOML campaig
 ``key=value`` strings -- into that dataclass: an unknown key is an error listing the accepted ones
 (never ``kwargs.get`` swallowing a typo), a value is converted to the field's declared type, and the
 dataclass's ``__post_init__`` validates ranges.
+
+A ``Literal`` field's choices are checked here and nowhere else, on both ways in: a mapping's
+values as they are converted, and an options instance handed to a component as it is (the
+dataclasses' ``__post_init__`` does not repeat the check, so constructing one directly with a
+bad choice fails where a component receives it).
 """
 
 from __future__ import annotations
@@ -31,13 +36,34 @@ def parse_pairs(pairs: Sequence[str] | None, field: str) -> dict[str, str]:
     return out
 
 
+def _check_choice(value: Any, tp: Any, field: str) -> Any:
+    """``value`` if it is one of the ``Literal`` type ``tp``'s choices, else a ConfigError."""
+    choices = get_args(tp)
+    if value not in choices:
+        raise ConfigError(field, f"invalid value {value!r}", [str(c) for c in choices])
+    return value
+
+
+def _check_literal_fields(options: Any, owner: str) -> None:
+    """The ``Literal`` rule on an options instance that did not come through :func:`_convert`:
+    each field typed ``Literal[...]`` (or ``Literal[...] | None``) holds one of its choices."""
+    hints = typing.get_type_hints(type(options))
+    for f in dataclasses.fields(options):
+        tp = hints.get(f.name)
+        value = getattr(options, f.name)
+        if get_origin(tp) in (typing.Union, types.UnionType):
+            if value is None and type(None) in get_args(tp):
+                continue
+            literals = [a for a in get_args(tp) if get_origin(a) is Literal]
+            tp = Literal[tuple(c for a in literals for c in get_args(a))] if literals else None
+        if get_origin(tp) is Literal:
+            _check_choice(value, tp, f"{owner} option {f.name!r}")
+
+
 def _convert(value: Any, tp: Any, field: str) -> Any:
     origin = get_origin(tp)
     if origin is Literal:
-        choices = get_args(tp)
-        if value not in choices:
-            raise ConfigError(field, f"invalid value {value!r}", [str(c) for c in choices])
-        return value
+        return _check_choice(value, tp, field)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in get_args(tp) if a is not type(None)]
         if value is None or (isinstance(value, str) and value.lower() in ("none", "null", "")):
@@ -89,11 +115,13 @@ def _convert(value: Any, tp: Any, field: str) -> Any:
 def build_options(options_cls: type[OptionsT], raw: Mapping[str, Any] | OptionsT | None, *, owner: str) -> OptionsT:
     """Build ``options_cls`` from ``raw``; ``owner`` names the component in error messages.
 
-    ``raw`` may already be an instance (returned as is), ``None`` (all defaults) or a mapping.
+    ``raw`` may already be an instance (returned as is once its ``Literal`` fields are checked),
+    ``None`` (all defaults) or a mapping.
     """
     if raw is None:
         raw = {}
     if isinstance(raw, options_cls):
+        _check_literal_fields(raw, owner)
         return raw
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{owner} options", f"expected a mapping, got {type(raw).__name__}")

@@ -49,3 +49,60 @@ def test_bad_options_are_one_line_errors(raw, words):
 def test_parse_pairs_rejects_malformed():
     with pytest.raises(ConfigError, match="key=value"):
         parse_pairs(["novalue"], "--optimizer-opt")
+
+
+# -- the Literal rule lives in build_options alone, on both ways in ------------------------------------
+@dataclass(frozen=True)
+class Choosy:
+    mode: Literal["a", "b"] = "a"
+    maybe: Literal["x", "y"] | None = None
+
+
+@pytest.mark.parametrize("bad", [{"mode": "c"}, {"maybe": "z"}])
+def test_an_instance_with_a_bad_choice_is_refused_as_a_mapping_is(bad):
+    assert build_options(Choosy, Choosy(maybe="y"), owner="t") == Choosy(maybe="y")
+    assert build_options(Choosy, Choosy(maybe=None), owner="t") == Choosy()
+    (field, value), = bad.items()
+    for raw in (bad, Choosy(**bad)):  # the dataclass itself does not check: build_options does
+        with pytest.raises(ConfigError, match=f"'{field}'.*invalid value '{value}'") as e:
+            build_options(Choosy, raw, owner="thing 't'")
+        assert "\n" not in str(e.value) and "thing 't'" in str(e.value)
+
+
+def _literal_cases():
+    """Every Literal whose check used to be repeated in a ``__post_init__`` (removed there)."""
+    from devlearn.optimizers.cma_es import CMAOptions
+    from devlearn.optimizers.nevergrad_adapter import NevergradOptions, PSOOptions
+    from devlearn.optimizers.pgpe import PGPEOptions
+    from devlearn.optimizers.pi_bb import PIBBOptions
+    from devlearn.oracles.rollout_options import AcrobanOptions
+
+    return [
+        (CMAOptions, "widen", {}), (CMAOptions, "restarts", {}),
+        (PGPEOptions, "widen", {}), (PGPEOptions, "normalization", {}),
+        (PIBBOptions, "widen", {}), (PIBBOptions, "covariance", {}),
+        (NevergradOptions, "bounds", {}), (PSOOptions, "bounds", {}),
+        (AcrobanOptions, "trolley_mode", {}), (AcrobanOptions, "withdraw", {"withdraw_time": 1.0}),
+    ]
+
+
+@pytest.mark.parametrize("cls,field,extra", _literal_cases(), ids=lambda v: getattr(v, "__name__", v))
+def test_each_former_post_init_choice_is_checked_by_build_options(cls, field, extra):
+    for raw in ({field: "bogus", **extra}, cls(**{field: "bogus", **extra})):
+        with pytest.raises(ConfigError, match=f"'{field}'.*invalid value 'bogus'"):
+            build_options(cls, raw, owner="component")
+
+
+@pytest.mark.parametrize("name,field", [("cma", "widen"), ("cma", "restarts"), ("pgpe", "normalization"),
+                                        ("pi2", "covariance"), ("pi2", "widen"), ("pso", "bounds")])
+def test_an_optimizer_refuses_a_directly_built_options_instance_with_a_bad_choice(name, field):
+    import dataclasses
+
+    import numpy as np
+
+    from devlearn.registry import optimizers
+
+    cls = optimizers.get(name)
+    bad = dataclasses.replace(cls.Options(), **{field: "bogus"})
+    with pytest.raises(ConfigError, match=f"optimizer '{name}' option '{field}'"):
+        cls(3, np.random.default_rng(0), bad)

@@ -93,10 +93,6 @@ class CMAOptions:
     max_restarts: int = 9
 
     def __post_init__(self) -> None:
-        if self.widen not in ("scale", "keep"):
-            raise ValueError(f"widen must be scale or keep, got {self.widen!r}")
-        if self.restarts not in ("none", "ipop", "bipop"):
-            raise ValueError(f"restarts must be none, ipop or bipop, got {self.restarts!r}")
         if not (self.incpopsize >= 1 and math.isfinite(self.incpopsize)):
             raise ValueError(f"incpopsize must be finite and >= 1, got {self.incpopsize}")
         if self.max_restarts < 0:

@@ -116,8 +116,6 @@ class NevergradOptions:
     def __post_init__(self) -> None:
         if self.reference is not None and not (len(self.reference) >= 2 and np.all(np.isfinite(self.reference))):
             raise ValueError(f"reference must be finite, one value per objective (>= 2), got {self.reference}")
-        if self.bounds not in ("nevergrad", "projection"):
-            raise ValueError(f"bounds must be nevergrad or projection, got {self.bounds!r}")
         if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
             raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
         if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):

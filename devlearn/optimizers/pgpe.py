@@ -148,8 +148,6 @@ class PGPEOptions:
     x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.widen not in ("scale", "keep"):
-            raise ValueError(f"widen must be scale or keep, got {self.widen!r}")
         if self.pairs < 1:
             raise ValueError(f"pairs must be >= 1, got {self.pairs}")
         for name in ("lr_mean", "lr_std"):
@@ -157,8 +155,6 @@ class PGPEOptions:
                 raise ValueError(f"{name} must be in (0, 10], got {getattr(self, name)}")
         if not (0 <= self.baseline_decay < 1):
             raise ValueError(f"baseline_decay must be in [0, 1), got {self.baseline_decay}")
-        if self.normalization not in ("sehnke", "none"):
-            raise ValueError(f"normalization must be sehnke or none, got {self.normalization!r}")
         if not (0 < self.min_std <= self.sigma0 <= self.max_std):
             raise ValueError(
                 f"need 0 < min_std <= sigma0 <= max_std, got {self.min_std}, {self.sigma0}, {self.max_std}"

@@ -128,14 +128,10 @@ class PIBBOptions:
     x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.widen not in ("scale", "keep"):
-            raise ValueError(f"widen must be scale or keep, got {self.widen!r}")
         if self.batch_size < 2:
             raise ValueError(f"batch_size must be >= 2, got {self.batch_size}")
         if not (self.eliteness > 0 and np.isfinite(self.eliteness)):
             raise ValueError(f"eliteness must be finite and > 0, got {self.eliteness}")
-        if self.covariance not in ("adapt", "decay"):
-            raise ValueError(f"covariance must be adapt or decay, got {self.covariance!r}")
         if not (0 < self.learning_rate <= 1):
             raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate}")
         if not (0 < self.decay <= 1):

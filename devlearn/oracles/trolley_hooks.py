@@ -82,10 +82,6 @@ class WithdrawParams:
     distance: float = float("inf")  # m the whole-body CoM has moved forward
 
     def __post_init__(self) -> None:
-        if self.mode not in ("hold", "absent"):
-            raise ValueError(f"trolley_mode must be 'hold' or 'absent', got {self.mode!r}")
-        if self.withdraw not in ("none", "release", "unpowered"):
-            raise ValueError(f"withdraw must be 'none', 'release' or 'unpowered', got {self.withdraw!r}")
         if not self.time >= 0:
             raise ValueError(f"withdraw_time must be >= 0 s (inf: never), got {self.time}")
         if not self.distance >= 0:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -14,6 +13,7 @@ from ..campaign.dataset import load_table
 from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
 from ..errors import ConfigError, DamagedError
 from ..objectives import ObjectiveOptions
+from ..options import build_options
 from ..rundir import RunDirectory
 
 
@@ -58,8 +58,7 @@ class CampaignData:
         spec = self.record["grid"].get("objectives") or {}
         if len(spec.get("names") or ()) < 2:
             return None
-        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()}
-        return ObjectiveOptions(**kwargs)
+        return build_options(ObjectiveOptions, spec, owner="the campaign record's objectives")
 
 
 def _curriculum_order(record: dict) -> list[str]:
