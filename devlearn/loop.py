@@ -261,9 +261,7 @@ class DevelopmentalLoop:
         box = self.motor_space.box(psi)
         stage = self.curriculum.stage if self.curriculum is not None else None
         goal = self.stage_goal(stage)
-        x = self.optimizer.ask(box)
-        if not box.contains(x):
-            raise RuntimeError(f"optimizer {self.optimizer.name!r} asked outside the box")
+        x = self.optimizer.ask(box)  # inside the box: Optimizer.ask raises OutOfBox, then clips round-off
         seeds = evaluation_seeds(self.seed, it, len(x), self.run_key)
         results = evaluate_batch(self.stage_oracle(stage), x, seeds, self.executor, self.workers)
         if it == 0:

@@ -26,6 +26,22 @@ def _loop(seed=0, iterations=5, case="case1"):
                              Budget(iterations), seed)
 
 
+def test_a_candidate_outside_the_box_stops_the_loop_before_any_rollout(monkeypatch):
+    # the loop relies on Optimizer.ask alone for the box (OutOfBox beyond round-off, round-off clipped)
+    from devlearn.optimizers.base import OutOfBox
+
+    class Sloppy(HillClimber):
+        def _ask(self, box, n=None):
+            return box.up + 1e-3 + 0 * super()._ask(box, n)
+
+    oracle = SyntheticOracle()
+    loop = DevelopmentalLoop(oracle, Sloppy(oracle.layout.dim, optimizer_rng(0), SMALL), schedules.get("gradient")(),
+                             MotorSpace(oracle.layout, CASES["case1"]), Budget(2), 0)
+    monkeypatch.setattr("devlearn.loop.evaluate_batch", lambda *a, **k: pytest.fail("evaluated"))
+    with pytest.raises(OutOfBox, match="outside the box"):
+        loop.step()
+
+
 def test_budget_counts_iteration_zero_plus_learning_iterations():
     state = _loop(iterations=5).run()
     assert state.next_iteration == 6
