@@ -293,8 +293,9 @@ def minimize(
     :class:`~devlearn.optimizers.base.Optimizer` instance, driven as it is (no ``options`` or
     ``seed`` then). ``box``: an optional fixed or growing box ``t -> Box`` inside the bounds, ``t``
     the fraction of the budget spent. ``x0``: the start point of the optimizers that have one
-    (default: the box's neutral point, its centre); outside the box it is refused, as the option
-    ``x0`` is (:meth:`Optimizer.start_point`), never clipped.
+    (default: the box's neutral point, its centre); outside the box beyond round-off it is refused,
+    round-off clipped, by :meth:`Box.check_inside`, the rule of the option ``x0`` too
+    (:meth:`Optimizer.start_point`).
 
     ``callback``, scipy's convention: called after each ask is evaluated, as
     ``callback(intermediate_result=OptimizeResult(x, fun, nfev, nit))`` when its only parameter is

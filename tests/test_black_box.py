@@ -331,6 +331,18 @@ def test_a_callback_sees_the_best_so_far_after_each_ask_and_may_stop_the_run(sty
         assert np.array_equal(seen[-1], res.x)
 
 
+@pytest.mark.parametrize("name", ["cma", "pi2", "pgpe", "pso"])
+def test_x0_has_one_rule_for_minimize_and_the_option_refused_beyond_round_off_clipped_within(name):
+    box = Box(-5.0, 5.0, dim=3)
+    start = optimizers.get(name)(3, optimizer_rng(0), {"x0": (0.0, 5.0 + 1e-13, -5.0 - 1e-13)}).start_point(box)
+    assert start.tolist() == [0.0, 5.0, -5.0]  # round-off clipped, as Box.check_inside does
+    want = r"1 parameter lies outside the box: x0\[1\] = 7 not in \[-5, 5\]"
+    with pytest.raises(ConfigError, match=rf"optimizer '{name}' option 'x0': {want}"):
+        optimizers.get(name)(3, optimizer_rng(0), {"x0": "0,7,0"}).ask(box)
+    with pytest.raises(ConfigError, match=rf"^x0: {want}"):
+        devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, x0=[0.0, 7.0, 0.0], optimizer=name, budget=10)
+
+
 def test_minimize_refuses_an_x0_outside_the_box_and_values_that_are_not_one_number():
     with pytest.raises(ConfigError, match=r"x0: 1 parameter lies outside the box: x0\[1\] = 7 not in \[-5, 5\]"):
         devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, x0=[0.0, 7.0, 0.0], budget=10)

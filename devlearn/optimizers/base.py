@@ -192,7 +192,9 @@ class Optimizer(ABC):
 
     def start_point(self, box: Box) -> np.ndarray:
         """Where a search with a start point begins in ``box``: option ``x0`` if set, else
-        ``box.neutral`` (see the module docstring). An ``x0`` outside the box is an error."""
+        ``box.neutral`` (see the module docstring). An ``x0`` outside the box beyond round-off is an
+        error, round-off is clipped: :meth:`Box.check_inside`, the rule ``devlearn.minimize`` applies
+        to its own ``x0``."""
         x0 = getattr(self.options, "x0", None)
         if x0 is None:
             return np.array(box.neutral, dtype=float)
@@ -201,9 +203,7 @@ class Optimizer(ABC):
             x = np.full(self.dim, float(x[0]))
         if x.size != self.dim:
             raise ConfigError(f"optimizer {self.name!r} option 'x0'", f"has {x.size} values, needs {self.dim}")
-        if np.any(box.excess(x) > box.tolerance()):
-            raise ConfigError(f"optimizer {self.name!r} option 'x0'", "lies outside the box")
-        return box.clip(x)
+        return box.check_inside(x, [f"x0[{i}]" for i in range(self.dim)], f"optimizer {self.name!r} option 'x0'")
 
     @abstractmethod
     def _ask(self, box: Box) -> np.ndarray:
