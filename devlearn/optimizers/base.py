@@ -115,7 +115,7 @@ class Optimizer(ABC):
     """Base class of every devlearn optimizer (see the module docstring for the contract)."""
 
     Options: ClassVar[type] = NoOptions
-    name: ClassVar[str] = "optimizer"
+    name: str = "optimizer"  # the registry's name; an instance may refine it (ng:<Name>)
     multi_objective: ClassVar[bool] = False  # True: searches on Feedback.objectives (a Pareto front)
 
     def __init__(self, dim: int, rng: np.random.Generator, options: Any = None):

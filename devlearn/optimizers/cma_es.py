@@ -180,6 +180,7 @@ class CMAES(Optimizer):
         self.es.boundary_handler = handler
         self.es.mean = np.where(free, handler.inverse(x_mean), x_mean)
         maxstd = np.where(free, o.max_std * box.width, np.inf)
+        assert self.box is not None  # _follow runs once the first ask has built es in a box
         was_free = searchable(self.box)
         newly = free & ~was_free
         # pin the std of released parameters to sigma0 * width and, with widen="scale", of widened ones

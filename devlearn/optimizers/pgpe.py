@@ -177,21 +177,28 @@ class PGPE(Optimizer):
         self.baseline: float | None = None
         self.best_reward = -np.inf
 
+    def _state(self) -> tuple[np.ndarray, np.ndarray, Box]:
+        """The search distribution and its box; the first ask sets them (tell before it is refused)."""
+        if self.mean is None or self.std is None or self.box is None:
+            raise RuntimeError("pgpe has no search distribution before its first ask")
+        return self.mean, self.std, self.box
+
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         import torch
 
         o = self.options
         if self.mean is None:
-            self.mean = self.start_point(box)
-            self.std = o.sigma0 * box.width
-        elif box != self.box:
-            self.mean = box.clip(self.mean)
-            self.std = follow_box(self.std, self.box, box, o.sigma0, o.min_std, o.max_std, o.widen)
-        self.box = box
+            mean, std = self.start_point(box), o.sigma0 * box.width
+        else:
+            mean, std, previous = self._state()
+            if box != previous:
+                mean = box.clip(mean)
+                std = follow_box(std, previous, box, o.sigma0, o.min_std, o.max_std, o.widen)
+        self.mean, self.std, self.box = mean, std, box
         pairs = o.pairs if n is None else (n + 1) // 2
         z = torch.randn((pairs, self.dim), generator=self.torch_rng, dtype=torch.float64).numpy()
-        eps = z * self.std  # eps ~ N(0, sigma^2)
-        x = box.clip(np.vstack([self.mean + eps, self.mean - eps]))  # theta+ then theta-
+        eps = z * std  # eps ~ N(0, sigma^2)
+        x = box.clip(np.vstack([mean + eps, mean - eps]))  # theta+ then theta-
         return x if n is None else x[:n]
 
     def next_batch_size(self) -> int | None:
@@ -216,10 +223,11 @@ class PGPE(Optimizer):
         if k == 0:  # a single theta+ carries no gradient
             return
         x = feedback.candidates
+        mean, std, box = self._state()
         step = pgpe_natural_step(
-            self.mean, self.std, x[:k], x[P:P + k], reward[:k], reward[P:P + k], self.baseline, self.best_reward,
+            mean, std, x[:k], x[P:P + k], reward[:k], reward[P:P + k], self.baseline, self.best_reward,
             normalization=o.normalization, positive_sigma=o.positive_sigma,
         )
-        self.mean = self.box.clip(self.mean + o.lr_mean * step.d_mean)
-        self.std = std_limits(self.std + o.lr_std * step.d_std, self.box, o.min_std, o.max_std)
+        self.mean = box.clip(mean + o.lr_mean * step.d_mean)
+        self.std = std_limits(std + o.lr_std * step.d_std, box, o.min_std, o.max_std)
         self.baseline = o.baseline_decay * self.baseline + (1 - o.baseline_decay) * float(reward.mean())

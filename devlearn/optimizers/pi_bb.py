@@ -170,45 +170,55 @@ class PIBB(Optimizer):
         self.box: Box | None = None
         self.last_weights: np.ndarray | None = None
 
+    def _state(self) -> tuple[np.ndarray, np.ndarray, Box]:
+        """The distribution and its box; the first ask sets them (tell before it is refused)."""
+        if self.mean is None or self.covar is None or self.box is None:
+            raise RuntimeError("pi2 has no search distribution before its first ask")
+        return self.mean, self.covar, self.box
+
     def _follow(self, box: Box) -> None:
         o = self.options
         if self.mean is None:
-            self.mean = self.start_point(box)
-            self.covar = np.diag((o.sigma0 * box.width) ** 2)
+            mean = self.start_point(box)
+            covar = np.diag((o.sigma0 * box.width) ** 2)
         else:
+            mean, covar, previous = self._state()
             if o.widen == "scale":  # stretch the distribution with the box: D C D
-                f = widening(self.box, box)
-                self.covar = self.covar * f[:, None] * f[None, :]
-            newly = released(self.box, box)
+                f = widening(previous, box)
+                covar = covar * f[:, None] * f[None, :]
+            newly = released(previous, box)
             if newly.any():  # a released parameter starts afresh, uncorrelated
-                self.covar[newly, :] = 0.0
-                self.covar[:, newly] = 0.0
-                self.covar[newly, newly] = (o.sigma0 * box.width[newly]) ** 2
-            self.mean = box.clip(self.mean)
-        self.covar = _limit_covar(self.covar, box, o.min_std, o.max_std)
+                covar[newly, :] = 0.0
+                covar[:, newly] = 0.0
+                covar[newly, newly] = (o.sigma0 * box.width[newly]) ** 2
+            mean = box.clip(mean)
+        self.mean = mean
+        self.covar = _limit_covar(covar, box, o.min_std, o.max_std)
         self.box = box
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         if self.mean is None or box != self.box:
             self._follow(box)
+        mean, covar, _ = self._state()
         K = self.options.batch_size if n is None else n
         z = self.rng.standard_normal((K, self.dim))
         if self.options.diagonal:
-            noise = z * np.sqrt(np.diag(self.covar))
+            noise = z * np.sqrt(np.diag(covar))
         else:
-            vals, vecs = np.linalg.eigh(self.covar)
+            vals, vecs = np.linalg.eigh(covar)
             noise = z @ (vecs * np.sqrt(np.maximum(vals, 0.0))).T
-        return box.clip(self.mean + noise)  # theta_k ~ N(theta, Sigma), clipped into the box
+        return box.clip(mean + noise)  # theta_k ~ N(theta, Sigma), clipped into the box
 
     def next_batch_size(self) -> int | None:
         return self.options.batch_size
 
     def _tell(self, feedback: Feedback) -> None:
         o = self.options
+        mean, covar, box = self._state()
         upd = pi_bb_update(
-            self.mean, self.covar, feedback.candidates, feedback.loss, eliteness=o.eliteness,
+            mean, covar, feedback.candidates, feedback.loss, eliteness=o.eliteness,
             covariance=o.covariance, learning_rate=o.learning_rate, decay=o.decay, diagonal=o.diagonal,
         )
-        self.mean = self.box.clip(upd.mean)  # already inside (convex combination); absorbs round-off
-        self.covar = _limit_covar(upd.covar, self.box, o.min_std, o.max_std)
+        self.mean = box.clip(upd.mean)  # already inside (convex combination); absorbs round-off
+        self.covar = _limit_covar(upd.covar, box, o.min_std, o.max_std)
         self.last_weights = upd.weights
