@@ -114,7 +114,7 @@ class Optimizer(ABC):
     """Base class of every devlearn optimizer (see the module docstring for the contract)."""
 
     Options: ClassVar[type] = NoOptions
-    name: ClassVar[str] = "optimizer"
+    name: str = "optimizer"  # the registry's name; an instance may refine it (ng:<Name>)
     multi_objective: ClassVar[bool] = False  # True: searches on Feedback.objectives (a Pareto front)
 
     def __init__(self, dim: int, rng: np.random.Generator, options: Any = None):
@@ -189,7 +189,9 @@ class Optimizer(ABC):
 
     def start_point(self, box: Box) -> np.ndarray:
         """Where a search with a start point begins in ``box``: option ``x0`` if set, else
-        ``box.neutral`` (see the module docstring). An ``x0`` outside the box is an error."""
+        ``box.neutral`` (see the module docstring). An ``x0`` outside the box beyond round-off is an
+        error, round-off is clipped: :meth:`Box.check_inside`, the rule ``devlearn.minimize`` applies
+        to its own ``x0``."""
         x0 = getattr(self.options, "x0", None)
         if x0 is None:
             return np.array(box.neutral, dtype=float)
@@ -198,9 +200,7 @@ class Optimizer(ABC):
             x = np.full(self.dim, float(x[0]))
         if x.size != self.dim:
             raise ConfigError(f"optimizer {self.name!r} option 'x0'", f"has {x.size} values, needs {self.dim}")
-        if np.any(box.excess(x) > box.tolerance()):
-            raise ConfigError(f"optimizer {self.name!r} option 'x0'", "lies outside the box")
-        return box.clip(x)
+        return box.check_inside(x, [f"x0[{i}]" for i in range(self.dim)], f"optimizer {self.name!r} option 'x0'")
 
     @abstractmethod
     def _ask(self, box: Box) -> np.ndarray:

@@ -93,10 +93,6 @@ class CMAOptions:
     max_restarts: int = 9
 
     def __post_init__(self) -> None:
-        if self.widen not in ("scale", "keep"):
-            raise ValueError(f"widen must be scale or keep, got {self.widen!r}")
-        if self.restarts not in ("none", "ipop", "bipop"):
-            raise ValueError(f"restarts must be none, ipop or bipop, got {self.restarts!r}")
         if not (self.incpopsize >= 1 and math.isfinite(self.incpopsize)):
             raise ValueError(f"incpopsize must be finite and >= 1, got {self.incpopsize}")
         if self.max_restarts < 0:
@@ -184,6 +180,7 @@ class CMAES(Optimizer):
         self.es.boundary_handler = handler
         self.es.mean = np.where(free, handler.inverse(x_mean), x_mean)
         maxstd = np.where(free, o.max_std * box.width, np.inf)
+        assert self.box is not None  # _follow runs once the first ask has built es in a box
         was_free = searchable(self.box)
         newly = free & ~was_free
         # pin the std of released parameters to sigma0 * width and, with widen="scale", of widened ones
