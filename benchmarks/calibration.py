@@ -15,9 +15,14 @@ The paper (V-B) saw about 5 % falls with strong constraints (case 1) and about 8
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from devlearn import registry
 from devlearn.maturation import MotorSpace, get_case

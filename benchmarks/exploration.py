@@ -59,6 +59,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
 from devlearn.primitives import KEYPOINTS, PARAMS_PER_JOINT, PERIOD, PHASE
 
 PARAMS = {"keypoints": list(range(PARAMS_PER_JOINT))[KEYPOINTS], "all": list(range(PARAMS_PER_JOINT)),

@@ -36,7 +36,10 @@ import mujoco
 import numpy as np
 from scipy import stats
 
-from _report import Report  # benchmarks/ is the script's directory
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from benchmarks._report import Report
 from devlearn import registry
 from devlearn.joints import acroban_joints
 from devlearn.maturation import MotorSpace, get_case

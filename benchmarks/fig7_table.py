@@ -23,8 +23,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _gaits import GAIT_HEADER, GAIT_RULE, best_run, check_gait, gait_row  # noqa: E402
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from benchmarks._gaits import GAIT_HEADER, GAIT_RULE, best_run, check_gait, gait_row
 
 # What the paper says of each case (V-B, Fig. 7), in the table's columns.
 PAPER = {

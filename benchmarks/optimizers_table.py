@@ -21,9 +21,14 @@ announced and the same 30 workers) on the fixed box, with the ratio of the media
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from devlearn import minimize
 from devlearn.blackbox import announce_budget

@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
 from devlearn import registry
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds

@@ -39,7 +39,9 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
 KINDS = ("shipped", "reference", "bare")
 
 # (label, callgrind function name): inclusive counts of MuJoCo's stages, nested as printed
@@ -59,14 +61,13 @@ STAGES = (
 
 def child(kind: str, blocks: int, n: int) -> None:
     """The measured workload: set up, warm up, then ``blocks`` blocks of ``n`` rollouts."""
-    sys.path.insert(0, str(HERE))
     import numpy as np
 
     from devlearn import registry
     from devlearn.maturation import MotorSpace, get_case
     from devlearn.seeding import evaluation_seeds
-    from fidelity import REFERENCE, build_oracle
-    from rollout_speed import bare_rollout
+    from benchmarks.fidelity import REFERENCE, build_oracle
+    from benchmarks.rollout_speed import bare_rollout
 
     shipped = registry.oracles.get("acroban")({"threads": 1})
     x = MotorSpace(shipped.layout, get_case("case1")).box(2.0).uniform(np.random.default_rng(0), n)
@@ -122,8 +123,7 @@ def main() -> None:
                          "(Debian/Ubuntu: apt install valgrind)")
     if args.n < 1:
         raise SystemExit(f"rollout_instructions.py: --n must be >= 1, got {args.n}")
-    sys.path.insert(0, str(HERE))
-    from _report import Report
+    from benchmarks._report import Report
 
     report = Report("rollout_instructions.py")
     say = report.say

@@ -45,14 +45,17 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mjrollout
 
-from _report import Report  # benchmarks/ is the script's directory
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from benchmarks._report import Report
 from devlearn import registry
 from devlearn.executors import SerialExecutor, make_executor
 from devlearn.loop import evaluate_batch
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds
 
-from fidelity import REFERENCE, build_oracle  # noqa: E402 (benchmarks/ is the script's directory)
+from benchmarks.fidelity import REFERENCE, build_oracle
 
 PAPER_ROLLOUTS = 9200
 

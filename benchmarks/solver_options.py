@@ -26,14 +26,19 @@ from __future__ import annotations
 
 import argparse
 import copy
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mjrollout
 
-from _report import Report  # benchmarks/ is the script's directory
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from benchmarks._report import Report
 from devlearn import registry
 from devlearn.maturation import MotorSpace, get_case
 

@@ -35,10 +35,13 @@ import mujoco
 import numpy as np
 import pandas as pd
 
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from benchmarks.early_progress import VARIANTS, Variant, build
 from devlearn.box import Box
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds
-from early_progress import VARIANTS, Variant, build  # benchmarks/ is the script's directory
 
 FRACTIONS = tuple(round(0.1 * k, 1) for k in range(11))
 

@@ -30,6 +30,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
+if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
 from devlearn import registry  # noqa: E402
 from devlearn.campaign.dataset import load_table  # noqa: E402
 from devlearn.render import View, render_strip  # noqa: E402

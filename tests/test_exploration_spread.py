@@ -1,16 +1,11 @@
 """benchmarks/exploration.py's spread and proximo-distal statistic on synthetic batches (no campaign)."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-_spec = importlib.util.spec_from_file_location(
-    "exploration", Path(__file__).resolve().parent.parent / "benchmarks" / "exploration.py")
-exploration = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(exploration)
+from benchmarks import exploration
 
 GROUPS = np.array([1, 2, 2])  # three joints, two release groups
 DIM = 9 * len(GROUPS)
