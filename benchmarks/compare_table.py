@@ -46,6 +46,7 @@ from scipy import stats as sps
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from devlearn.report.analysis import cells
 from devlearn.report.data import final_best, load_campaign_data
 from devlearn.report.stats import a12, a12_magnitude, bootstrap_median_ci, first_hits, holm
 
@@ -69,34 +70,30 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 
 def table(data, rng: np.random.Generator, n_resamples: int) -> pd.DataFrame:
     """One row per (case, optimizer)."""
-    runs, evs = data.runs, data.evaluations
+    evs = data.evaluations
     rows = []
-    for case in data.cases:
-        for alg in data.algorithms:
-            r = runs[(runs["algorithm"] == alg) & (runs["case"] == case)]
-            if r.empty:
-                continue
-            fb = final_best(r)
-            med, lo, hi = (float(v[0]) for v in bootstrap_median_ci(fb, rng, n_resamples=n_resamples))
-            e = evs[(evs["algorithm"] == alg) & (evs["case"] == case)]
-            fell = int((e["status"] != "ok").sum())
-            w_lo, w_hi = wilson(fell, len(e))
-            row = {"case": case, "optimizer": alg, "runs": len(r), "seeds": " ".join(str(s) for s in r["seed"]),
-                   "best_median": med, "best_ci_low": lo, "best_ci_high": hi,
-                   "best_min": float(fb.min()), "best_max": float(fb.max()),
-                   "never_stood": int(r["best_fitness"].isna().sum()),
-                   "rollouts": len(e), "fell": fell, "fall_share": fell / len(e) if len(e) else math.nan,
-                   "fall_wilson_low": w_lo, "fall_wilson_high": w_hi,
-                   "fall_run_min": float(r["fall_rate"].min()), "fall_run_median": float(r["fall_rate"].median()),
-                   "fall_run_max": float(r["fall_rate"].max()),
-                   "psi_median": float(r["psi_final"].median()), "psi_min": float(r["psi_final"].min()),
-                   "psi_max": float(r["psi_final"].max()), "budget": float(r["evaluations"].median())}
-            h = first_hits(e, TARGETS)
-            for t in TARGETS:
-                ht = h[h["target"] == t]["rollouts"]
-                row[f"reached_{t:g}"] = int(ht.notna().sum())
-                row[f"rollouts_to_{t:g}_median"] = float(ht.median()) if ht.notna().any() else math.nan
-            rows.append(row)
+    for case, alg, r in cells(data):
+        fb = final_best(r)
+        med, lo, hi = (float(v[0]) for v in bootstrap_median_ci(fb, rng, n_resamples=n_resamples))
+        e = evs[(evs["algorithm"] == alg) & (evs["case"] == case)]
+        fell = int((e["status"] != "ok").sum())
+        w_lo, w_hi = wilson(fell, len(e))
+        row = {"case": case, "optimizer": alg, "runs": len(r), "seeds": " ".join(str(s) for s in r["seed"]),
+               "best_median": med, "best_ci_low": lo, "best_ci_high": hi,
+               "best_min": float(fb.min()), "best_max": float(fb.max()),
+               "never_stood": int(r["best_fitness"].isna().sum()),
+               "rollouts": len(e), "fell": fell, "fall_share": fell / len(e) if len(e) else math.nan,
+               "fall_wilson_low": w_lo, "fall_wilson_high": w_hi,
+               "fall_run_min": float(r["fall_rate"].min()), "fall_run_median": float(r["fall_rate"].median()),
+               "fall_run_max": float(r["fall_rate"].max()),
+               "psi_median": float(r["psi_final"].median()), "psi_min": float(r["psi_final"].min()),
+               "psi_max": float(r["psi_final"].max()), "budget": float(r["evaluations"].median())}
+        h = first_hits(e, TARGETS)
+        for t in TARGETS:
+            ht = h[h["target"] == t]["rollouts"]
+            row[f"reached_{t:g}"] = int(ht.notna().sum())
+            row[f"rollouts_to_{t:g}_median"] = float(ht.median()) if ht.notna().any() else math.nan
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

@@ -7,7 +7,7 @@ order (curves cell by cell, then the summary case by case), so a report is repro
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import warnings
@@ -127,34 +127,41 @@ def learning_curves(data: CampaignData, targets: Sequence[float], rng: np.random
     return c
 
 
+def cells(data: CampaignData) -> Iterator[tuple[str, str, pd.DataFrame]]:
+    """(case, optimizer, the cell's runs) for every cell with runs: case by case, each case's
+    optimizers in the campaign's order -- the rows of :func:`summary`, and the order its bootstraps
+    draw in. A table of its own per cell (``benchmarks/compare_table.py``) iterates the same way."""
+    runs = data.runs
+    for case in data.cases:
+        for alg in data.algorithms:
+            r = runs[(runs["algorithm"] == alg) & (runs["case"] == case)]
+            if not r.empty:
+                yield case, alg, r
+
+
 def summary(data: CampaignData, hits: pd.DataFrame, targets: Sequence[float], rng: np.random.Generator,
             n_resamples: int) -> pd.DataFrame:
     """One row per (case, optimizer): final best (median and band: 95 % CI from 5 runs, else the
     range, ``best_band`` says which), falls, psi, rollouts to each target."""
-    runs = data.runs
     rows = []
-    for case in data.cases:
-        for alg in data.algorithms:
-            r = runs[(runs["algorithm"] == alg) & (runs["case"] == case)]
-            if r.empty:
-                continue
-            fb = final_best(r)
-            *values, band = median_band(fb, rng, n_resamples=n_resamples)
-            med, lo, hi = (float(v[0]) for v in values)
-            row = {"case": case, "algorithm": alg, "runs": len(r),
-                   "best_median": med, "best_low": lo, "best_high": hi, "best_band": band,
-                   "never_stood": int(r["best_fitness"].isna().sum()),
-                   "fall_rate_mean": float(r["fall_rate"].mean()), "psi_median": float(r["psi_final"].median()),
-                   "released_median": float(r["n_released_final"].median()),
-                   "rollouts_per_run": float(r["evaluations"].median())}
-            h = hits[(hits["algorithm"] == alg) & (hits["case"] == case)]
-            for t in targets:
-                ht = h[h["target"] == t]
-                row[f"ert_{t:g}"] = ert(ht["rollouts"], ht["budget"])
-                row[f"success_{t:g}"] = int(ht["rollouts"].notna().sum())
-                row[f"median_rollouts_{t:g}"] = (float(ht["rollouts"].median()) if ht["rollouts"].notna().any()
-                                                 else math.nan)
-            rows.append(row)
+    for case, alg, r in cells(data):
+        fb = final_best(r)
+        *values, band = median_band(fb, rng, n_resamples=n_resamples)
+        med, lo, hi = (float(v[0]) for v in values)
+        row = {"case": case, "algorithm": alg, "runs": len(r),
+               "best_median": med, "best_low": lo, "best_high": hi, "best_band": band,
+               "never_stood": int(r["best_fitness"].isna().sum()),
+               "fall_rate_mean": float(r["fall_rate"].mean()), "psi_median": float(r["psi_final"].median()),
+               "released_median": float(r["n_released_final"].median()),
+               "rollouts_per_run": float(r["evaluations"].median())}
+        h = hits[(hits["algorithm"] == alg) & (hits["case"] == case)]
+        for t in targets:
+            ht = h[h["target"] == t]
+            row[f"ert_{t:g}"] = ert(ht["rollouts"], ht["budget"])
+            row[f"success_{t:g}"] = int(ht["rollouts"].notna().sum())
+            row[f"median_rollouts_{t:g}"] = (float(ht["rollouts"].median()) if ht["rollouts"].notna().any()
+                                             else math.nan)
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
