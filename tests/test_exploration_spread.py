@@ -1,11 +1,12 @@
-"""benchmarks/exploration.py's spread and proximo-distal statistic on synthetic batches (no campaign)."""
+"""The exploration spread per release group and its proximo-distal statistic (devlearn.report.exploration,
+which benchmarks/exploration.py applies to a campaign) on synthetic batches."""
 
 import math
 
 import numpy as np
 import pytest
 
-from benchmarks import exploration
+from devlearn.report import exploration
 
 GROUPS = np.array([1, 2, 2])  # three joints, two release groups
 DIM = 9 * len(GROUPS)
