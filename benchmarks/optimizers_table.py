@@ -15,7 +15,7 @@ mapped onto the box: :mod:`devlearn.optimizers.nevergrad_adapter`) side by side 
 alone (:func:`devlearn.testfunctions.nevergrad_alone`: a bounded ``ng.p.Array``, the same budget
 announced and the same 30 workers) on the fixed box, with the ratio of the medians:
 
-    python benchmarks/optimizers_table.py --nevergrad --dims 20 --budget 2000   # results/nevergrad_bounds.txt
+    python benchmarks/optimizers_table.py --nevergrad --dims 20 --budget 2000   # results/nevergrad_bounds.md
 """
 
 from __future__ import annotations
