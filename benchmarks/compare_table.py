@@ -46,11 +46,10 @@ from scipy import stats as sps
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from benchmarks._gaits import GAIT_HEADER, GAIT_RULE, best_run, check_gait, gait_row
 from devlearn.report.analysis import cells
 from devlearn.report.data import final_best, load_campaign_data
 from devlearn.report.stats import a12, a12_magnitude, bootstrap_median_ci, first_hits, holm
-
-from benchmarks._gaits import GAIT_HEADER, GAIT_RULE, best_run, check_gait, gait_row
 
 TARGETS = (0.10, 0.30)
 BASELINE = "none"

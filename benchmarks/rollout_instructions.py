@@ -63,11 +63,11 @@ def child(kind: str, blocks: int, n: int) -> None:
     """The measured workload: set up, warm up, then ``blocks`` blocks of ``n`` rollouts."""
     import numpy as np
 
+    from benchmarks.fidelity import REFERENCE, build_oracle
+    from benchmarks.rollout_speed import bare_rollout
     from devlearn import registry
     from devlearn.maturation import MotorSpace, get_case
     from devlearn.seeding import evaluation_seeds
-    from benchmarks.fidelity import REFERENCE, build_oracle
-    from benchmarks.rollout_speed import bare_rollout
 
     shipped = registry.oracles.get("acroban")({"threads": 1})
     x = MotorSpace(shipped.layout, get_case("case1")).box(2.0).uniform(np.random.default_rng(0), n)

@@ -49,13 +49,12 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from benchmarks._report import Report
+from benchmarks.fidelity import REFERENCE, build_oracle
 from devlearn import registry
 from devlearn.executors import SerialExecutor, make_executor
 from devlearn.loop import evaluate_batch
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds
-
-from benchmarks.fidelity import REFERENCE, build_oracle
 
 PAPER_ROLLOUTS = 9200
 

@@ -7,11 +7,11 @@ See the README for the architecture and ``docs/`` for plugin how-tos.
 
 __version__ = "0.1.0"
 
+from .blackbox import MinimizeResult, minimize
 from .box import Box
 from .errors import ConfigError, DevlearnError
 from .evaluation import Evaluation, Status
 from .maturation import CASES, MaturationCase, MotorSpace, ParameterLayout, motor_space_fraction
-from .blackbox import MinimizeResult, minimize
 
 __all__ = [
     "Box", "CASES", "ConfigError", "DevlearnError", "Evaluation", "MaturationCase", "MotorSpace",

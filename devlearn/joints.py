@@ -20,8 +20,8 @@ naming the file, the row and the key. The other sections belong to the oracle th
 
 from __future__ import annotations
 
-import tomllib
 import math
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any

@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from .curricula.base import Curriculum, Stage, StageSummary
 from .errors import ConfigError, DevlearnError, FirstBatchFailed
 from .evaluation import Evaluation, Status, describe_counts, status_counts
 from .executors import SerialExecutor
-from .curricula.base import Curriculum, Stage, StageSummary
 from .maturation import MotorSpace
 from .objectives import Goal, ObjectiveOptions, check_metrics
 from .optimizers.base import Feedback, Optimizer

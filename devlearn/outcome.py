@@ -28,7 +28,6 @@ import numpy as np
 from .errors import ConfigError
 from .evaluation import Evaluation, Status
 
-
 FALL_PENALTY_SCALES = 5.0  # the default fall penalty, in fitness scales of the oracle
 
 

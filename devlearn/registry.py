@@ -24,9 +24,9 @@ from .errors import ConfigError, PluginError
 if TYPE_CHECKING:
     import numpy as np
 
+    from .curricula.base import Curriculum
     from .optimizers.base import Optimizer
     from .oracles.base import Oracle
-    from .curricula.base import Curriculum
     from .schedules.base import Schedule
 
 T = TypeVar("T")

@@ -15,25 +15,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-
 from . import registry
+from .curricula.base import Curriculum
 from .errors import ConfigError
 from .evaluation import Status
 from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare_workers
-from .curricula.base import Curriculum
 from .maturation import MotorSpace, check_mode, get_case
 from .memory import check_batches
 from .objectives import Goal, ObjectiveOptions, check_metrics
 from .optimizers.base import Optimizer
-from .oracles.base import Oracle
 from .options import build_options, options_as_dict
+from .oracles.base import Oracle
 from .outcome import LossPolicy
 from .progress import Mode, Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
 from .seeding import optimizer_rng
-
 
 
 @dataclass(frozen=True)

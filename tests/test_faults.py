@@ -11,9 +11,8 @@ import shutil
 
 import pytest
 
-from devlearn.narrative import OUTCOME_PREFIX
-
 from devlearn.cli import main
+from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.run import RunConfig, run
 from devlearn.storage import JsonlLog
 

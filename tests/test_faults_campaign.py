@@ -11,10 +11,9 @@ import time
 
 import pytest
 
-from devlearn.narrative import OUTCOME_PREFIX
-
 from devlearn.campaign import load_campaign, run_campaign
 from devlearn.cli import main
+from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.storage import JsonlLog
 
 CAMPAIGN = """

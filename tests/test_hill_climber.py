@@ -3,10 +3,10 @@ import pytest
 
 from devlearn import CASES, ConfigError, MotorSpace, Status
 from devlearn.box import Box
+from devlearn.evaluation import Evaluation
 from devlearn.optimizers.base import Feedback
 from devlearn.optimizers.hill_climber import HillClimber, hill_climber_batch
 from devlearn.outcome import LossPolicy
-from devlearn.evaluation import Evaluation
 
 
 def _feedback(x, fitness, status):

@@ -8,13 +8,12 @@ from dataclasses import dataclass
 
 import pytest
 
-from devlearn.narrative import OUTCOME_PREFIX
-
 from devlearn import registry
 from devlearn.cli import main, parser
 from devlearn.errors import ConfigError
 from devlearn.evaluation import Evaluation, Status
 from devlearn.joints import JointTable, models_dir
+from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.oracles.synthetic import SyntheticOptions, SyntheticOracle
 from devlearn.run import RunConfig, run
 

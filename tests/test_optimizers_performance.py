@@ -20,9 +20,9 @@ import functools
 import numpy as np
 import pytest
 
+from devlearn import minimize
 from devlearn.registry import optimizers
 from devlearn.seeding import optimizer_rng
-from devlearn import minimize
 from devlearn.testfunctions import get_function, growing_box, nevergrad_alone
 
 BUDGET = 3000

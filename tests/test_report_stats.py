@@ -7,8 +7,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from devlearn.report.stats import (a12, a12_magnitude, bootstrap_median_ci, ecdf_of_hits, ert, first_hits, holm,
-                                   pairwise_tests)
+from devlearn.report.stats import a12, a12_magnitude, bootstrap_median_ci, ecdf_of_hits, ert, first_hits, holm, pairwise_tests
 
 
 def test_holm_by_hand():

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from test_mjcf_oracle import write_robot
 
 from devlearn import registry
 from devlearn.oracles.stepping import Hook, Window, step_batch
-from test_mjcf_oracle import write_robot
 
 
 class Hold(Hook):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..results import parquet_bytes, load_run, read_parquet
+from ..results import load_run, parquet_bytes, read_parquet
 from ..rundir import RunDirectory
 from ..storage import atomic_write_bytes
 from .spec import RunSpec

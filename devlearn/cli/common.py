@@ -6,7 +6,6 @@ import argparse
 
 from ..options import parse_pairs
 
-
 DEFAULT_ORACLE = "acroban"  # the main job; every command defaults to it
 
 

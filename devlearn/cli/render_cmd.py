@@ -9,7 +9,6 @@ from ..errors import ConfigError
 from ..storage import dumps
 from .common import add_component_args, opts
 
-
 EXAMPLE = """example:
   devlearn render --params models/acroban/gaits/walk.json --out walk.mp4
   devlearn render --params runs/quickstart --out best.png --time 4.5"""

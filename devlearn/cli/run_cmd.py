@@ -7,8 +7,8 @@ import sys
 
 from ..errors import ConfigError
 from ..executors import default_workers
-from ..objectives import OBJECTIVES
 from ..narrative import OUTCOME_PREFIX, describe
+from ..objectives import OBJECTIVES
 from ..run import RunConfig, build, run
 from .common import add_component_args, opts
 

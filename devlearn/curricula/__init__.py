@@ -3,7 +3,7 @@
 Importing this package registers the built-in curricula in :data:`devlearn.registry.curricula`.
 """
 
-from .base import Curriculum, Stage, StageSummary
 from . import fixed, trolley  # noqa: F401  (registration)
+from .base import Curriculum, Stage, StageSummary
 
 __all__ = ["Curriculum", "Stage", "StageSummary"]

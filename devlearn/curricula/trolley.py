@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ..registry import curricula
-from .base import Stage, StageSummary, Staged, SuccessOptions
+from .base import Stage, Staged, StageSummary, SuccessOptions
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,9 @@ order (curves cell by cell, then the summary case by case), so a report is repro
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-
-import warnings
 
 import numpy as np
 import pandas as pd

@@ -42,9 +42,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import analysis, sections
 from ..errors import ConfigError, DevlearnWarning
 from ..storage import atomic_write_bytes
+from . import analysis, sections
 from .data import REPAIR_RUNS, load_campaign_data, runs_line
 from .document import Document, to_html, to_markdown
 from .figures import write_csv

@@ -29,10 +29,10 @@ import matplotlib
 
 matplotlib.use("Agg")  # no display: reports are written by scripts and CI
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from ..storage import atomic_write_bytes  # noqa: E402
 from .analysis import Series  # noqa: E402

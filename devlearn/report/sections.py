@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import formatting as fmt
 from ..objectives import Objective, ObjectiveOptions
+from . import formatting as fmt
 from .analysis import Curves, Series, group_order, power_limit
-from .stats import CI, MIN_CI_RUNS, RANGE
 from .data import REPAIR_RUNS, CampaignData
 from .document import Bullets, Document, Figure, Heading, Paragraph, Table
 from .figures import band_note, figure_files, panel_figure, pareto_figure, stage_figure
+from .stats import CI, MIN_CI_RUNS, RANGE
 
 
 def _ordered(components: dict, order: list | None) -> list[dict]:
