@@ -8,8 +8,9 @@ dataset, or the run directory's own table); the table says how many.
 
 Per (clock, order, case): the final best distance (median, min, max over seeds), the iterations
 to reach 10 and 30 cm (median over the runs that did, and how many did), the share of rollouts
-that fell, and the final psi. Tests (two-sided Mann-Whitney U on the final best, Holm-adjusted
-within each family, A12 effect sizes; :mod:`devlearn.report.stats`):
+that fell, and the final psi; written as ``cells.csv`` and as the page's table, ``cells.md``.
+Tests (two-sided Mann-Whitney U on the final best, Holm-adjusted within each family, A12 effect
+sizes; :mod:`devlearn.report.stats`):
 
 * ``vs-none``: each case against ``none`` under the same clock and order;
 * ``between-cases``: every pair of cases under the same clock and order;
@@ -87,6 +88,20 @@ def cell_table(runs: pd.DataFrame) -> pd.DataFrame:
     return out.sort_values(["clock", "order", "case"]).reset_index(drop=True)
 
 
+def markdown(cells: pd.DataFrame) -> str:
+    """The cell table as the results page shows it (a run in which every rollout fell reads "fell")."""
+    def metres(v: float) -> str:
+        return "fell" if v == FELL else f"{v:.3f}"
+
+    lines = ["| clock | order | case | seeds | best (median [min, max], m) | iteration to 10 cm | to 30 cm | falls | final psi |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in cells.itertuples():
+        lines.append(f"| {r.clock} | {r.order} | {r.case} | {r.seeds} | {metres(r.best_median_m)} "
+                     f"[{metres(r.best_min_m)}, {metres(r.best_max_m)}] | {r.to_10cm} | {r.to_30cm} | "
+                     f"{r.falls:.0%} | {r.psi_final_median:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
 def tests(runs: pd.DataFrame) -> pd.DataFrame:
     frames = []
     for (clock, order), g in runs.groupby(["clock", "order"], sort=False):
@@ -162,6 +177,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     cells, tested = cell_table(runs), tests(runs)
     cells.to_csv(args.out / "cells.csv", index=False, float_format="%.4g")
+    (args.out / "cells.md").write_text(markdown(cells))
     tested.to_csv(args.out / "tests.csv", index=False, float_format="%.4g")
     curves = pd.DataFrame([{"clock": r.clock, "order": r.order, "case": r.case, "seed": r.seed, "iteration": i,
                             "global_best_fitness": v} for r in runs.itertuples() for i, v in enumerate(r.curve)])
