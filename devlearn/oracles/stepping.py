@@ -56,6 +56,14 @@ class Stepping:
     threads: int = 1
     keyframe: int = -1  # initial state: -1 for qpos0
 
+    def window_at(self, s0: int) -> int:
+        """Physics steps of the window that starts at step ``s0`` (the last one may be short)."""
+        return min(self.window, self.n_steps - s0)
+
+    def chunk_at(self, s: int) -> int:
+        """Physics steps of the chunk that starts at step ``s`` (the last one may be short)."""
+        return min(self.chunk, self.n_steps - s)
+
 
 @dataclass(eq=False)
 class Window:
@@ -175,22 +183,85 @@ def _overrides(hook: Hook, name: str) -> bool:
     return getattr(type(hook), name) is not getattr(Hook, name)
 
 
+class Block:
+    """The hooks of one block of simulations and the sensors they read, called in the order and at
+    the steps :func:`step_batch` calls them. The one dispatcher of every stepping loop: step_batch
+    (a block of n rows, a window at a time) and the Gymnasium env (a block of one row, a physics step
+    at a time) both step through it, so a hook cannot see one of them differently.
+
+    ``latest`` (n, nsensordata) holds the latest sensors of every simulation: the caller writes them
+    with :meth:`observe` after each chunk (or step), and :meth:`control` hands them to the hooks."""
+
+    def __init__(self, stepping: Stepping, hooks: Sequence[Hook]):
+        self.stepping = stepping
+        self.hooks = list(hooks)
+        self._controllers = [hook for hook in self.hooks if _overrides(hook, "control")]
+        self._watchers = [hook for hook in self.hooks if _overrides(hook, "window")]
+        self.latest = np.zeros((0, stepping.model.nsensordata))
+
+    def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
+        """Every hook's :meth:`Hook.start`, with the sensors at t = 0 (n, nsensordata), kept as ``latest``."""
+        self.latest = np.array(sensors, dtype=float)
+        for hook in self.hooks:
+            hook.start(self.latest, bound)
+
+    def observe(self, rows: np.ndarray, sensors: np.ndarray) -> None:
+        """The latest sensors (rows, nsensordata) of the simulations ``rows``."""
+        self.latest[rows] = sensors
+
+    def control(self, rows: np.ndarray, ctrl: np.ndarray) -> None:
+        """The hooks write their controls of the next chunk, ``ctrl`` (rows, chunk, nu), from the
+        latest sensors of ``rows``."""
+        if self._controllers:
+            latest = self.latest[rows]
+            for hook in self._controllers:
+                hook.control(rows, ctrl, latest)
+
+    def window(self, s0: int, rows: np.ndarray, sensors: np.ndarray, bad: np.ndarray) -> Window:
+        """Hand the window that starts at step ``s0`` to the hooks in their order: the sensors
+        (rows, k', nsensordata) of its steps and the mask of the rows that diverged in it. A window
+        simulated only up to ``k' < k`` steps (a one-row block that stopped at a fall) is padded to
+        its full length with its last sensors: the steps a block simulates past a fall and masks,
+        so every hook computes what it computes there. Returns the window, with the hooks' ends."""
+        k = self.stepping.window_at(s0)
+        if sensors.shape[1] < k:
+            sensors = np.concatenate([sensors, np.repeat(sensors[:, -1:], k - sensors.shape[1], axis=1)], axis=1)
+        w = Window(s0, rows, sensors, bad, self.stepping.model.opt.timestep)
+        for hook in self._watchers:
+            hook.window(w)
+        return w
+
+    def finish(self, rows: np.ndarray, sensors: np.ndarray) -> None:
+        """Every hook's :meth:`Hook.finish`, with the final sensors of the simulations that ran out."""
+        for hook in self.hooks:
+            hook.finish(rows, sensors)
+
+
+def step_data(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
+    """One physics step of a lone ``MjData`` with :func:`step_batch`'s divergence rule: the sensors
+    after it (a copy, as ``Batch.rollout`` records them), or None where it diverged (MuJoCo raised,
+    counted a divergence warning, or a sensor is not finite)."""
+    try:
+        mujoco.mj_step(model, data)
+    except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
+        return None
+    sensors = data.sensordata.copy()
+    counts = np.array([[data.warning[w].number for w in range(len(data.warning))]])
+    return None if diverged(counts, sensors[None])[0] else sensors
+
+
 def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.ndarray,
                hooks: Sequence[Hook], record_qpos: bool = False) -> Stepped:
     """Step ``servo_ctrl`` (n, n_steps, J), the controls of ``servo_actuators``, through ``hooks``."""
     m = stepping.model
     n, n_steps = servo_ctrl.shape[0], stepping.n_steps
-    dt = m.opt.timestep
     b = mjbatch.Batch(m, n, stepping.threads)
     sensordata = b.bind("sensordata")  # bound before the first call, or it stays zero
     bound = {name: b.bind(name) for hook in hooks for name in hook.binds}
     b.reset(keyframe=stepping.keyframe)
     bound.update({name: b.expand(name) for hook in hooks for name in hook.expands})
-    last = np.array(sensordata)  # latest sensor row of every simulation; t = 0 after reset's mj_forward
-    for hook in hooks:
-        hook.start(last, bound)
-    controllers = [hook for hook in hooks if _overrides(hook, "control")]
-    watchers = [hook for hook in hooks if _overrides(hook, "window")]
+    block = Block(stepping, hooks)
+    block.start(np.array(sensordata), bound)  # t = 0 after reset's mj_forward
     ctrl = np.zeros((n, n_steps, m.nu))  # every control of the block; the hooks add theirs chunk by chunk
     ctrl[:, :, servo_actuators] = servo_ctrl
 
@@ -204,13 +275,10 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
         qpos_log[:] = np.array(b.bind("qpos"))[:, None, :]
     s0 = 0
     while s0 < n_steps and alive.size:
-        k = min(stepping.window, n_steps - s0)
-        rec, failed = _run_window(b, stepping, controllers, alive, ctrl, k, last, errors, qpos_log, s0)
-        last[alive] = rec[:, -1, :]
+        k = stepping.window_at(s0)
+        rec, failed = _run_window(b, block, alive, ctrl, k, errors, qpos_log, s0)
         bad = failed | diverged(b.warning[alive, :, 1], rec)
-        w = Window(s0, alive, rec, bad, dt)
-        for hook in watchers:
-            hook.window(w)
+        w = block.window(s0, alive, rec, bad)
         ended = w.ended
         stop = ended | bad
         steps[alive] = s0 + np.where(bad, 0, w.last + 1)
@@ -224,33 +292,29 @@ def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.n
         s0 += k
     if alive.size:
         b.forward(ids=alive)
-        final = np.array(sensordata)[alive]
-        for hook in hooks:
-            hook.finish(alive, final)
+        block.finish(alive, np.array(sensordata)[alive])
     return Stepped(ends, steps, errors, qpos_log)
 
 
-def _run_window(b, stepping: Stepping, controllers: Sequence[Hook], alive: np.ndarray, ctrl: np.ndarray,
-                k: int, last: np.ndarray, errors: dict[int, str], qpos_log: np.ndarray | None,
-                s0: int) -> tuple[np.ndarray, np.ndarray]:
+def _run_window(b, block: Block, alive: np.ndarray, ctrl: np.ndarray, k: int, errors: dict[int, str],
+                qpos_log: np.ndarray | None, s0: int) -> tuple[np.ndarray, np.ndarray]:
     """Step the ``alive`` simulations through steps ``s0`` to ``s0 + k`` of ``ctrl`` (n, n_steps, nu),
-    letting the hooks write their controls every ``stepping.chunk`` steps. Returns the sensors of
+    letting the hooks of ``block`` write their controls every chunk. Returns the sensors of
     every step and the mask of the simulations MuJoCo raised in (their records are NaN)."""
     n = alive.size
     everyone = n == b.nsim  # no ids to pass: MuJoCo steps every simulation
     ids = None if everyone else alive
+    stepping = block.stepping
     nsd = stepping.model.nsensordata
     rec = np.empty((n, k, nsd))
     failed = np.zeros(n, dtype=bool)
-    latest = last[alive]
     record = ("sensordata", "qpos") if qpos_log is not None else ("sensordata",)
     j = 0
     while j < k:
         c = min(stepping.chunk, k - j)
         a = s0 + j
         chunk = np.ascontiguousarray(ctrl[:, a:a + c]) if everyone else ctrl[alive, a:a + c]
-        for hook in controllers:
-            hook.control(alive, chunk, latest)
+        block.control(alive, chunk)
         buf = np.empty((n, c, nsd))
         try:
             got = b.rollout(c, control=chunk, record=record, ids=ids, out={"sensordata": buf})
@@ -265,6 +329,6 @@ def _run_window(b, stepping: Stepping, controllers: Sequence[Hook], alive: np.nd
         if failed.any():
             buf[failed] = np.nan
         rec[:, j:j + c] = buf
-        latest = buf[:, -1]
+        block.observe(alive, buf[:, -1])
         j += c
     return rec, failed
