@@ -60,7 +60,7 @@ import numpy as np
 from .. import registry
 from ..errors import ConfigError
 from ..maturation import MotorSpace, get_case
-from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
+from ..oracles.stepping import DIVERGED, RAN_OUT, Block, Hook, step_data
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
@@ -208,12 +208,11 @@ class WalkEnv(gym.Env):
         if robot.trolley is not None:
             self.drive, self.grips, withdrawal = robot.trolley.hooks(1, self.monitor)
             self.hooks += [self.drive, self.grips, withdrawal]
-        self._latest = d.sensordata.copy()  # the sensors the hooks read, as step_batch's
+        self.block = Block(robot.stepping, self.hooks)  # the hooks' dispatch, step_batch's own
         bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
         # per-simulation model fields are this env's model's own (each hook sets them in start)
         bound.update({name: getattr(m, name)[None] for hook in self.hooks for name in hook.expands})
-        for hook in self.hooks:
-            hook.start(self._latest[None], bound)
+        self.block.start(d.sensordata[None], bound)
         self._com_x = float(self.monitor.com0[0, 0])
         self.steps = 0  # physics steps simulated
         self.update = 0  # servo updates (env steps) done
@@ -287,47 +286,30 @@ class WalkEnv(gym.Env):
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def _physics_step(self, target: np.ndarray) -> None:
-        """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
-        servo targets, the step, the divergence and fall rules, the hooks' window at its end."""
+        """One physics step of the block of one row, through :func:`step_batch`'s pieces: the hooks'
+        controls at a chunk's start (:meth:`Block.control`), the servo targets, the step and the
+        divergence rule (:func:`step_data`), the fall rule, and the hooks' window (:meth:`Block.window`)
+        at its end or at the fall."""
         m, d, st, s = self.model, self.data, self.robot.stepping, self.steps
         if s % st.chunk == 0:
-            ctrl = np.zeros((1, min(st.chunk, st.n_steps - s), m.nu))
-            for hook in self.hooks:
-                hook.control(_ROWS, ctrl, self._latest[None])
+            ctrl = np.zeros((1, st.chunk_at(s), m.nu))
+            self.block.control(_ROWS, ctrl)
             self._chunk_ctrl = ctrl[0]
         d.ctrl[:] = self._chunk_ctrl[s % st.chunk]
         d.ctrl[self.robot.servo_actuators] = target
-        try:
-            mujoco.mj_step(m, d)
-        except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
+        sd = step_data(m, d)  # the record of step s, as Batch.rollout's
+        if sd is None:
             self.status = DIVERGED
             return
-        sd = d.sensordata.copy()  # the record of step s, as Batch.rollout's
-        counts = np.array([[d.warning[w].number for w in range(len(d.warning))]])
-        if diverged(counts, sd[None])[0]:
-            self.status = DIVERGED
-            return
-        self._latest = sd
+        self.block.observe(_ROWS, sd[None])
         self._window.append(sd)
         self.steps = s + 1
         if self.monitor.below(_ROWS, sd[None, None])[0, 0]:
             self.status = FELL
         if self.status == FELL or self.steps % st.window == 0 or self.steps == st.n_steps:
-            self._end_window()
-
-    def _end_window(self) -> None:
-        """Hand the window's sensors to the hooks in their order, as :func:`step_batch` does; a
-        window cut short by a fall is padded with the fall's sensors to its full length (the steps
-        the oracle simulates after a fall and masks), so every hook computes what it computes there."""
-        st = self.robot.stepping
-        s0 = (self.steps - 1) // st.window * st.window
-        k = min(st.window, st.n_steps - s0)
-        rec = np.array(self._window)
-        rec = np.concatenate([rec, np.repeat(rec[-1:], k - len(rec), axis=0)])
-        w = Window(s0, _ROWS, rec[None], np.zeros(1, dtype=bool), self.timestep)
-        for hook in self.hooks:
-            hook.window(w)
-        self._window = []
+            s0 = (self.steps - 1) // st.window * st.window
+            self.block.window(s0, _ROWS, np.array(self._window)[None], np.zeros(1, dtype=bool))
+            self._window = []
 
     # -- observation ------------------------------------------------------------------------------
     def _observation_box(self) -> gym.spaces.Box:
@@ -374,7 +356,8 @@ class WalkEnv(gym.Env):
         if rig is not None and self.drive is not None and self.grips is not None:
             d0 = self.drive.controller.d0
             assert d0 is not None  # set by the hook's start
-            lead = TrolleyController.distance(self._latest[rig.front], self._latest[rig.follow]) - float(d0[0])
+            latest = self.block.latest[0]  # the sensors the hooks read
+            lead = TrolleyController.distance(latest[rig.front], latest[rig.follow]) - float(d0[0])
             held = np.isnan(self.grips.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[rig.actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
