@@ -73,3 +73,27 @@ def test_a_hook_is_called_for_what_it_overrides(tmp_path):
     Counts.calls = 0
     step_batch(robot.stepping, targets, robot.servo_actuators, [Counts()])
     assert Counts.calls == -(-robot.n_steps // robot.stepping.window)  # one call per window
+
+
+def test_a_lone_block_steps_one_simulation_as_step_batch_steps_a_row(tmp_path):
+    """LoneBlock (the Gymnasium env's stepping) is step_batch for one row, a physics step at a time:
+    the same hooks' controls (a hook's write to a servo actuator wins over the target), the same
+    windows, the same end at the step a hook's rule names, the same state, to the bit."""
+    import mujoco
+
+    from devlearn.oracles.stepping import LoneBlock
+
+    oracle = registry.oracles.get("mjcf")({"joints": str(write_robot(tmp_path)), "t_end": 0.5, "threads": 1})
+    robot = oracle.compiled
+    targets = oracle.targets(oracle.layout.neutral()[None])
+    knee = int(robot.servo_actuators[2])
+    stepped = step_batch(robot.stepping, targets, robot.servo_actuators, [Hold(knee, 0.4), StopAt(120)],
+                         record_qpos=True)
+    d = mujoco.MjData(robot.model)
+    mujoco.mj_forward(robot.model, d)
+    sim = LoneBlock(robot.stepping, d, robot.servo_actuators, [Hold(knee, 0.4), StopAt(120)], {})
+    while sim.step(targets[0, sim.steps], stop=lambda sensors: sim.steps == 121) == "ok":
+        pass
+    assert stepped.qpos is not None
+    assert (sim.end, sim.steps) == (stepped.ends[0], stepped.steps[0]) == ("stopped", 121)
+    assert d.qpos.tobytes() == stepped.qpos[0, 120].tobytes()

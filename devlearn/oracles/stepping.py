@@ -16,7 +16,7 @@ non-finite sensor value, or an exception MuJoCo raised in a simulation ends it a
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -235,6 +235,79 @@ class Block:
         """Every hook's :meth:`Hook.finish`, with the final sensors of the simulations that ran out."""
         for hook in self.hooks:
             hook.finish(rows, sensors)
+
+
+class LoneBlock:
+    """A block of one simulation, a lone ``MjData``, stepped one physics step at a time as
+    :func:`step_batch` steps a row of a block: the hooks' controls at each chunk's start
+    (:meth:`Block.control`), the servo targets held over the step, the step and the divergence rule
+    (:func:`step_data`), and the window handed to the hooks (:meth:`Block.window`) at its end. For a
+    caller that learns the servo targets as it goes (the Gymnasium env), where step_batch is given
+    them all at once: the hooks see NaN in the servo actuators' columns of the chunk they write (the
+    targets to come), and a control a hook writes there wins over the target, as in step_batch.
+
+    A hook that ends the row does it when its window is handed over; a caller that must stop at the
+    step itself passes ``stop`` to :meth:`step` (the rule that hook applies to each step's
+    sensors): the window is then handed over at that step, padded (:meth:`Block.window`), and the
+    row ends for the hook's reason, at that step, with the state of that step."""
+
+    _ROW = np.zeros(1, dtype=int)  # the simulation is row 0 of its block
+
+    def __init__(self, stepping: Stepping, data: mujoco.MjData, servo_actuators: np.ndarray,
+                 hooks: Sequence[Hook], bound: dict[str, np.ndarray], model: mujoco.MjModel | None = None):
+        """Start the hooks on the state of ``data`` (forwarded); ``bound`` holds the (1, ...) views
+        of the data and model fields the hooks write. ``model`` defaults to ``stepping.model``."""
+        self.stepping = stepping
+        self.model = stepping.model if model is None else model
+        self.data = data
+        self.servo_actuators = servo_actuators
+        self.block = Block(stepping, hooks)
+        self.block.start(data.sensordata[None], bound)
+        self.steps = 0  # physics steps simulated and kept
+        self.end = RAN_OUT  # RAN_OUT while it runs, DIVERGED, or the reason a hook ended it
+        self._window: list[np.ndarray] = []  # sensors of the current window's steps
+        self._chunk_ctrl = np.zeros((0, self.model.nu))  # the hooks' controls of the current chunk
+
+    @property
+    def latest(self) -> np.ndarray:
+        """The sensors the hooks read (nsensordata,): those of the last step kept, or t = 0."""
+        return self.block.latest[0]
+
+    def step(self, servo_target: np.ndarray, stop: Callable[[np.ndarray], bool] | None = None) -> str:
+        """One physics step with the servo actuators at ``servo_target``; ``stop(sensors)`` True ends
+        the window at this step (see the class). Returns :attr:`end`."""
+        st, d, s = self.stepping, self.data, self.steps
+        if self.end != RAN_OUT or s >= st.n_steps:
+            raise RuntimeError("LoneBlock.step called on a simulation that has ended")
+        if s % st.chunk == 0:
+            ctrl = np.zeros((1, st.chunk_at(s), self.model.nu))
+            ctrl[:, :, self.servo_actuators] = np.nan  # the targets to come are not known yet
+            self.block.control(self._ROW, ctrl)
+            self._chunk_ctrl = ctrl[0]
+        ctrl_s = self._chunk_ctrl[s % st.chunk].copy()
+        servo = ctrl_s[self.servo_actuators]
+        ctrl_s[self.servo_actuators] = np.where(np.isnan(servo), servo_target, servo)  # a hook's control wins
+        d.ctrl[:] = ctrl_s
+        sd = step_data(self.model, d)  # the record of step s, as Batch.rollout's
+        if sd is None:
+            self.end = DIVERGED
+            return self.end
+        self.block.observe(self._ROW, sd[None])
+        self._window.append(sd)
+        self.steps = s + 1
+        stopped = stop is not None and stop(sd)
+        if stopped or self.steps % st.window == 0 or self.steps == st.n_steps:
+            s0 = s // st.window * st.window
+            w = self.block.window(s0, self._ROW, np.array(self._window)[None], np.zeros(1, dtype=bool))
+            self._window = []
+            if w.ended[0]:
+                if s0 + int(w.last[0]) != s:
+                    raise RuntimeError(f"a hook ended the simulation at step {s0 + int(w.last[0])}, "
+                                       f"not at step {s}, the last one simulated: pass its rule as stop")
+                self.end = str(w.reason[0])
+            elif stopped:
+                raise RuntimeError(f"stop ended the window at step {s} but no hook ended the simulation")
+        return self.end
 
 
 def step_data(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
