@@ -17,6 +17,10 @@ step:
   as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
   a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
   (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
+* the simulation is stepped by :class:`~devlearn.oracles.stepping.LoneBlock`, a block of one row
+  advanced one physics step at a time through :func:`~devlearn.oracles.stepping.step_batch`'s own
+  hook dispatch, windows and divergence rule (:class:`~devlearn.oracles.stepping.Block`,
+  :func:`~devlearn.oracles.stepping.step_data`): there is one stepping core, not a copy of it;
 * the trolley's hooks (:meth:`~devlearn.oracles.trolley_hooks.TrolleyRig.hooks`: the wheel drive
   every ``chunk`` physics steps, the grip release every window) and the walk-forward task's monitor
   (:class:`~devlearn.oracles.walk_forward.WalkMonitor`) are the oracle's own instances, called at
@@ -60,7 +64,7 @@ import numpy as np
 from .. import registry
 from ..errors import ConfigError
 from ..maturation import MotorSpace, get_case
-from ..oracles.stepping import DIVERGED, RAN_OUT, Block, Hook, step_data
+from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, LoneBlock
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
@@ -208,17 +212,13 @@ class WalkEnv(gym.Env):
         if robot.trolley is not None:
             self.drive, self.grips, withdrawal = robot.trolley.hooks(1, self.monitor)
             self.hooks += [self.drive, self.grips, withdrawal]
-        self.block = Block(robot.stepping, self.hooks)  # the hooks' dispatch, step_batch's own
         bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
         # per-simulation model fields are this env's model's own (each hook sets them in start)
         bound.update({name: getattr(m, name)[None] for hook in self.hooks for name in hook.expands})
-        self.block.start(d.sensordata[None], bound)
+        # the simulation, stepped through step_batch's hook dispatch, windows and divergence rule
+        self.sim = LoneBlock(robot.stepping, d, robot.servo_actuators, self.hooks, bound, model=m)
         self._com_x = float(self.monitor.com0[0, 0])
-        self.steps = 0  # physics steps simulated
         self.update = 0  # servo updates (env steps) done
-        self.status = RAN_OUT
-        self._window: list[np.ndarray] = []  # sensors of the current window's steps
-        self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
         self._last_obs = self._observation()
         return self._last_obs.copy(), self._info()
 
@@ -227,8 +227,7 @@ class WalkEnv(gym.Env):
             raise RuntimeError("step called on a finished episode: call reset")
         target = self.to_targets(action)  # checked before anything is simulated
         for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
-            self._physics_step(target)
-            if self.status != RAN_OUT:
+            if self.sim.step(target, stop=self._falls) != RAN_OUT:
                 break
         self.update += 1
         if self.status == DIVERGED:  # no state to observe and no distance: the last observation, reward 0
@@ -285,31 +284,20 @@ class WalkEnv(gym.Env):
         a = np.divide(2.0 * (t - self._low), width, out=np.ones_like(t), where=width > 0) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
-    def _physics_step(self, target: np.ndarray) -> None:
-        """One physics step of the block of one row, through :func:`step_batch`'s pieces: the hooks'
-        controls at a chunk's start (:meth:`Block.control`), the servo targets, the step and the
-        divergence rule (:func:`step_data`), the fall rule, and the hooks' window (:meth:`Block.window`)
-        at its end or at the fall."""
-        m, d, st, s = self.model, self.data, self.robot.stepping, self.steps
-        if s % st.chunk == 0:
-            ctrl = np.zeros((1, st.chunk_at(s), m.nu))
-            self.block.control(_ROWS, ctrl)
-            self._chunk_ctrl = ctrl[0]
-        d.ctrl[:] = self._chunk_ctrl[s % st.chunk]
-        d.ctrl[self.robot.servo_actuators] = target
-        sd = step_data(m, d)  # the record of step s, as Batch.rollout's
-        if sd is None:
-            self.status = DIVERGED
-            return
-        self.block.observe(_ROWS, sd[None])
-        self._window.append(sd)
-        self.steps = s + 1
-        if self.monitor.below(_ROWS, sd[None, None])[0, 0]:
-            self.status = FELL
-        if self.status == FELL or self.steps % st.window == 0 or self.steps == st.n_steps:
-            s0 = (self.steps - 1) // st.window * st.window
-            self.block.window(s0, _ROWS, np.array(self._window)[None], np.zeros(1, dtype=bool))
-            self._window = []
+    @property
+    def steps(self) -> int:
+        """Physics steps simulated (and kept) in this episode."""
+        return self.sim.steps
+
+    @property
+    def status(self) -> str:
+        """``"ok"`` while the episode runs or once truncated, ``"fell"`` or ``"diverged"``."""
+        return self.sim.end
+
+    def _falls(self, sensors: np.ndarray) -> bool:
+        """The fall rule (:meth:`WalkMonitor.below`) at one step's sensors: the episode stops at the
+        fall's step, which the monitor then ends it at."""
+        return bool(self.monitor.below(_ROWS, sensors[None, None])[0, 0])
 
     # -- observation ------------------------------------------------------------------------------
     def _observation_box(self) -> gym.spaces.Box:
@@ -356,7 +344,7 @@ class WalkEnv(gym.Env):
         if rig is not None and self.drive is not None and self.grips is not None:
             d0 = self.drive.controller.d0
             assert d0 is not None  # set by the hook's start
-            latest = self.block.latest[0]  # the sensors the hooks read
+            latest = self.sim.latest  # the sensors the hooks read
             lead = TrolleyController.distance(latest[rig.front], latest[rig.follow]) - float(d0[0])
             held = np.isnan(self.grips.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[rig.actuator]], held]
