@@ -17,6 +17,10 @@ step:
   as the oracle holds each CPG sample. Targets are sent at ``servo_rate`` (100 Hz) in time, so at
   a 4 ms timestep an env step is alternately 3 and 2 physics steps: 10 ms on average
   (``info["time"]`` is exact). The episode has one step per update before ``t_end``;
+* the simulation is stepped by :class:`~devlearn.oracles.stepping.LoneBlock`, a block of one row
+  advanced one physics step at a time through :func:`~devlearn.oracles.stepping.step_batch`'s own
+  hook dispatch, windows and divergence rule (:class:`~devlearn.oracles.stepping.Block`,
+  :func:`~devlearn.oracles.stepping.step_data`): there is one stepping core, not a copy of it;
 * the trolley's hooks (:meth:`~devlearn.oracles.trolley_hooks.TrolleyRig.hooks`: the wheel drive
   every ``chunk`` physics steps, the grip release every window) and the walk-forward task's monitor
   (:class:`~devlearn.oracles.walk_forward.WalkMonitor`) are the oracle's own instances, called at
@@ -60,7 +64,7 @@ import numpy as np
 from .. import registry
 from ..errors import ConfigError
 from ..maturation import MotorSpace, get_case
-from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, Window, diverged
+from ..oracles.stepping import DIVERGED, RAN_OUT, Hook, LoneBlock
 from ..oracles.trolley import TrolleyController
 from ..oracles.trolley_hooks import GripRelease, TrolleyDrive
 from ..oracles.walk_forward import FELL, WalkForward, WalkMonitor
@@ -208,18 +212,13 @@ class WalkEnv(gym.Env):
         if robot.trolley is not None:
             self.drive, self.grips, withdrawal = robot.trolley.hooks(1, self.monitor)
             self.hooks += [self.drive, self.grips, withdrawal]
-        self._latest = d.sensordata.copy()  # the sensors the hooks read, as step_batch's
         bound = {"eq_active": d.eq_active[None, :]}  # a view: a hook switching a grip off writes MjData
         # per-simulation model fields are this env's model's own (each hook sets them in start)
         bound.update({name: getattr(m, name)[None] for hook in self.hooks for name in hook.expands})
-        for hook in self.hooks:
-            hook.start(self._latest[None], bound)
+        # the simulation, stepped through step_batch's hook dispatch, windows and divergence rule
+        self.sim = LoneBlock(robot.stepping, d, robot.servo_actuators, self.hooks, bound, model=m)
         self._com_x = float(self.monitor.com0[0, 0])
-        self.steps = 0  # physics steps simulated
         self.update = 0  # servo updates (env steps) done
-        self.status = RAN_OUT
-        self._window: list[np.ndarray] = []  # sensors of the current window's steps
-        self._chunk_ctrl = np.zeros((0, m.nu))  # the hooks' controls of the current chunk
         self._last_obs = self._observation()
         return self._last_obs.copy(), self._info()
 
@@ -228,8 +227,7 @@ class WalkEnv(gym.Env):
             raise RuntimeError("step called on a finished episode: call reset")
         target = self.to_targets(action)  # checked before anything is simulated
         for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
-            self._physics_step(target)
-            if self.status != RAN_OUT:
+            if self.sim.step(target, stop=self._falls) != RAN_OUT:
                 break
         self.update += 1
         if self.status == DIVERGED:  # no state to observe and no distance: the last observation, reward 0
@@ -286,48 +284,20 @@ class WalkEnv(gym.Env):
         a = np.divide(2.0 * (t - self._low), width, out=np.ones_like(t), where=width > 0) - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
-    def _physics_step(self, target: np.ndarray) -> None:
-        """One physics step as :func:`step_batch` takes it: hook controls at a chunk's start, the
-        servo targets, the step, the divergence and fall rules, the hooks' window at its end."""
-        m, d, st, s = self.model, self.data, self.robot.stepping, self.steps
-        if s % st.chunk == 0:
-            ctrl = np.zeros((1, min(st.chunk, st.n_steps - s), m.nu))
-            for hook in self.hooks:
-                hook.control(_ROWS, ctrl, self._latest[None])
-            self._chunk_ctrl = ctrl[0]
-        d.ctrl[:] = self._chunk_ctrl[s % st.chunk]
-        d.ctrl[self.robot.servo_actuators] = target
-        try:
-            mujoco.mj_step(m, d)
-        except Exception:  # noqa: BLE001 - MuJoCo raised: the simulation is over
-            self.status = DIVERGED
-            return
-        sd = d.sensordata.copy()  # the record of step s, as Batch.rollout's
-        counts = np.array([[d.warning[w].number for w in range(len(d.warning))]])
-        if diverged(counts, sd[None])[0]:
-            self.status = DIVERGED
-            return
-        self._latest = sd
-        self._window.append(sd)
-        self.steps = s + 1
-        if self.monitor.below(_ROWS, sd[None, None])[0, 0]:
-            self.status = FELL
-        if self.status == FELL or self.steps % st.window == 0 or self.steps == st.n_steps:
-            self._end_window()
+    @property
+    def steps(self) -> int:
+        """Physics steps simulated (and kept) in this episode."""
+        return self.sim.steps
 
-    def _end_window(self) -> None:
-        """Hand the window's sensors to the hooks in their order, as :func:`step_batch` does; a
-        window cut short by a fall is padded with the fall's sensors to its full length (the steps
-        the oracle simulates after a fall and masks), so every hook computes what it computes there."""
-        st = self.robot.stepping
-        s0 = (self.steps - 1) // st.window * st.window
-        k = min(st.window, st.n_steps - s0)
-        rec = np.array(self._window)
-        rec = np.concatenate([rec, np.repeat(rec[-1:], k - len(rec), axis=0)])
-        w = Window(s0, _ROWS, rec[None], np.zeros(1, dtype=bool), self.timestep)
-        for hook in self.hooks:
-            hook.window(w)
-        self._window = []
+    @property
+    def status(self) -> str:
+        """``"ok"`` while the episode runs or once truncated, ``"fell"`` or ``"diverged"``."""
+        return self.sim.end
+
+    def _falls(self, sensors: np.ndarray) -> bool:
+        """The fall rule (:meth:`WalkMonitor.below`) at one step's sensors: the episode stops at the
+        fall's step, which the monitor then ends it at."""
+        return bool(self.monitor.below(_ROWS, sensors[None, None])[0, 0])
 
     # -- observation ------------------------------------------------------------------------------
     def _observation_box(self) -> gym.spaces.Box:
@@ -374,7 +344,8 @@ class WalkEnv(gym.Env):
         if rig is not None and self.drive is not None and self.grips is not None:
             d0 = self.drive.controller.d0
             assert d0 is not None  # set by the hook's start
-            lead = TrolleyController.distance(self._latest[rig.front], self._latest[rig.follow]) - float(d0[0])
+            latest = self.sim.latest  # the sensors the hooks read
+            lead = TrolleyController.distance(latest[rig.front], latest[rig.follow]) - float(d0[0])
             held = np.isnan(self.grips.released_at[0]).astype(float)
             parts += [[lead, d.ctrl[rig.actuator]], held]
         obs = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
