@@ -20,6 +20,11 @@ kept) and ``rounded-soles`` (each sole an ellipsoid of the box's half-sizes: a f
 
     python benchmarks/threshold.py --boxes group:1-2,case:case1 --n 30 --cma 120 --out benchmarks/results/threshold/base.csv
     python benchmarks/threshold.py --variants base,rounded-soles,legs-compliant --boxes group:1-2 --n 30
+    python benchmarks/threshold.py --boxes group:1-2 --n 30 --cma 120 --strips benchmarks/results/threshold/strips
+
+``--strips`` saves pycma's best gait at the ``--strip-fractions`` (JSON, for ``devlearn render
+--params``) and a strip of 8 frames (PNG, ``MUJOCO_GL=egl``), with the trolley's support and the
+sideways drift of its replay in the table.
 """
 
 from __future__ import annotations
@@ -91,28 +96,45 @@ def distances(oracle, x: np.ndarray, key: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array([r.fitness if r.status.value == "ok" else np.nan for r in recs]), ok
 
 
-def cma_best(oracle, box: Box, x0: np.ndarray, budget: int, seed: int) -> float:
-    """The best distance pycma finds in ``box`` with ``budget`` rollouts (a fall scores nothing)."""
+def cma_best(oracle, box: Box, x0: np.ndarray, budget: int, seed: int) -> tuple[float, np.ndarray | None]:
+    """The best distance pycma finds in ``box`` with ``budget`` rollouts (a fall scores nothing),
+    and that gait (None when every rollout fell or there was nothing to search)."""
     free = box.free
     if budget <= 0 or not free.any():
-        return math.nan
+        return math.nan, None
     lo, up = box.low[free], box.up[free]
     es = cma.CMAEvolutionStrategy(x0[free], 0.3 * float(np.mean(up - lo)),
                                   {"bounds": [lo, up], "popsize": 10, "seed": seed + 1, "verbose": -9,
                                    "CMA_stds": (up - lo) / np.mean(up - lo)})
-    best, used, gen = -math.inf, 0, 0
+    best, best_x, used, gen = -math.inf, None, 0, 0
     while used < budget:
         z = np.asarray(es.ask())
         x = np.tile(x0, (len(z), 1))
         x[:, free] = z
         d, ok = distances(oracle, x, 10_000 + seed * 100 + gen)
         es.tell(list(z), list(np.where(ok, -d, 1.0)))
-        best = max(best, float(np.nanmax(np.where(ok, d, -np.inf))))
+        k = int(np.argmax(np.where(ok, d, -np.inf)))
+        if ok[k] and d[k] > best:
+            best, best_x = float(d[k]), x[k].copy()
         used, gen = used + len(z), gen + 1
-    return best if math.isfinite(best) else math.nan  # every rollout fell: no distance to report
+    return (best, best_x) if math.isfinite(best) else (math.nan, None)  # every rollout fell: no distance
 
 
-def curve(oracle, family: str, n: int, budget: int) -> list[dict]:
+def strip(oracle, x: np.ndarray, out: Path) -> dict:
+    """Save gait ``x`` (``out``.json, for ``devlearn render --params``) and a strip of 8 frames
+    (``out``.png); return the trolley's support and the sideways drift of the replay."""
+    import json
+
+    from devlearn.render import View, render_strip
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps({"params": x.tolist()}))
+    rec = render_strip(oracle, x, out.with_suffix(".png"), 8, View(320, 360))
+    return {"strip": out.with_suffix(".png").name, "hand_support": float(rec.metrics.get("hand_support", math.nan)),
+            "lateral_m": float(rec.metrics.get("lateral", math.nan))}
+
+
+def curve(oracle, family: str, n: int, budget: int, strips: tuple[Path, set[float]] | None = None) -> list[dict]:
     kind, _, what = family.partition(":")
     rows = []
     for k, f in enumerate(FRACTIONS):
@@ -130,11 +152,14 @@ def curve(oracle, family: str, n: int, budget: int) -> list[dict]:
         d, ok = distances(oracle, x, k)
         stood = d[ok]
         best_random = x[int(np.nanargmax(np.where(ok, d, -np.inf)))] if ok.any() else box.neutral
+        found, found_x = cma_best(oracle, box, best_random, budget, k)
         rows.append({"box": family, "fraction": f, "psi": psi, "n": n, "falls": float(1 - ok.mean()),
                      "median_cm": 100 * float(np.median(stood)) if ok.any() else math.nan,
                      "p90_cm": 100 * float(np.percentile(stood, 90)) if ok.any() else math.nan,
                      "max_cm": 100 * float(stood.max()) if ok.any() else math.nan,
-                     "cma_budget": budget, "cma_best_cm": 100 * cma_best(oracle, box, best_random, budget, k)})
+                     "cma_budget": budget, "cma_best_cm": 100 * found})
+        if strips is not None and f in strips[1] and found_x is not None:
+            rows[-1].update(strip(oracle, found_x, strips[0] / f"{family.replace(':', '_')}_f{f:.1f}"))
         r = rows[-1]
         print(f"  {family} f={f:.1f}: falls {r['falls']:.0%}, median {r['median_cm']:.2f}, p90 {r['p90_cm']:.2f}, "
               f"max {r['max_cm']:.2f}, cma {r['cma_best_cm']:.2f} cm", file=sys.stderr, flush=True)
@@ -149,6 +174,8 @@ def main() -> None:
     ap.add_argument("--cma", type=int, default=0, help="pycma rollouts per fraction (0: none)")
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--out", type=Path, help="CSV of every row")
+    ap.add_argument("--strips", type=Path, help="save pycma's best gait (JSON) and a strip of frames (PNG) here")
+    ap.add_argument("--strip-fractions", default="0.5,1.0", help="the fractions to draw (default: 0.5,1.0)")
     args = ap.parse_args()
     unknown = [v for v in args.variants.split(",") if v not in ALL_VARIANTS]
     if unknown:
@@ -160,8 +187,10 @@ def main() -> None:
             stand = oracle.evaluate(oracle.layout.neutral()[None], evaluation_seeds(0, 0, 1))[0]
             print(f"== {name}: standing drift {100 * stand.fitness:.2f} cm", file=sys.stderr, flush=True)
             for family in args.boxes.split(","):
+                draw = None if args.strips is None else (
+                    args.strips / name, {float(v) for v in args.strip_fractions.split(",")})
                 rows += [{"variant": name, "standing_cm": 100 * stand.fitness, **r}
-                         for r in curve(oracle, family, args.n, args.cma)]
+                         for r in curve(oracle, family, args.n, args.cma, draw)]
     table = pd.DataFrame(rows)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if args.out is not None:
