@@ -159,7 +159,7 @@ def curve(oracle, family: str, n: int, budget: int, strips: tuple[Path, set[floa
                      "max_cm": 100 * float(stood.max()) if ok.any() else math.nan,
                      "cma_budget": budget, "cma_best_cm": 100 * found})
         if strips is not None and f in strips[1] and found_x is not None:
-            rows[-1].update(strip(oracle, found_x, strips[0] / f"{family.replace(':', '_')}_f{f:.1f}"))
+            rows[-1].update(strip(oracle, found_x, strips[0] / f"{family.replace(':', '_')}_f{round(100 * f):03d}"))
         r = rows[-1]
         print(f"  {family} f={f:.1f}: falls {r['falls']:.0%}, median {r['median_cm']:.2f}, p90 {r['p90_cm']:.2f}, "
               f"max {r['max_cm']:.2f}, cma {r['cma_best_cm']:.2f} cm", file=sys.stderr, flush=True)
