@@ -3,7 +3,8 @@
 A reference is the worst value a hypervolume counts. For energy, cost of transport and the head's
 and torso's oscillations it is the 99th percentile over the rollouts that stood in a campaign's
 dataset (by default the committed Fig. 7 campaign: random and learned gaits of the hill-climber
-under every case), a property of the robot's motor space rather than of any multi-objective result.
+under every case; its per-rollout data is regenerated first, as ``benchmarks/results/fig7.md``
+says), a property of the robot's motor space rather than of any multi-objective result.
 The cost of transport is recomputed from energy and distance with the walk task's rule (the
 distance floored at a tenth of the standing CoM height), since that campaign predates the metric.
 
@@ -32,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dataset", nargs="?", default=DEFAULT)
     args = ap.parse_args(argv)
+    if not any((Path(args.dataset) / "evaluations").rglob("*.parquet")):
+        raise SystemExit(f"objective_references.py: {args.dataset} holds no per-rollout data (evaluations/); "
+                         "regenerate it with the campaign command of its results page, then rerun")
     ev = load_table(args.dataset, "evaluations")
     ok = ev[ev["status"] == "ok"]
     oracle = registry.oracles.get("acroban")({})
