@@ -37,6 +37,7 @@ import pandas as pd
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from benchmarks._report import print_and_save_table
 from devlearn.registry import schedules
 from devlearn.schedules.base import IterationSummary
 
@@ -114,12 +115,7 @@ def main() -> None:
                     "psi_final_is": "closed loop needed" if n_pass else "offline replay (below the legs)",
                     "shuffled_pass_rate": float(np.mean(control)),
                 })
-    table = pd.DataFrame(rows)
-    with pd.option_context("display.width", 200, "display.max_columns", 20):
-        print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        table.to_csv(args.out, index=False, float_format="%.6g")
+    print_and_save_table(pd.DataFrame(rows), args.out)
 
 
 if __name__ == "__main__":

@@ -43,6 +43,7 @@ import pandas as pd
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from benchmarks._report import print_and_save_table
 from benchmarks.early_progress import VARIANTS, Variant, build
 from devlearn.box import Box
 from devlearn.maturation import MotorSpace, get_case
@@ -191,11 +192,7 @@ def main() -> None:
                     args.strips / name, {float(v) for v in args.strip_fractions.split(",")})
                 rows += [{"variant": name, "standing_cm": 100 * stand.fitness, **r}
                          for r in curve(oracle, family, args.n, args.cma, draw)]
-    table = pd.DataFrame(rows)
-    print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        table.to_csv(args.out, index=False, float_format="%.6g")
+    print_and_save_table(pd.DataFrame(rows), args.out)
 
 
 if __name__ == "__main__":
