@@ -17,7 +17,7 @@ from typing import Any, Iterator
 from ..errors import ConfigError, DamagedError
 from ..locks import directory_lock
 from ..provenance import config_hash, provenance
-from ..rundir import SEALED_FILES, SUMMARY, RunDirectory, file_seal, read_json_object, seal_damage
+from ..rundir import CHECKPOINT, LOG, MANIFEST, SEALED_FILES, SUMMARY, RunDirectory, file_seal, read_json_object, seal_damage
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
@@ -103,6 +103,25 @@ class CampaignDirectory:
             return seal_damage(self.path, read_json_object(self._seal_path(run), "")["files"])
         except (DamagedError, KeyError, TypeError):
             return None
+
+    def archived(self, spec: RunSpec) -> bool:
+        """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest
+        and the summary (no log, no checkpoint), its records in the dataset, whole. The dataset is
+        then the only record of the run, so a rerun seals it as it is: rebuilding the dataset from
+        a run directory without a log would write empty tables over the records."""
+        import pandas as pd
+
+        rd = self.run_dir(spec)
+        if (rd / LOG).exists() or (rd / CHECKPOINT).exists() or not (rd / MANIFEST).is_file():
+            return False
+        for table in TABLES:
+            f = partition_file(self.dataset, table, spec)
+            try:
+                if not f.is_file() or pd.read_parquet(f).empty:
+                    return False
+            except Exception:  # noqa: BLE001 - pyarrow raises several types for a damaged file
+                return False
+        return True
 
     def verify(self, run_ids: Iterable[str]) -> Verification:
         """Which runs are whole, checked as a rerun checks them (:meth:`damaged_files` against each

@@ -44,7 +44,7 @@ from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
-from .dataset import TABLES, consolidate, partition_file
+from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
 from .spec import MAX_RUNS, Campaign, Execution, RunSpec
 
@@ -143,31 +143,10 @@ def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
         return _check_finished_locked(cd, spec)
 
 
-def archived(cd: CampaignDirectory, spec: RunSpec) -> bool:
-    """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest and
-    the summary (no log, no checkpoint), its records in the campaign's dataset, whole. The dataset
-    is then the only record of the run, so a rerun seals it as it is: rebuilding the dataset from a
-    run directory without a log would write empty tables over the records, and rerunning it would
-    spend its whole budget to recompute them."""
-    import pandas as pd
-
-    rd = cd.run_dir(spec)
-    if (rd / LOG).exists() or (rd / CHECKPOINT).exists() or not (rd / MANIFEST).is_file():
-        return False
-    for table in TABLES:
-        f = partition_file(cd.dataset, table, spec)
-        try:
-            if not f.is_file() or pd.read_parquet(f).empty:
-                return False
-        except Exception:  # noqa: BLE001 - pyarrow raises several types for a damaged file
-            return False
-    return True
-
-
 def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
     rd = cd.run_dir(spec)
     damaged = cd.damaged_files(spec)
-    if damaged is None and archived(cd, spec):
+    if damaged is None and cd.archived(spec):
         cd.seal(spec)
         return "ok"
     if not (rd / LOG).exists():  # nothing to rebuild its records from: run it again (records are deterministic)
