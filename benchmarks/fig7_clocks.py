@@ -2,9 +2,12 @@
 
 Each ``--campaign LABEL=DIR`` is a Fig. 7 campaign directory (``benchmarks/paper_fig7.toml`` for
 the gradient clock, ``benchmarks/order_or_clock.toml`` for the linear clock in either order),
-labelled ``CLOCK/ORDER`` (e.g. ``gradient/paper``, ``linear/paper``, ``linear/tip-first``). Only
-finished runs count (a run directory with its ``summary.json``; its iterations from the campaign's
-dataset, or the run directory's own table); the table says how many.
+labelled ``CLOCK/ORDER`` (e.g. ``gradient/paper``, ``linear/paper``, ``linear/tip-first``). A label
+may be given several times: its cells then pool the seeds of those directories (a campaign
+extended into a directory of its own, e.g. the committed three seeds and ``--profile seeds-3-4``),
+and a seed found twice in one cell is refused. Only finished runs count (a run directory with
+its ``summary.json``; its iterations from the campaign's dataset, or the run directory's own
+table); the table says how many.
 
 Per (clock, order, case): the final best distance (median, min, max over seeds), the iterations
 to reach 10 and 30 cm (median over the runs that did, and how many did), the share of rollouts
@@ -20,7 +23,8 @@ sizes; :mod:`devlearn.report.stats`):
 Figures: one per clock, the best so far against the iteration per case and order (median line,
 and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median from 5 on).
 
-    python benchmarks/fig7_clocks.py --campaign gradient/paper=out/fig7 --campaign linear/paper=out/ooc-paper \\
+    python benchmarks/fig7_clocks.py --campaign gradient/paper=benchmarks/results/fig7_paper_acroban/campaign \\
+        --campaign gradient/paper=out/fig7-s34 --campaign linear/paper=out/ooc-paper \\
         --campaign linear/tip-first=out/ooc-tip --out benchmarks/results/fig7_clocks
 """
 
@@ -68,6 +72,14 @@ def load_runs(label: str, directory: Path) -> pd.DataFrame:
                      "fall_rate": summary["fall_rate"], "psi_final": summary["psi_final"],
                      "it_10cm": first[0.10], "it_30cm": first[0.30], "curve": best})
     return pd.DataFrame(rows)
+
+
+def duplicate_seeds(runs: pd.DataFrame) -> str:
+    """The cells in which some seed appears more than once (``""`` when none), as the error names them."""
+    dup = runs[runs.duplicated(["clock", "order", "case", "seed"], keep=False)]
+    cells = dup.groupby(["clock", "order", "case"])["seed"].apply(lambda s: sorted(set(s)))
+    return "; ".join(f"{clock}/{order} {case} seed {', '.join(map(str, seeds))}"
+                     for (clock, order, case), seeds in cells.items())
 
 
 def _median_hits(values: pd.Series) -> str:
@@ -175,6 +187,9 @@ def main() -> None:
             raise SystemExit(f"fig7_clocks.py: --campaign {item!r}: expected CLOCK/ORDER=DIR")
         frames.append(load_runs(label, Path(directory)))
     runs = pd.concat(frames, ignore_index=True)
+    twice = duplicate_seeds(runs)
+    if twice:
+        raise SystemExit(f"fig7_clocks.py: --campaign: {twice}: the same run in two directories (give each seed once)")
     args.out.mkdir(parents=True, exist_ok=True)
     cells, tested = cell_table(runs), tests(runs)
     cells.to_csv(args.out / "cells.csv", index=False, float_format="%.4g")

@@ -48,6 +48,17 @@ def test_shipped_campaigns_parse_and_validate(name, profile):
             assert c.iterations == 300 and len(c.seeds) == 3
 
 
+def test_fig7_seeds_3_4_are_exactly_the_runs_five_seeds_adds_to_three_seeds():
+    # the two seeds run into their own directory are the same runs (same ids, same configs) that
+    # extending the three-seeds campaign would have run, so a report may pool them with it
+    three, five, extra = (load_campaign(BENCH / "paper_fig7.toml", profile=p) for p in ("three-seeds", "five-seeds", "seeds-3-4"))
+    assert extra.seeds == (3, 4)
+    added = {r.run_id: r.config for r in five.runs()}
+    for r in three.runs():
+        added.pop(r.run_id)
+    assert {r.run_id: r.config for r in extra.runs()} == added
+
+
 def test_compare_optimizers_lists_every_registered_optimizer():
     c = load_campaign(BENCH / "compare_optimizers.toml")
     listed = {o.name for o in c.optimizers}

@@ -1,0 +1,47 @@
+"""benchmarks/fig7_clocks.py pools one cell's seeds from several campaign directories, once each."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import devlearn  # noqa: F401  (imported first: the checkout on the path below must not shadow the installed package)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _campaign(path: Path, case: str, seeds: list[int], curve: list[float]) -> Path:
+    for seed in seeds:
+        rd = path / "runs" / f"hill-climber__gradient__{case}__seed{seed}"
+        rd.mkdir(parents=True)
+        (rd / "manifest.json").write_text(json.dumps({"config": {"case": case, "seed": seed}}))
+        (rd / "summary.json").write_text(json.dumps({"best_fitness": curve[-1] + seed / 100, "fall_rate": 0.1,
+                                                     "psi_final": 0.5}))
+        pd.DataFrame({"iteration": range(len(curve)), "best_fitness": curve}).to_parquet(rd / "iterations.parquet")
+    return path
+
+
+@pytest.fixture
+def fig7_clocks(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT))  # the benchmarks are scripts of the checkout, not of the package
+    from benchmarks import fig7_clocks
+
+    return fig7_clocks
+
+
+def test_a_label_given_twice_pools_its_seeds(tmp_path, fig7_clocks):
+    old = _campaign(tmp_path / "three", "case1", [0, 1, 2], [0.01, 0.12, 0.31])
+    new = _campaign(tmp_path / "two", "case1", [3, 4], [0.01, 0.02, 0.05])
+    runs = pd.concat([fig7_clocks.load_runs("gradient/paper", d) for d in (old, new)], ignore_index=True)
+    assert fig7_clocks.duplicate_seeds(runs) == ""
+    cell = fig7_clocks.cell_table(runs).iloc[0]
+    assert cell["seeds"] == 5 and cell["best_median_m"] == pytest.approx(0.31)  # of 0.08, 0.09, 0.31, 0.32, 0.33
+    assert cell["to_10cm"] == "1 (3/5)" and cell["to_30cm"] == "2 (3/5)"
+
+
+def test_a_seed_found_in_two_directories_is_named(tmp_path, fig7_clocks):
+    a = _campaign(tmp_path / "a", "case3", [0, 1], [0.1, 0.2])
+    b = _campaign(tmp_path / "b", "case3", [1, 2], [0.1, 0.2])
+    runs = pd.concat([fig7_clocks.load_runs("linear/paper", d) for d in (a, b)], ignore_index=True)
+    assert fig7_clocks.duplicate_seeds(runs) == "linear/paper case3 seed 1"
