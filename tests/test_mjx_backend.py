@@ -42,12 +42,6 @@ def test_a_backend_outside_the_choices_is_refused():
         AcrobanOracle({"t_end": 0.1, "backend": "warp"})
 
 
-def test_a_trolley_withdrawal_is_refused_on_mjx():
-    _mjx_installed()
-    with pytest.raises(ConfigError, match="withdraw"):
-        AcrobanOracle({"t_end": 0.1, "backend": "mjx", "withdraw": "release", "withdraw_time": 0.05})
-
-
 def test_blocks_are_padded_to_powers_of_two():
     assert [bucket(n) for n in (1, 8, 9, 30, 64, 65, 1500)] == [8, 8, 16, 32, 64, 128, 2048]
 
@@ -103,3 +97,29 @@ def test_mjx_records_match_the_cpu_oracle(paired):
         assert b.metrics["hand_support"] == pytest.approx(a.metrics["hand_support"], abs=2e-3)
         assert b.metrics["hand_force"] == pytest.approx(a.metrics["hand_force"], rel=0.05)
         assert math.isnan(b.metrics["grip_released"]) == math.isnan(a.metrics["grip_released"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("withdraw", [{"withdraw": "release", "withdraw_time": 0.2},
+                                      {"withdraw": "unpowered", "withdraw_time": 0.2},
+                                      {"withdraw": "release", "withdraw_distance": 0.002}])
+def test_the_trolley_is_withdrawn_on_mjx_as_on_the_cpu(withdraw):
+    # the withdrawal's time or distance, its release or its unpowered drive: the same rollouts, the
+    # same free time, and the walk alone from there
+    _mjx_installed()
+    options = {"t_end": T_END, **withdraw}
+    cpu = AcrobanOracle({**options, "threads": 1})
+    mjx = AcrobanOracle({**options, "backend": "mjx"})
+    box = MotorSpace(cpu.layout, get_case("case3")).box(1.0)
+    x = np.random.default_rng(1).uniform(box.low, box.up, size=(3, cpu.layout.dim))
+    x[0] = box.neutral
+    seeds = [np.random.SeedSequence(i) for i in range(len(x))]
+    for a, b in zip(cpu.evaluate(x, seeds), mjx.evaluate(x, seeds)):
+        assert b.status is a.status and b.fitness == pytest.approx(a.fitness, abs=5e-4)
+        for name in ("trolley_free_at", "grip_released"):
+            assert math.isnan(b.metrics[name]) == math.isnan(a.metrics[name]), name
+            if not math.isnan(a.metrics[name]):
+                assert b.metrics[name] == pytest.approx(a.metrics[name]), name
+        assert b.metrics["free_distance"] == pytest.approx(a.metrics["free_distance"], abs=5e-4)
+        assert b.metrics["hand_force"] == pytest.approx(a.metrics["hand_force"], rel=0.05, abs=0.05)
+    assert not math.isnan(a.metrics["trolley_free_at"])  # the withdrawal happened in these rollouts

@@ -25,8 +25,14 @@ hooks (:mod:`.replay`). The grips' decision is taken on the device in its precis
 the host from the recorded sensors; the two agree unless a force sits within round-off of a limit
 (:attr:`DeviceOutput.released_step` lets a caller check).
 
-Only a trolley held for the whole rollout (``withdraw="none"``, ``trolley_mode`` ``"hold"`` or
-``"absent"``) runs here: the withdrawal's per-world drive gains are not ported yet.
+* **the withdrawal** (:class:`~devlearn.attachments.trolley.hooks.TrolleyWithdrawal`): at the first
+  chunk of the scored steps at which ``withdraw_time`` has passed or the CoM has moved
+  ``withdraw_distance`` forward (from the latest sensors), ``"release"`` lets both hands go for good
+  and ``"unpowered"`` zeroes the drive's gain and bias in that world's copy of the model from that
+  chunk on (the model is shared by every world until then: the where that picks a world's values
+  costs a few array selections per step), so the wheels give exactly 0 N as on the CPU.
+
+Attachments other than the trolley are refused, one ConfigError line.
 """
 
 from __future__ import annotations
@@ -71,6 +77,10 @@ class _Trolley:
     robot_weight: float
     last_step: int
     absent: bool
+    withdraw: str  # "none", "release" or "unpowered"
+    due_step: int  # first step at which the withdrawal is due by time (beyond the rollout: never)
+    distance: float  # m of forward CoM travel at which it is due (inf: never)
+    com: int  # sensordata address of the CoM (x first)
 
 
 def _trolley(robot: CompiledRobot) -> _Trolley | None:
@@ -82,14 +92,13 @@ def _trolley(robot: CompiledRobot) -> _Trolley | None:
     if rig is None:
         return None
     w = rig.withdrawal
-    if w.withdraw != "none":
-        raise ConfigError("oracle option backend='mjx'", f"cannot withdraw the trolley yet (withdraw={w.withdraw!r})",
-                          "withdraw='none' with backend='mjx', or backend='cpu'")
     d = rig.drive
+    due = w.time_step(rig.timestep)
     return _Trolley(rig.actuator, rig.front, rig.follow, tuple(rig.grips), tuple(rig.grip_equalities),
                     float(d.gain), float(d.pull * d.speed), float(d.max_speed), float(rig.release.strength),
                     float(rig.release.support_limit), float(rig.release.support_tau), float(rig.robot_weight),
-                    int(rig.last_step), w.mode == "absent")
+                    int(rig.last_step), w.mode == "absent", w.withdraw,
+                    int(due) if math.isfinite(due) else int(rig.last_step) + 1, float(w.distance), int(rig.com))
 
 
 def _fall(robot: CompiledRobot) -> tuple[int, float] | None:
@@ -104,7 +113,7 @@ def _fall(robot: CompiledRobot) -> tuple[int, float] | None:
 
 def check_supported(robot: CompiledRobot) -> None:
     """Raise one ConfigError line if JAX and MJX are missing or the device cannot run ``robot``
-    (an attachment other than a held trolley), before any rollout is asked for."""
+    (an attachment other than the trolley), before any rollout is asked for."""
     from . import require
 
     require()
@@ -190,7 +199,19 @@ class DeviceProgram:
             "over": jnp.zeros(n_grips, bool), "sum_up": zero, "sum_w": zero, "win_steps": jnp.array(0),
             "support": zero,
             "released": jnp.full(n_grips, -1 if tr is None or not tr.absent else 0),
+            "withdrawn": jnp.array(False), "unpowered": jnp.array(False),
         }
+        x0 = s_init[tr.com] if tr is not None else 0.0
+        if tr is not None and tr.withdraw == "unpowered":
+            gain_off = mx.actuator_gainprm.at[tr.actuator].set(0.0)  # kv (ctrl - v) with kv = 0: no force,
+            bias_off = mx.actuator_biasprm.at[tr.actuator].set(0.0)  # no implicit damping (hooks.TrolleyWithdrawal)
+
+        def model(c: dict) -> Any:
+            """The model this world steps: its drive switched off once it is unpowered."""
+            if tr is None or tr.withdraw != "unpowered":
+                return mx
+            return mx.replace(actuator_gainprm=jnp.where(c["unpowered"], gain_off, mx.actuator_gainprm),
+                              actuator_biasprm=jnp.where(c["unpowered"], bias_off, mx.actuator_biasprm))
 
         def sane(x: Any) -> Any:
             return jnp.all(jnp.isfinite(x) & (jnp.abs(x) < MAX_VAL))
@@ -200,7 +221,7 @@ class DeviceProgram:
             d = c["d"]
             active = c["alive"] & (s < self.n_steps)
             ctrl = d.ctrl.at[servo].set(target)
-            d1 = mjx.step(mx, d.replace(ctrl=ctrl))
+            d1 = mjx.step(model(c), d.replace(ctrl=ctrl))
             ok = sane(d1.qpos) & sane(d1.qvel) & sane(d1.qacc)
             keep = active & ok
             d = jax.tree_util.tree_map(lambda new, old: jnp.where(keep, new, old), d1, d.replace(ctrl=ctrl))
@@ -236,8 +257,25 @@ class DeviceProgram:
             return dict(c, d=c["d"].replace(eq_active=eq), support=support,
                         released=jnp.where(new, s_end, c["released"]))
 
+        def withdrawal(c: dict, s: Any) -> dict:
+            """The withdrawal's rule at the chunk starting at step ``s`` (TrolleyWithdrawal.control)."""
+            assert tr is not None
+            moved = c["latest"][tr.com] - x0
+            due = c["alive"] & ~c["withdrawn"] & (s < tr.last_step) & ((s >= tr.due_step) | (moved >= tr.distance))
+            c = dict(c, withdrawn=c["withdrawn"] | due)
+            if tr.withdraw == "unpowered":
+                return dict(c, unpowered=c["unpowered"] | due)
+            eq = c["d"].eq_active
+            for eqs in tr.grip_equalities:
+                for e in eqs:
+                    eq = eq.at[e].set(jnp.where(due, False, eq[e]))
+            released = jnp.where(due & (c["released"] < 0), s, c["released"])
+            return dict(c, d=c["d"].replace(eq_active=eq), released=released)
+
         def chunk(c: dict, xs: tuple[Any, Any]) -> tuple[dict, Any]:
             ci, target = xs
+            if tr is not None and tr.withdraw != "none":
+                c = withdrawal(c, ci * self.chunk)
             d = c["d"]
             if tr is not None:
                 latest = c["latest"]

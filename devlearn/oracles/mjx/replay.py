@@ -3,8 +3,10 @@
 The walk task's fall rule and metrics and the trolley's grip metrics are the CPU oracle's code,
 not a port of it: :func:`score` hands the recorded sensors to a :class:`~devlearn.oracles.stepping.Block`
 of the same hooks, a window at a time, exactly as :func:`~devlearn.oracles.stepping.step_batch`
-does, and stops a row where step_batch would stop stepping it. Only the hooks' controls are not
-called: the device computed them (:mod:`.device`).
+does, and stops a row where step_batch would stop stepping it. The hooks' controls are called at
+every chunk from the latest recorded sensors, as step_batch calls them, into scratch arrays: the
+device applied them (:mod:`.device`), but a hook also keeps state there (the trolley's withdrawal
+notes when the robot was set free, and lets the hands go).
 """
 
 from __future__ import annotations
@@ -25,8 +27,10 @@ def score(robot: CompiledRobot, out: DeviceOutput) -> list[Evaluation]:
     n = out.sensors.shape[0]
     monitor = robot.task.monitor(n)
     hooks: list[Hook] = [monitor, *(h for r in robot.rigs for h in r.hooks(n, monitor))]
+    # what the hooks write was written on the device: scratch arrays of the fields' shapes
     bound = {name: np.ones((n, m.neq)) if name == "eq_active" else np.zeros(0)
-             for hook in hooks for name in hook.binds}  # what the hooks write was written on the device
+             for hook in hooks for name in hook.binds}
+    bound.update({name: np.zeros((n, *getattr(m, name).shape)) for hook in hooks for name in hook.expands})
     block = Block(st, hooks)
     block.start(out.sensors0.astype(float), bound)
     no_warnings = np.zeros((n, int(mujoco.mjtWarning.mjNWARNING)))  # MJX counts none: the device NaNs the step
@@ -37,6 +41,10 @@ def score(robot: CompiledRobot, out: DeviceOutput) -> list[Evaluation]:
     while s0 < st.n_steps and alive.size:
         k = st.window_at(s0)
         rec = out.sensors[alive, s0:s0 + k].astype(float)
+        for j in range(0, k, st.chunk):  # the controls' calls, as step_batch makes them
+            c = min(st.chunk, k - j)
+            block.control(alive, np.zeros((alive.size, c, m.nu)))
+            block.observe(alive, rec[:, j + c - 1])
         bad = diverged(no_warnings[alive], rec)
         w = block.window(s0, alive, rec, bad)
         stop = w.ended | bad
