@@ -1,7 +1,9 @@
 """Does the MJX backend score gaits as the CPU oracle does? The same gaits through both, paired.
 
 For each maturation case, ``--n`` gaits drawn uniformly in the case's box at ``--psi`` (one
-``numpy`` Generator seeded with ``--seed``), plus the neutral gait (the standing drift), go through
+``numpy`` Generator seeded with ``--seed``) -- or, with ``--gaits DIR ...``, the best gait of every
+run of those campaign directories (``runs/*/best.json``: gaits that walk, where random ones move a
+few cm at most), labelled by the run's case -- plus the neutral gait (the standing drift), go through
 the ``acroban`` oracle with ``backend="cpu"`` (the reference) and ``backend="mjx"`` in float32,
 every gait of the run in one MJX block (one compilation). With ``--x64`` they also go through MJX
 in float64 (JAX's x64 on): MJX-f64 against CPU is what MJX's own contact and solver code changes,
@@ -17,6 +19,7 @@ gait on each backend and the wall time of each pass (on this machine's CPU; MJX 
 backend is not a GPU timing: ``benchmarks/gpu_speed.py`` measures that).
 
     python benchmarks/gpu_equivalence.py [--n 200] [--psi 2] [--x64] [--out FILE] [--json FILE]
+    python benchmarks/gpu_equivalence.py --gaits out/ooc-paper out/ooc-tip [--x64] [--out FILE] [--json FILE]
 """
 
 from __future__ import annotations
@@ -54,6 +57,26 @@ def gaits(oracle: AcrobanOracle, n: int, psi: float, seed: int) -> tuple[np.ndar
     rows.append(MotorSpace(oracle.layout, get_case("case1")).box(psi).neutral[None])
     labels.append("neutral")
     return np.concatenate(rows), labels
+
+
+def best_gaits(oracle: AcrobanOracle, directories: list[str]) -> tuple[np.ndarray, list[str]]:
+    """The best gait of every run in the campaign ``directories`` (sorted by run id), then the
+    neutral gait; and each one's case. A run directory without a ``best.json`` is skipped."""
+    rows, labels = [], []
+    for d in directories:
+        runs = sorted(Path(d, "runs").glob("*/best.json"))
+        if not runs:
+            raise SystemExit(f"gpu_equivalence.py: --gaits {d}: no runs/*/best.json (a campaign directory?)")
+        for best in runs:
+            params = np.asarray(json.loads(best.read_text())["params"], float)
+            if params.shape != (oracle.layout.dim,):
+                raise SystemExit(f"gpu_equivalence.py: {best}: {params.size} parameters, the acroban oracle takes "
+                                 f"{oracle.layout.dim}")
+            rows.append(params)
+            labels.append(json.loads((best.parent / "manifest.json").read_text())["config"]["case"])
+    rows.append(MotorSpace(oracle.layout, get_case("case1")).box(0.0).neutral)
+    labels.append("neutral")
+    return np.array(rows), labels
 
 
 def evaluate(options: dict, x: np.ndarray) -> tuple[list[Evaluation], float]:
@@ -98,6 +121,8 @@ def main() -> None:
     ap.add_argument("--json", help="write every record's outcome and distance here (after every pass)")
     ap.add_argument("--block", type=int, default=0,
                     help="MJX block size (0: every gait in one block; 16 on JAX's CPU backend, see the docstring)")
+    ap.add_argument("--gaits", nargs="+", metavar="DIR",
+                    help="campaign directories: their runs' best gaits instead of random ones (--n, --psi unused)")
     ap.add_argument("--only", choices=["cpu", "mjx-f32", "mjx-f64"], help=argparse.SUPPRESS)
     ap.add_argument("--from-json", help="make the tables from the records of an earlier --json instead of rolling out")
     args = ap.parse_args()
@@ -105,7 +130,7 @@ def main() -> None:
 
     base = {"t_end": args.t_end}
     cpu_oracle = AcrobanOracle(base)
-    x, labels = gaits(cpu_oracle, args.n, args.psi, args.seed)
+    x, labels = best_gaits(cpu_oracle, args.gaits) if args.gaits else gaits(cpu_oracle, args.n, args.psi, args.seed)
     passes: dict[str, list[Evaluation]] = {}
     times: dict[str, float] = {}
 
@@ -134,7 +159,7 @@ def main() -> None:
             part = Path(tempfile.mkdtemp()) / f"{name}.json"
             subprocess.run([sys.executable, __file__, "--only", name, "--json", str(part), "--n", str(args.n),
                             "--psi", str(args.psi), "--seed", str(args.seed), "--t-end", str(args.t_end),
-                            "--block", str(args.block)], check=True)
+                            "--block", str(args.block), *(["--gaits", *args.gaits] if args.gaits else [])], check=True)
             got = json.loads(part.read_text())
             for key in ("times", "records", "neutral"):
                 saved[key].update(got[key])
@@ -147,7 +172,9 @@ def main() -> None:
     lab = np.array(labels)
 
     pairs = [("cpu", "mjx-f32")] + ([("cpu", "mjx-f64"), ("mjx-f64", "mjx-f32")] if "mjx-f64" in passes else [])
-    rep.say(f"{args.n} gaits per case at psi {args.psi} (seed {args.seed}), t_end {args.t_end} s; "
+    drawn = (f"the best gaits of the runs of {', '.join(args.gaits)} ({len(x) - 1})" if args.gaits
+             else f"{args.n} gaits per case at psi {args.psi} (seed {args.seed})")
+    rep.say(f"{drawn}, t_end {args.t_end} s; "
             "differences b - a of the distance (mm) of the gaits up on both sides; of the fall time (ms) and the "
             "distance at the fall (mm) of those that fell on both")
     rep.say()
@@ -158,6 +185,8 @@ def main() -> None:
     for a, b in pairs:
         for case in (*CASES, "all"):
             rows = np.flatnonzero(lab != "neutral") if case == "all" else np.flatnonzero(lab == case)
+            if not rows.size:
+                continue
             c = compare([passes[a][i] for i in rows], [passes[b][i] for i in rows])
             summary.append({"a": a, "b": b, "case": case, **c})
             rep.say(f"| {a} | {b} | {case} | {c['n']} | {c['falls_a']} | {c['falls_b']} | {c['only_a']} | {c['only_b']} | "
