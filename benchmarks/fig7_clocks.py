@@ -74,6 +74,11 @@ def load_runs(label: str, directory: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def ordered_cases(found: pd.Series) -> list[str]:
+    """The paper's cases in its order, then any other found (a case given by its formula) by name."""
+    return [*CASES, *sorted(set(found) - set(CASES))]
+
+
 def duplicate_seeds(runs: pd.DataFrame) -> str:
     """The cells in which some seed appears more than once (``""`` when none), as the error names them."""
     dup = runs[runs.duplicated(["clock", "order", "case", "seed"], keep=False)]
@@ -97,7 +102,7 @@ def cell_table(runs: pd.DataFrame) -> pd.DataFrame:
                      "to_30cm": _median_hits(g["it_30cm"]), "falls": float(g["fall_rate"].mean()),
                      "psi_final_median": float(g["psi_final"].median())})
     out = pd.DataFrame(rows)
-    out["case"] = pd.Categorical(out["case"], CASES, ordered=True)
+    out["case"] = pd.Categorical(out["case"], ordered_cases(out["case"]), ordered=True)
     return out.sort_values(["clock", "order", "case"]).reset_index(drop=True)
 
 
@@ -118,7 +123,8 @@ def markdown(cells: pd.DataFrame) -> str:
 def tests(runs: pd.DataFrame) -> pd.DataFrame:
     frames = []
     for (clock, order), g in runs.groupby(["clock", "order"], sort=False):
-        samples = {c: g.loc[g["case"] == c, "best"].to_numpy(float) for c in CASES if (g["case"] == c).any()}
+        samples = {c: g.loc[g["case"] == c, "best"].to_numpy(float) for c in ordered_cases(g["case"])
+                   if (g["case"] == c).any()}
         if "none" in samples:
             vs = pairwise_tests({c: v for c, v in samples.items()})
             vs = vs[(vs["A"] == "none") | (vs["B"] == "none")].copy()
@@ -131,7 +137,7 @@ def tests(runs: pd.DataFrame) -> pd.DataFrame:
         if len(orders) < 2:
             continue
         rows = []
-        for case in CASES:
+        for case in ordered_cases(g["case"]):
             s = {o: g.loc[(g["order"] == o) & (g["case"] == case), "best"].to_numpy(float) for o in orders}
             if all(len(v) for v in s.values()):
                 rows.append(pairwise_tests({f"{case}/{o}": v for o, v in s.items()}))
@@ -156,7 +162,7 @@ def figure(runs: pd.DataFrame, clock: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 5))
     rng = np.random.default_rng(0)
     styles = {"paper": "-", "tip-first": "--"}
-    colours = dict(zip(CASES, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    colours = dict(zip(ordered_cases(runs["case"]), plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     for (order, case), cell in g.groupby(["order", "case"], sort=False):
         curves = np.vstack([c for c in cell["curve"]])
         med, lo, hi, kind = median_band(curves, rng)

@@ -1,6 +1,8 @@
 """The paper's Fig. 7 numbers from a campaign directory, and each case's best gait checked as walking.
 
-For a campaign of ``benchmarks/paper_fig7.toml`` (any profile), per maturation case:
+For a campaign of ``benchmarks/paper_fig7.toml`` (any profile), or any campaign of the hill-climber
+over maturation cases (``benchmarks/case1_above_threshold.toml``: a case given by its formula), per
+maturation case:
 
 * the final best distance over seeds (median, min, max), the share of all rollouts that fell,
   the final psi (median), and the iterations each run took to reach 10 cm and 30 cm (median over
@@ -70,7 +72,8 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    cases = [c for c in ("case1", "case2", "case3", "case4", "none") if c in set(runs["case"].astype(str))]
+    found = set(runs["case"].astype(str))  # the paper's cases in its order, then any other (a formula) by name
+    cases = [c for c in PAPER if c in found] + sorted(found - set(PAPER))
     print("| case | runs | final best (m): median [min, max] | paper | fall rate | paper | final psi (median) | paper "
           "| iterations to 10 cm | iterations to 30 cm | paper (30 cm) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

@@ -45,3 +45,12 @@ def test_a_seed_found_in_two_directories_is_named(tmp_path, fig7_clocks):
     b = _campaign(tmp_path / "b", "case3", [1, 2], [0.1, 0.2])
     runs = pd.concat([fig7_clocks.load_runs("linear/paper", d) for d in (a, b)], ignore_index=True)
     assert fig7_clocks.duplicate_seeds(runs) == "linear/paper case3 seed 1"
+
+
+def test_a_case_given_by_its_formula_is_a_cell_after_the_papers(tmp_path, fig7_clocks):
+    runs = pd.concat([fig7_clocks.load_runs("gradient/paper", _campaign(tmp_path / c, c, [0], [0.0, 0.1]))
+                      for c in ("alpha=0.5,beta=1.0708,D=2", "case1", "none")], ignore_index=True)
+    cells = fig7_clocks.cell_table(runs)
+    assert list(cells["case"]) == ["case1", "none", "alpha=0.5,beta=1.0708,D=2"]
+    fig7_clocks.figure(runs, "gradient", tmp_path / "curves")
+    assert (tmp_path / "curves.png").stat().st_size > 0
