@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..campaign.spec import EXECUTORS, MAX_RUNS
 from ..errors import ConfigError
-from .common import opts
+from .common import add_backend_arg, backend_options, opts
 
 EXAMPLE = """example:
   devlearn campaign benchmarks/paper_fig7.toml --profile smoke --out out/fig7-smoke   # seconds
@@ -39,6 +39,8 @@ def add_parser(sub) -> None:
     p.add_argument("--profile", default=None, help="size: smoke, quick or paper, as the file defines (default: paper)")
     p.add_argument("--oracle", default=None, help="replace the file's oracle (its options are dropped; default: the file's)")
     p.add_argument("--oracle-opt", action="append", metavar="KEY=VALUE", default=[], help="oracle option (repeatable)")
+    add_backend_arg(p, "; gpu also gathers the runs' batches into one block (--executor gather, every run at once, "
+                       "unless --executor or --parallel-runs say otherwise)")
     p.add_argument("--executor", choices=EXECUTORS, default=None,
                    help="execution engine (default: the file's); gather: the parallel runs' batches in one oracle call")
     p.add_argument("--scheduler", default=None, help="dask: address of a running scheduler (default: start a LocalCluster)")
@@ -69,9 +71,13 @@ def main(args) -> int:
     if args.max_runs < 1:
         raise ConfigError("--max-runs", f"must be an integer >= 1, got {args.max_runs}")
     text = read_campaign_text(args.file)
-    campaign = load_campaign(args.file, profile=args.profile, oracle=args.oracle,
-                             oracle_options=opts(args.oracle_opt, "--oracle-opt") or None)
+    oracle_options = backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt"))
+    campaign = load_campaign(args.file, profile=args.profile, oracle=args.oracle, oracle_options=oracle_options or None)
     campaign.check_size(args.max_runs)  # from the axes: a refusal comes before any run is built
+    if args.backend == "gpu" and args.executor is None:  # one block per iteration for every run: fill the device
+        args.executor = "gather"
+        if args.parallel_runs is None:
+            args.parallel_runs = campaign.n_runs
     print(f"devlearn: campaign {campaign.name} (profile {campaign.profile}): {campaign.n_runs} runs = "
           f"{campaign.size_text()}", file=sys.stderr, flush=True)
     execution = execution_from_args(campaign.execution, args)

@@ -10,7 +10,7 @@ from ..executors import default_workers
 from ..narrative import OUTCOME_PREFIX, describe
 from ..objectives import OBJECTIVES
 from ..run import RunConfig, build, run
-from .common import add_component_args, opts
+from .common import add_backend_arg, add_component_args, backend_options, opts
 
 EXAMPLE = """example:
   devlearn run --case case4 --iterations 30 --out runs/quickstart   # Acroban, 200 + 30 x 30 rollouts
@@ -27,6 +27,7 @@ def add_parser(sub) -> None:
                        description="Run one developmental learning run into --out (resumable with --resume).",
                        epilog=EXAMPLE)
     add_component_args(p)
+    add_backend_arg(p)
     p.add_argument("--optimizer", default="hill-climber", help="optimizer name (see devlearn list)")
     p.add_argument("--optimizer-opt", action="append", metavar="KEY=VALUE", default=[],
                    help="optimizer option (repeatable)")
@@ -82,7 +83,7 @@ def main(args) -> int:
     config = RunConfig(
         oracle=args.oracle, optimizer=args.optimizer, schedule=args.schedule, case=args.case,
         iterations=iterations, evaluations=args.evaluations, seed=args.seed,
-        oracle_options=opts(args.oracle_opt, "--oracle-opt"),
+        oracle_options=backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt")),
         optimizer_options=opts(args.optimizer_opt, "--optimizer-opt"),
         schedule_options=opts(args.schedule_opt, "--schedule-opt"),
         fall_penalty=args.fall_penalty,

@@ -32,3 +32,21 @@ def require() -> None:
     except ImportError as exc:
         raise ConfigError("oracle option backend='mjx'", f"needs JAX and MJX ({exc.name or exc} is not installed)",
                           INSTALL) from None
+
+
+def require_gpu() -> None:
+    """:func:`require`, and a GPU that JAX can use, or one ConfigError line: without one, JAX runs
+    MJX on the CPU, 20-40 times slower than the CPU oracle (``benchmarks/results/gpu.md``), which a
+    request for the GPU must not do silently."""
+    require()
+    import jax
+
+    try:
+        gpus = jax.devices("gpu")
+    except RuntimeError:  # JAX raises when no backend of that platform is installed or initialises
+        gpus = []
+    if not gpus:
+        found = ", ".join(sorted({d.platform for d in jax.devices()}))
+        raise ConfigError("--backend gpu", f"JAX finds no GPU (its devices: {found})",
+                          "a machine with a GPU and JAX's CUDA wheels (pip install 'jax[cuda12]'), or --backend mjx "
+                          "to run MJX on this machine's CPU")
