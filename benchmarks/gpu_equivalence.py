@@ -12,6 +12,13 @@ process-wide switch). On JAX's CPU backend use ``--block 16``: blocks of 128 and
 stopped making progress on this machine (every XLA thread waiting, after 1-2 min of work), blocks
 of 8 to 16 ran.
 
+With ``--perturb EPS ...`` the CPU oracle also scores every gait with its parameters multiplied by
+``1 + EPS z`` (z standard normal, one draw from ``--seed`` for every EPS): the gaits' own
+sensitivity, against which a backend's differences are read. A gait a hill-climber has pushed to
+the edge of falling can change its outcome for a perturbation far below any modelling choice.
+These passes run in this process (the CPU oracle is cheap), after the others or on the records of
+``--from-json``.
+
 Per case and pair of backends it prints: the gaits that fall on each side and on one side only,
 and for the gaits that stay up on both the paired distance difference (median, p95 of its absolute
 value, and its median signed value, in mm). The last lines give the standing drift of the neutral
@@ -19,7 +26,7 @@ gait on each backend and the wall time of each pass (on this machine's CPU; MJX 
 backend is not a GPU timing: ``benchmarks/gpu_speed.py`` measures that).
 
     python benchmarks/gpu_equivalence.py [--n 200] [--psi 2] [--x64] [--out FILE] [--json FILE]
-    python benchmarks/gpu_equivalence.py --gaits out/ooc-paper out/ooc-tip [--x64] [--out FILE] [--json FILE]
+    python benchmarks/gpu_equivalence.py --gaits out/ooc-paper out/ooc-tip [--x64] [--perturb 1e-7 1e-5] [--json FILE]
 """
 
 from __future__ import annotations
@@ -123,21 +130,30 @@ def main() -> None:
                     help="MJX block size (0: every gait in one block; 16 on JAX's CPU backend, see the docstring)")
     ap.add_argument("--gaits", nargs="+", metavar="DIR",
                     help="campaign directories: their runs' best gaits instead of random ones (--n, --psi unused)")
+    ap.add_argument("--perturb", type=float, nargs="+", default=[], metavar="EPS",
+                    help="also the CPU oracle on the parameters times (1 + EPS z): the gaits' own sensitivity")
     ap.add_argument("--only", choices=["cpu", "mjx-f32", "mjx-f64"], help=argparse.SUPPRESS)
-    ap.add_argument("--from-json", help="make the tables from the records of an earlier --json instead of rolling out")
+    ap.add_argument("--from-json", help="make the tables from the records of an earlier --json instead of rolling out "
+                    "(its gaits too, where it holds them)")
     args = ap.parse_args()
     rep = Report("gpu_equivalence.py")
 
     base = {"t_end": args.t_end}
     cpu_oracle = AcrobanOracle(base)
-    x, labels = best_gaits(cpu_oracle, args.gaits) if args.gaits else gaits(cpu_oracle, args.n, args.psi, args.seed)
+    earlier = json.loads(Path(args.from_json).read_text()) if args.from_json else None
+    if earlier is not None and "params" in earlier:  # the gaits it holds: no campaign directory needed
+        x, labels = np.array(earlier["params"], float), list(earlier["cases"])
+    elif args.gaits:
+        x, labels = best_gaits(cpu_oracle, args.gaits)
+    else:
+        x, labels = gaits(cpu_oracle, args.n, args.psi, args.seed)
     passes: dict[str, list[Evaluation]] = {}
     times: dict[str, float] = {}
 
     def dump() -> None:  # after every pass, so an interrupted run keeps what it measured
         if args.json:
             Path(args.json).write_text(json.dumps({
-                "times": times, "cases": labels,
+                "times": times, "cases": labels, "params": x.tolist(),
                 "records": {k: [[r.outcome, None if math.isnan(r.fitness) else r.fitness, r.sim_time] for r in v]
                             for k, v in passes.items()},
                 "neutral": {k: dict(v[-1].metrics) for k, v in passes.items()}}, indent=1))
@@ -152,9 +168,9 @@ def main() -> None:
         dump()
         return
     if args.from_json:
-        saved = json.loads(Path(args.from_json).read_text())
+        saved = {**(earlier or {}), "params": x.tolist()}
     else:
-        saved = {"times": {}, "cases": labels, "records": {}, "neutral": {}}
+        saved = {"times": {}, "cases": labels, "params": x.tolist(), "records": {}, "neutral": {}}
         for name in ("cpu", "mjx-f32", *(("mjx-f64",) if args.x64 else ())):
             part = Path(tempfile.mkdtemp()) / f"{name}.json"
             subprocess.run([sys.executable, __file__, "--only", name, "--json", str(part), "--n", str(args.n),
@@ -165,6 +181,18 @@ def main() -> None:
                 saved[key].update(got[key])
             if args.json:
                 Path(args.json).write_text(json.dumps(saved, indent=1))
+    if saved["cases"] != labels:
+        raise SystemExit(f"gpu_equivalence.py: --from-json {args.from_json}: its gaits are not these "
+                         "(give the --gaits or --n, --psi and --seed it was made with)")
+    z = np.random.default_rng(args.seed).standard_normal(x.shape)  # one direction, every scale
+    for eps in args.perturb:
+        name = f"cpu~{eps:g}"
+        if name not in saved["records"]:
+            recs, saved["times"][name] = evaluate(base, x * (1.0 + eps * z))
+            saved["records"][name] = [[r.outcome, None if math.isnan(r.fitness) else r.fitness, r.sim_time] for r in recs]
+            saved["neutral"][name] = dict(recs[-1].metrics)
+    if args.perturb and args.json:
+        Path(args.json).write_text(json.dumps(saved, indent=1))
     times, labels = saved["times"], saved["cases"]
     passes = {k: [Evaluation(math.nan if f is None else f, o, t) for o, f, t in v] for k, v in saved["records"].items()}
     passes = {k: v[:-1] + [Evaluation(v[-1].fitness, v[-1].outcome, v[-1].sim_time, saved["neutral"].get(k, {}))]
@@ -172,6 +200,7 @@ def main() -> None:
     lab = np.array(labels)
 
     pairs = [("cpu", "mjx-f32")] + ([("cpu", "mjx-f64"), ("mjx-f64", "mjx-f32")] if "mjx-f64" in passes else [])
+    pairs += [("cpu", name) for name in passes if name.startswith("cpu~")]
     drawn = (f"the best gaits of the runs of {', '.join(args.gaits)} ({len(x) - 1})" if args.gaits
              else f"{args.n} gaits per case at psi {args.psi} (seed {args.seed})")
     rep.say(f"{drawn}, t_end {args.t_end} s; "
@@ -201,7 +230,7 @@ def main() -> None:
                    if r.metrics else ""))
     for name, t in times.items():
         rep.say(f"wall time {name}: {t:.1f} s for {len(x)} rollouts ({len(x) / t:.2f} rollouts/s"
-                f"{', compilation included' if name != 'cpu' else ''})")
+                f"{'' if name.startswith('cpu') else ', compilation included'})")
     rep.save(args.out)
 
 
