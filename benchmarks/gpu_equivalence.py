@@ -86,6 +86,26 @@ def best_gaits(oracle: AcrobanOracle, directories: list[str]) -> tuple[np.ndarra
     return np.array(rows), labels
 
 
+def merged(saved: list[dict]) -> dict:
+    """Several ``--json`` files as one: their gaits and records in turn, each file's neutral gait
+    dropped but the first's, which ends the whole; a pass counts where every file has it (times added)."""
+    if len(saved) == 1:
+        return saved[0]
+    if not all("params" in d for d in saved):
+        raise SystemExit("gpu_equivalence.py: --from-json: pooling needs files that hold their gaits (written by "
+                         "this version)")
+    names = [k for k in saved[0]["records"] if all(k in d["records"] for d in saved)]
+    body = [slice(0, len(d["cases"]) - 1) for d in saved]  # each file ends with its neutral gait
+    return {
+        "cases": [c for d, b in zip(saved, body) for c in d["cases"][b]] + ["neutral"],
+        "params": [x for d, b in zip(saved, body) for x in d["params"][b]] + [saved[0]["params"][-1]],
+        "records": {k: [r for d, b in zip(saved, body) for r in d["records"][k][b]] + [saved[0]["records"][k][-1]]
+                    for k in names},
+        "neutral": {k: saved[0]["neutral"].get(k, {}) for k in names},
+        "times": {k: sum(d["times"].get(k, 0.0) for d in saved) for k in names},
+    }
+
+
 def evaluate(options: dict, x: np.ndarray) -> tuple[list[Evaluation], float]:
     """The records of ``x`` on the oracle of ``options``, and the wall time it took (compilation included)."""
     oracle = AcrobanOracle(options)
@@ -133,14 +153,16 @@ def main() -> None:
     ap.add_argument("--perturb", type=float, nargs="+", default=[], metavar="EPS",
                     help="also the CPU oracle on the parameters times (1 + EPS z): the gaits' own sensitivity")
     ap.add_argument("--only", choices=["cpu", "mjx-f32", "mjx-f64"], help=argparse.SUPPRESS)
-    ap.add_argument("--from-json", help="make the tables from the records of an earlier --json instead of rolling out "
-                    "(its gaits too, where it holds them)")
+    ap.add_argument("--from-json", nargs="+", metavar="FILE",
+                    help="make the tables from the records of earlier --json files instead of rolling out (their "
+                    "gaits too, where they hold them); several are pooled, e.g. the chunks of one comparison run "
+                    "with --n 50 and --seed 0, 1, 2, 3")
     args = ap.parse_args()
     rep = Report("gpu_equivalence.py")
 
     base = {"t_end": args.t_end}
     cpu_oracle = AcrobanOracle(base)
-    earlier = json.loads(Path(args.from_json).read_text()) if args.from_json else None
+    earlier = merged([json.loads(Path(f).read_text()) for f in args.from_json]) if args.from_json else None
     if earlier is not None and "params" in earlier:  # the gaits it holds: no campaign directory needed
         x, labels = np.array(earlier["params"], float), list(earlier["cases"])
     elif args.gaits:
@@ -182,7 +204,7 @@ def main() -> None:
             if args.json:
                 Path(args.json).write_text(json.dumps(saved, indent=1))
     if saved["cases"] != labels:
-        raise SystemExit(f"gpu_equivalence.py: --from-json {args.from_json}: its gaits are not these "
+        raise SystemExit(f"gpu_equivalence.py: --from-json {' '.join(args.from_json)}: its gaits are not these "
                          "(give the --gaits or --n, --psi and --seed it was made with)")
     z = np.random.default_rng(args.seed).standard_normal(x.shape)  # one direction, every scale
     for eps in args.perturb:
@@ -201,8 +223,12 @@ def main() -> None:
 
     pairs = [("cpu", "mjx-f32")] + ([("cpu", "mjx-f64"), ("mjx-f64", "mjx-f32")] if "mjx-f64" in passes else [])
     pairs += [("cpu", name) for name in passes if name.startswith("cpu~")]
-    drawn = (f"the best gaits of the runs of {', '.join(args.gaits)} ({len(x) - 1})" if args.gaits
-             else f"{args.n} gaits per case at psi {args.psi} (seed {args.seed})")
+    if args.from_json and "params" in (earlier or {}):
+        drawn = f"the gaits of {', '.join(args.from_json)} ({len(x) - 1})"
+    elif args.gaits:
+        drawn = f"the best gaits of the runs of {', '.join(args.gaits)} ({len(x) - 1})"
+    else:
+        drawn = f"{args.n} gaits per case at psi {args.psi} (seed {args.seed})"
     rep.say(f"{drawn}, t_end {args.t_end} s; "
             "differences b - a of the distance (mm) of the gaits up on both sides; of the fall time (ms) and the "
             "distance at the fall (mm) of those that fell on both")
