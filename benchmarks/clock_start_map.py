@@ -20,13 +20,22 @@ A control tells learning from noise: the same replay on the curve with its itera
 (the same values, no trend; 20 shuffles per seed). A calibration whose clock passes 0.5 as often on
 the shuffled curves moves on noise, not on learning.
 
+With ``--closed-loop DIR`` (a campaign of ``benchmarks/clock_start_closed_loop.toml``: case 1 run
+under the gradient clock at a cell's options, where the feedback matters) each cell also gets
+what its runs did: how many passed 0.5 and when (median), the final psi, the final best and the
+share of rollouts that fell (``closed_*`` columns; empty where no run had the cell's options).
+Those runs are shorter than the replay (the file's ``iterations``): their final psi is at their
+end, not at 300.
+
     python benchmarks/clock_start_map.py                                   # the committed Fig. 7 campaign
     python benchmarks/clock_start_map.py --campaign out/fig7 --out benchmarks/results/clock_start_map.csv
+    python benchmarks/clock_start_map.py --closed-loop out/clock-closed --out benchmarks/results/threshold/clock_start_map.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -82,13 +91,59 @@ def shuffled_global_best(best: np.ndarray) -> np.ndarray:
     return np.fmax.accumulate(np.where(np.isfinite(best), best, -np.inf))
 
 
+def closed_loop(directory: Path) -> pd.DataFrame:
+    """One row per finished gradient-clock run of ``directory``: its gain, z and signal, when psi
+    first passed LEGS_OPEN_PSI (None: never), its final psi and best, the share of its rollouts that
+    fell, and how many iterations it ran."""
+    defaults = schedules.get("gradient")({}).options
+    rows = []
+    for run in sorted((directory / "runs").glob("*")):
+        if not (run / "summary.json").is_file():
+            continue
+        config = json.loads((run / "manifest.json").read_text())["config"]
+        if config["schedule"] != "gradient":
+            continue
+        summary = json.loads((run / "summary.json").read_text())
+        part = list((directory / "dataset" / "iterations").glob(f"optimizer=*/case=*/{run.name}.parquet"))
+        its = upgrade_iterations(pd.read_parquet(part[0] if part else run / "iterations.parquet")).sort_values("iteration")
+        over = its.loc[its["psi_next"] > LEGS_OPEN_PSI, "iteration"]  # the update an iteration's result makes
+        opts = {k: config["schedule_options"].get(k, getattr(defaults, k)) for k in ("gain", "z", "signal")}
+        rows.append({**{k: (float(v) if k != "signal" else v) for k, v in opts.items()}, "seed": config["seed"],
+                     "first_pass": int(over.iloc[0]) if len(over) else None, "psi_final": summary["psi_final"],
+                     "best": summary["best_fitness"], "falls": summary["fall_rate"],
+                     "iterations": int(its["iteration"].max())})
+    return pd.DataFrame(rows)
+
+
+def closed_columns(runs: pd.DataFrame, gain: float, z: float, signal: str) -> dict:
+    """The ``closed_*`` columns of one cell from the runs at its options (NaN where none)."""
+    if runs.empty:
+        return {}
+    cell = runs[np.isclose(runs["gain"], gain) & np.isclose(runs["z"], z) & (runs["signal"] == signal)]
+    if cell.empty:
+        return {k: math.nan for k in ("closed_runs", "closed_passing_0.5", "closed_first_pass_median",
+                                      "closed_psi_final_median", "closed_best_median_m", "closed_falls")}
+    passes = [p for p in cell["first_pass"] if p is not None and not (isinstance(p, float) and math.isnan(p))]
+    best = cell["best"].astype(float)
+    return {"closed_runs": len(cell), "closed_passing_0.5": len(passes),
+            "closed_first_pass_median": float(np.median(passes)) if passes else math.nan,
+            "closed_psi_final_median": float(cell["psi_final"].median()),
+            "closed_best_median_m": float(best.median()) if best.notna().any() else math.nan,
+            "closed_falls": float(cell["falls"].mean())}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--campaign", type=Path, default=DEFAULT_CAMPAIGN, help="a Fig. 7 campaign directory")
     ap.add_argument("--scale", type=float, default=0.381, help="the oracle's fitness scale (Acroban: its CoM height, m)")
+    ap.add_argument("--closed-loop", type=Path, default=None,
+                    help="a campaign of clock_start_closed_loop.toml: what the cells' runs did, closed loop")
     ap.add_argument("--out", type=Path, default=None, help="write the table as CSV here")
     args = ap.parse_args()
     curves = case1_curves(args.campaign)
+    closed = closed_loop(args.closed_loop) if args.closed_loop else pd.DataFrame()
+    if args.closed_loop and closed.empty:
+        raise SystemExit(f"clock_start_map.py: --closed-loop {args.closed_loop}: no finished gradient-clock run")
     rng = np.random.default_rng(20261216)
     rows = []
     for mult in GAINS:
@@ -115,6 +170,7 @@ def main() -> None:
                     "psi_final_median": float(np.median(finals)),
                     "psi_final_is": "closed loop needed" if n_pass else "offline replay (below the legs)",
                     "shuffled_pass_rate": float(np.mean(control)),
+                    **closed_columns(closed, CALIBRATED_GAIN * mult, z, signal),
                 })
     print_and_save_table(pd.DataFrame(rows), args.out)
 
