@@ -18,7 +18,8 @@ sizes; :mod:`devlearn.report.stats`):
 * ``vs-none``: each case against ``none`` under the same clock and order;
 * ``between-cases``: every pair of cases under the same clock and order;
 * ``order``: each case, paper order against tip-first, under the same clock: the test that
-  separates the order of release from the clock.
+  separates the order of release from the clock;
+* ``clock``: each case, one clock against another, in the same order.
 
 Figures: one per clock, the best so far against the iteration per case and order (median line,
 and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median from 5 on).
@@ -145,6 +146,19 @@ def tests(runs: pd.DataFrame) -> pd.DataFrame:
             fam = pd.concat(rows, ignore_index=True)
             fam["p_holm"] = _holm(fam["p"])
             frames.append(fam.assign(family="order", clock=clock, order="paper vs tip-first"))
+    for order, g in runs.groupby("order", sort=False):
+        clocks = list(dict.fromkeys(g["clock"]))
+        if len(clocks) < 2:
+            continue
+        rows = []
+        for case in ordered_cases(g["case"]):
+            s = {c: g.loc[(g["clock"] == c) & (g["case"] == case), "best"].to_numpy(float) for c in clocks}
+            if all(len(v) for v in s.values()):
+                rows.append(pairwise_tests({f"{case}/{c}": v for c, v in s.items()}))
+        if rows:
+            fam = pd.concat(rows, ignore_index=True)
+            fam["p_holm"] = _holm(fam["p"])
+            frames.append(fam.assign(family="clock", clock=" vs ".join(clocks), order=order))
     out = pd.concat(frames, ignore_index=True)
     out["significant"] = out["p_holm"] < 0.05
     return out[["family", "clock", "order", "A", "B", "n_A", "n_B", "median_A", "median_B", "U", "p", "p_holm",

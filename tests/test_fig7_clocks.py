@@ -54,3 +54,12 @@ def test_a_case_given_by_its_formula_is_a_cell_after_the_papers(tmp_path, fig7_c
     assert list(cells["case"]) == ["case1", "none", "alpha=0.5,beta=1.0708,D=2"]
     fig7_clocks.figure(runs, "gradient", tmp_path / "curves")
     assert (tmp_path / "curves.png").stat().st_size > 0
+
+
+def test_two_clocks_in_one_order_are_tested_case_by_case(tmp_path, fig7_clocks):
+    runs = pd.concat([fig7_clocks.load_runs("gradient/paper", _campaign(tmp_path / "g", "case1", [0, 1, 2], [0.0, 0.01])),
+                      fig7_clocks.load_runs("linear/paper", _campaign(tmp_path / "l", "case1", [0, 1, 2], [0.0, 0.4]))],
+                     ignore_index=True)
+    clock = fig7_clocks.tests(runs).query("family == 'clock'")
+    assert len(clock) == 1 and clock.iloc[0]["clock"] == "gradient vs linear"
+    assert clock.iloc[0]["A12"] == 0.0  # every linear run beats every gradient run
