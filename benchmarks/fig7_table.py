@@ -68,7 +68,6 @@ def main() -> None:
         sys.exit(f"fig7_table.py: {root} has no dataset/runs (run the campaign first)")
     runs = pd.read_parquet(data / "runs")
     its = load_table(data, "iterations")  # an older campaign's columns in the current names
-    ev = pd.read_parquet(data / "evaluations", columns=["run_id", "status", "case"])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -80,12 +79,11 @@ def main() -> None:
     for case in cases:
         r = runs[runs["case"].astype(str) == case]
         i = its[its["run_id"].isin(r["run_id"])]
-        e = ev[ev["case"].astype(str) == case]
         best = r["best_fitness"].to_numpy(dtype=float)
         stood = best[np.isfinite(best)]
         best_txt = (f"{np.median(stood):.3f} [{stood.min():.3f}, {stood.max():.3f}]" if len(stood) == len(best)
                     else f"{len(best) - len(stood)} of {len(best)} never stood") if len(stood) else "none stood"
-        fall = float((e["status"] != "ok").mean())
+        fall = float(np.average(r["fall_rate"], weights=r["evaluations"]))  # of all its rollouts: runs' shares
         t10, t30 = reached(i, 0.10), reached(i, 0.30)
         p = PAPER.get(case, ("",) * 5)
         print(f"| {case} | {len(r)} | {best_txt} | {p[0]} | {fall:.1%} | {p[1]} | {np.median(r['psi_final']):.2f} | "
