@@ -2,7 +2,8 @@
 
 Reads CSVs written by ``benchmarks/threshold.py`` (any number; each row a box at a fraction f on
 a variant) and draws one panel per ``--panel TITLE=FILE,FILE...``: per (variant, box), pycma's
-best (solid) and the best of the random gaits (dotted) against f, in cm beyond that variant's
+best (solid) and the best of the random gaits (dotted) against f (``FILE@BOX``: that box of the
+file only), in cm beyond that variant's
 standing drift, with the threshold line at 1.9 cm (5 % of the CoM height: the rule
 ``threshold.md`` reads the threshold by). A line stops where every random gait fell.
 
@@ -29,10 +30,11 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
 THRESHOLD_CM = 1.9  # 5 % of the standing CoM height (0.381 m), beyond the drift
 
 
-def curves(files: list[Path]) -> pd.DataFrame:
-    """The rows of ``files``, with the distance beyond each variant's standing drift."""
+def curves(files: list[Path], boxes: list[str | None] | None = None) -> pd.DataFrame:
+    """The rows of ``files`` (of box ``boxes[i]`` only in file i, where given), with the distance
+    beyond each variant's standing drift."""
     frames = []
-    for f in files:
+    for f, box in zip(files, boxes or [None] * len(files)):
         try:
             df = pd.read_csv(f)
         except FileNotFoundError:
@@ -40,6 +42,10 @@ def curves(files: list[Path]) -> pd.DataFrame:
         missing = {"variant", "standing_cm", "box", "fraction", "max_cm", "cma_best_cm"} - set(df.columns)
         if missing:
             raise SystemExit(f"threshold_figure.py: {f}: not a threshold.py CSV (no {', '.join(sorted(missing))})")
+        if box is not None:
+            if box not in set(df["box"]):
+                raise SystemExit(f"threshold_figure.py: {f}: no box {box!r} (it has {', '.join(sorted(set(df['box'])))})")
+            df = df[df["box"] == box]
         frames.append(df)
     out = pd.concat(frames, ignore_index=True)
     out["cma_beyond"] = out["cma_best_cm"] - out["standing_cm"]
@@ -74,7 +80,8 @@ def draw(panels: list[tuple[str, pd.DataFrame]], path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--panel", action="append", required=True, metavar="TITLE=FILE,FILE...")
+    ap.add_argument("--panel", action="append", required=True, metavar="TITLE=FILE[@BOX],...",
+                    help="a panel's title and CSVs; FILE@BOX keeps one box of the file (e.g. @group:1-2)")
     ap.add_argument("--out", type=Path, required=True, help="figure path without suffix (.png and .svg written)")
     args = ap.parse_args()
     panels = []
@@ -82,7 +89,8 @@ def main() -> None:
         title, sep, files = item.partition("=")
         if not sep or not files:
             raise SystemExit(f"threshold_figure.py: --panel {item!r}: expected TITLE=FILE,FILE...")
-        panels.append((title, curves([Path(f) for f in files.split(",")])))
+        specs = [f.partition("@") for f in files.split(",")]
+        panels.append((title, curves([Path(f) for f, _, _ in specs], [b or None for _, _, b in specs])))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     draw(panels, args.out)
     print(f"threshold_figure.py: {args.out.with_suffix('.png')}")
