@@ -86,19 +86,31 @@ def best_gaits(oracle: AcrobanOracle, directories: list[str]) -> tuple[np.ndarra
     return np.array(rows), labels
 
 
+def drawn_again(oracle: AcrobanOracle, draws: list[dict]) -> tuple[np.ndarray, list[str]]:
+    """The random gaits of ``draws`` (each a ``--n``, ``--psi``, ``--seed`` of one file), in turn,
+    then one neutral gait: the gaits a pooled comparison of random gaits was made on."""
+    parts = [gaits(oracle, int(w["n"]), float(w["psi"]), int(w["seed"])) for w in draws]
+    x = np.concatenate([p[0][:-1] for p in parts] + [parts[0][0][-1:]])
+    return x, [c for p in parts for c in p[1][:-1]] + ["neutral"]
+
+
 def merged(saved: list[dict]) -> dict:
     """Several ``--json`` files as one: their gaits and records in turn, each file's neutral gait
     dropped but the first's, which ends the whole; a pass counts where every file has it (times added)."""
     if len(saved) == 1:
         return saved[0]
-    if not all("params" in d for d in saved):
-        raise SystemExit("gpu_equivalence.py: --from-json: pooling needs files that hold their gaits (written by "
-                         "this version)")
+    if all("params" in d for d in saved):
+        gaits_of: dict = {"params": [x for d in saved for x in d["params"][:-1]] + [saved[0]["params"][-1]]}
+    elif all("draws" in d for d in saved):
+        gaits_of = {"draws": [w for d in saved for w in d["draws"]]}
+    else:
+        raise SystemExit("gpu_equivalence.py: --from-json: pooling needs files that say what their gaits are "
+                         "(their parameters or their draws: written by this version)")
     names = [k for k in saved[0]["records"] if all(k in d["records"] for d in saved)]
     body = [slice(0, len(d["cases"]) - 1) for d in saved]  # each file ends with its neutral gait
     return {
         "cases": [c for d, b in zip(saved, body) for c in d["cases"][b]] + ["neutral"],
-        "params": [x for d, b in zip(saved, body) for x in d["params"][b]] + [saved[0]["params"][-1]],
+        **gaits_of,
         "records": {k: [r for d, b in zip(saved, body) for r in d["records"][k][b]] + [saved[0]["records"][k][-1]]
                     for k in names},
         "neutral": {k: saved[0]["neutral"].get(k, {}) for k in names},
@@ -165,17 +177,23 @@ def main() -> None:
     earlier = merged([json.loads(Path(f).read_text()) for f in args.from_json]) if args.from_json else None
     if earlier is not None and "params" in earlier:  # the gaits it holds: no campaign directory needed
         x, labels = np.array(earlier["params"], float), list(earlier["cases"])
+    elif earlier is not None and "draws" in earlier:  # random gaits: drawn again, exactly
+        x, labels = drawn_again(cpu_oracle, earlier["draws"])
     elif args.gaits:
         x, labels = best_gaits(cpu_oracle, args.gaits)
     else:
         x, labels = gaits(cpu_oracle, args.n, args.psi, args.seed)
+    # a campaign's gaits are kept (the campaign may be gone); random ones by their draw (regenerated exactly)
+    origin = ({"params": x.tolist()} if args.gaits or (earlier is not None and "params" in earlier)
+              else {"draws": earlier["draws"] if earlier is not None and "draws" in earlier
+                    else [{"n": args.n, "psi": args.psi, "seed": args.seed}]})
     passes: dict[str, list[Evaluation]] = {}
     times: dict[str, float] = {}
 
     def dump() -> None:  # after every pass, so an interrupted run keeps what it measured
         if args.json:
             Path(args.json).write_text(json.dumps({
-                "times": times, "cases": labels, "params": x.tolist(),
+                "times": times, "cases": labels, **origin,
                 "records": {k: [[r.outcome, None if math.isnan(r.fitness) else r.fitness, r.sim_time] for r in v]
                             for k, v in passes.items()},
                 "neutral": {k: dict(v[-1].metrics) for k, v in passes.items()}}, indent=1))
@@ -190,9 +208,9 @@ def main() -> None:
         dump()
         return
     if args.from_json:
-        saved = {**(earlier or {}), "params": x.tolist()}
+        saved = {**{k: v for k, v in (earlier or {}).items() if k not in ("params", "draws")}, **origin}
     else:
-        saved = {"times": {}, "cases": labels, "params": x.tolist(), "records": {}, "neutral": {}}
+        saved = {"times": {}, "cases": labels, **origin, "records": {}, "neutral": {}}
         for name in ("cpu", "mjx-f32", *(("mjx-f64",) if args.x64 else ())):
             part = Path(tempfile.mkdtemp()) / f"{name}.json"
             subprocess.run([sys.executable, __file__, "--only", name, "--json", str(part), "--n", str(args.n),
@@ -223,7 +241,7 @@ def main() -> None:
 
     pairs = [("cpu", "mjx-f32")] + ([("cpu", "mjx-f64"), ("mjx-f64", "mjx-f32")] if "mjx-f64" in passes else [])
     pairs += [("cpu", name) for name in passes if name.startswith("cpu~")]
-    if args.from_json and "params" in (earlier or {}):
+    if args.from_json and ("params" in (earlier or {}) or "draws" in (earlier or {})):
         drawn = f"the gaits of {', '.join(args.from_json)} ({len(x) - 1})"
     elif args.gaits:
         drawn = f"the best gaits of the runs of {', '.join(args.gaits)} ({len(x) - 1})"

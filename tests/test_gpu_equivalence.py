@@ -26,3 +26,20 @@ def test_chunks_pool_their_gaits_and_keep_one_neutral_gait_at_the_end(monkeypatc
     assert set(m["records"]) == {"cpu", "mjx-f32"} and [r[1] for r in m["records"]["cpu"]] == [0, 1, 100, 101, 102, 0.014]
     assert m["times"] == {"cpu": 2.0, "mjx-f32": 20.0} and m["neutral"]["cpu"] == {"energy": 1.0}
     assert merged([a]) is a
+
+
+def test_random_gaits_are_kept_by_their_draw_and_drawn_again_exactly(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT))
+    from benchmarks.gpu_equivalence import drawn_again, gaits, merged
+    from devlearn.oracles.acroban import AcrobanOracle
+
+    a, b = _chunk("case1", 2, 0.0), _chunk("case3", 3, 100.0)
+    for d, seed in ((a, 0), (b, 1)):
+        d.pop("params")
+        d["draws"] = [{"n": 1, "psi": 1.0, "seed": seed}]
+    assert merged([a, b])["draws"] == [{"n": 1, "psi": 1.0, "seed": 0}, {"n": 1, "psi": 1.0, "seed": 1}]
+    oracle = AcrobanOracle({"t_end": 0.1})
+    x, labels = drawn_again(oracle, merged([a, b])["draws"])
+    first, second = gaits(oracle, 1, 1.0, 0), gaits(oracle, 1, 1.0, 1)
+    assert (x[:5] == first[0][:5]).all() and (x[5:10] == second[0][:5]).all() and (x[-1] == first[0][-1]).all()
+    assert labels == first[1][:-1] + second[1][:-1] + ["neutral"]
