@@ -133,36 +133,36 @@ def tests(runs: pd.DataFrame) -> pd.DataFrame:
             frames.append(vs.assign(family="vs-none", clock=clock, order=order))
         gated = {c: v for c, v in samples.items() if c != "none"}
         frames.append(pairwise_tests(gated).assign(family="between-cases", clock=clock, order=order))
-    for clock, g in runs.groupby("clock", sort=False):
-        orders = sorted(g["order"].unique())
-        if len(orders) < 2:
-            continue
-        rows = []
-        for case in ordered_cases(g["case"]):
-            s = {o: g.loc[(g["order"] == o) & (g["case"] == case), "best"].to_numpy(float) for o in orders}
-            if all(len(v) for v in s.values()):
-                rows.append(pairwise_tests({f"{case}/{o}": v for o, v in s.items()}))
-        if rows:
-            fam = pd.concat(rows, ignore_index=True)
-            fam["p_holm"] = _holm(fam["p"])
+    for clock, g in runs.groupby("clock", sort=False):  # the order, under one clock
+        fam = _across(g, "order", sorted(g["order"].unique()))
+        if fam is not None:
             frames.append(fam.assign(family="order", clock=clock, order="paper vs tip-first"))
-    for order, g in runs.groupby("order", sort=False):
+    for order, g in runs.groupby("order", sort=False):  # the clock, in one order
         clocks = list(dict.fromkeys(g["clock"]))
-        if len(clocks) < 2:
-            continue
-        rows = []
-        for case in ordered_cases(g["case"]):
-            s = {c: g.loc[(g["clock"] == c) & (g["case"] == case), "best"].to_numpy(float) for c in clocks}
-            if all(len(v) for v in s.values()):
-                rows.append(pairwise_tests({f"{case}/{c}": v for c, v in s.items()}))
-        if rows:
-            fam = pd.concat(rows, ignore_index=True)
-            fam["p_holm"] = _holm(fam["p"])
+        fam = _across(g, "clock", clocks)
+        if fam is not None:
             frames.append(fam.assign(family="clock", clock=" vs ".join(clocks), order=order))
     out = pd.concat(frames, ignore_index=True)
     out["significant"] = out["p_holm"] < 0.05
     return out[["family", "clock", "order", "A", "B", "n_A", "n_B", "median_A", "median_B", "U", "p", "p_holm",
                 "A12", "effect", "significant"]]
+
+
+def _across(g: pd.DataFrame, axis: str, values: list[str]) -> pd.DataFrame | None:
+    """Each case's final bests compared across the ``values`` of column ``axis`` (the runs of
+    ``g``), Holm-adjusted as one family; None when fewer than two values, or no case has them all."""
+    if len(values) < 2:
+        return None
+    rows = []
+    for case in ordered_cases(g["case"]):
+        s = {v: g.loc[(g[axis] == v) & (g["case"] == case), "best"].to_numpy(float) for v in values}
+        if all(len(x) for x in s.values()):
+            rows.append(pairwise_tests({f"{case}/{v}": x for v, x in s.items()}))
+    if not rows:
+        return None
+    fam = pd.concat(rows, ignore_index=True)
+    fam["p_holm"] = _holm(fam["p"])
+    return fam
 
 
 def _holm(p: pd.Series) -> np.ndarray:
