@@ -19,7 +19,6 @@ so far, psi and the fall rate (10-iteration mean) against the iteration.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -33,17 +32,10 @@ import pandas as pd  # noqa: E402
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-from devlearn.rundir import upgrade_iterations  # noqa: E402
+from benchmarks._runs import finished_runs, run_iterations  # noqa: E402
 
 PSI_MARKS = (0.5, 1.0, 2.0, 4.0)
 LAST = 100  # iterations: "late" falls are those of the run's last LAST iterations
-
-
-def iterations(directory: Path, run: Path) -> pd.DataFrame:
-    """The run's iteration table, from the campaign's dataset or the run directory's own."""
-    part = list((directory / "dataset" / "iterations").glob(f"optimizer=*/case=*/{run.name}.parquet"))
-    table = pd.read_parquet(part[0] if part else run / "iterations.parquet")
-    return upgrade_iterations(table).sort_values("iteration").reset_index(drop=True)
 
 
 def first(its: pd.DataFrame, column: str, value: float) -> int | None:
@@ -54,14 +46,11 @@ def first(its: pd.DataFrame, column: str, value: float) -> int | None:
 def load(label: str, directory: Path, case: str | None) -> list[dict]:
     """One row per finished run of ``directory`` (of ``case`` only, when given)."""
     rows = []
-    for run in sorted((directory / "runs").glob("*")):
-        if not (run / "summary.json").is_file():
-            continue
-        config = json.loads((run / "manifest.json").read_text())["config"]
+    for run in finished_runs(directory):
+        config, summary = run.config, run.summary
         if case is not None and config["case"] != case:
             continue
-        summary = json.loads((run / "summary.json").read_text())
-        its = iterations(directory, run)
+        its = run_iterations(directory, run)
         best = its["best_fitness"].to_numpy(float)
         found = int(np.nanargmax(best)) if np.isfinite(best).any() else None
         n_late = its["iteration"] > its["iteration"].max() - LAST

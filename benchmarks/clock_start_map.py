@@ -35,7 +35,6 @@ end, not at 300.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -47,6 +46,7 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from benchmarks._report import print_and_save_table
+from benchmarks._runs import finished_runs, run_iterations
 from devlearn.registry import schedules
 from devlearn.rundir import upgrade_iterations
 from devlearn.schedules.base import IterationSummary
@@ -97,15 +97,11 @@ def closed_loop(directory: Path) -> pd.DataFrame:
     fell, and how many iterations it ran."""
     defaults = schedules.get("gradient")({}).options
     rows = []
-    for run in sorted((directory / "runs").glob("*")):
-        if not (run / "summary.json").is_file():
-            continue
-        config = json.loads((run / "manifest.json").read_text())["config"]
+    for run in finished_runs(directory):
+        config, summary = run.config, run.summary
         if config["schedule"] != "gradient":
             continue
-        summary = json.loads((run / "summary.json").read_text())
-        part = list((directory / "dataset" / "iterations").glob(f"optimizer=*/case=*/{run.name}.parquet"))
-        its = upgrade_iterations(pd.read_parquet(part[0] if part else run / "iterations.parquet")).sort_values("iteration")
+        its = run_iterations(directory, run)
         over = its.loc[its["psi_next"] > LEGS_OPEN_PSI, "iteration"]  # the update an iteration's result makes
         opts = {k: config["schedule_options"].get(k, getattr(defaults, k)) for k in ("gain", "z", "signal")}
         rows.append({**{k: (float(v) if k != "signal" else v) for k, v in opts.items()}, "seed": config["seed"],

@@ -32,7 +32,6 @@ and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median f
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -47,8 +46,8 @@ import pandas as pd  # noqa: E402
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from benchmarks._runs import finished_runs, run_iterations  # noqa: E402
 from devlearn.report.stats import median_band, pairwise_tests  # noqa: E402
-from devlearn.rundir import upgrade_iterations  # noqa: E402
 
 CASES = ("case1", "case2", "case3", "case4", "none")
 FELL = -1.0  # m: the final best of a run in which every rollout fell, below every distance a gait that stood covers
@@ -59,13 +58,8 @@ def load_runs(label: str, directory: Path) -> pd.DataFrame:
     """One row per finished run of the campaign in ``directory`` (its curve in ``curve``)."""
     clock, _, order = label.partition("/")
     rows = []
-    for rd in sorted((directory / "runs").glob("*")):
-        if not (rd / "summary.json").is_file():
-            continue
-        summary = json.loads((rd / "summary.json").read_text())
-        config = json.loads((rd / "manifest.json").read_text())["config"]
-        part = list((directory / "dataset" / "iterations").glob(f"optimizer=*/case=*/{rd.name}.parquet"))
-        its = upgrade_iterations(pd.read_parquet(part[0] if part else rd / "iterations.parquet")).sort_values("iteration")
+    for run in finished_runs(directory):
+        summary, config, its = run.summary, run.config, run_iterations(directory, run)
         best = its["best_fitness"].to_numpy(float)
         first = {t: next((int(i) for i, b in zip(its["iteration"], best) if b >= t), None) for t in TARGETS}
         rows.append({"clock": clock, "order": order or "paper", "case": config["case"], "seed": config["seed"],
