@@ -39,9 +39,10 @@ def consolidate(root: Path, spec: RunSpec, run_dir: Path) -> None:
     ev, its = load_run(run_dir)
     rd = RunDirectory(run_dir)
     manifest, summary = rd.manifest(), rd.summary()
-    ident: dict = {"run_id": spec.run_id, "schedule": spec.schedule, "seed": spec.seed}
-    if spec.curriculum is not None:  # a grid with a curriculum axis
-        ident = {"run_id": spec.run_id, "schedule": spec.schedule, "curriculum": spec.curriculum, "seed": spec.seed}
+    ident: dict = {"run_id": spec.run_id, "schedule": spec.schedule,
+                   **({"curriculum": spec.curriculum} if spec.curriculum is not None else {}),  # a curriculum axis
+                   **({"variant": spec.variant} if spec.variant is not None else {}),  # a variant axis
+                   "seed": spec.seed}
     ev = ev.drop(columns=[c for c in ("params",) if c in ev.columns])
     ev = pd.concat([pd.DataFrame(ident, index=ev.index), ev], axis=1)
     its = pd.concat([pd.DataFrame(ident, index=its.index), its], axis=1)

@@ -37,11 +37,11 @@ def diff(old: Any, new: Any, prefix: str = "") -> list[str]:
     return [] if old == new else [f"{prefix.rstrip('.')}: {old!r} -> {new!r}"]
 
 
-_AXES = ("optimizers", "schedules", "curricula", "cases", "seeds")
+_AXES = ("optimizers", "schedules", "curricula", "variants", "cases", "seeds")
 
 
 def extends(old: dict, new: dict) -> list[str] | None:
-    """What ``new`` adds to ``old`` (optimizers, schedules, curricula, cases, seeds: each old entry
+    """What ``new`` adds to ``old`` (optimizers, schedules, curricula, variants, cases, seeds: each old entry
     kept unchanged), or None when it changes anything else: then it is another grid. A cell's random
     streams depend on the cell alone (:mod:`devlearn.campaign.spec`), so adding cells changes no
     finished run's records."""
@@ -181,6 +181,7 @@ class CampaignDirectory:
                 raise ConfigError("--out", f"{p} is not empty and holds no {CAMPAIGN_FILE}",
                                   "an empty or new directory, or a campaign directory")
             old = self.record()
+            amended = self._amendments(old, campaign)
             changes = diff(old["grid"], campaign.grid())
             if changes:
                 added = extends(old["grid"], campaign.grid())
@@ -188,11 +189,15 @@ class CampaignDirectory:
                     raise ConfigError(
                         "--out", f"{p} holds campaign {old.get('name')!r} (profile {old.get('profile')!r}) with another "
                         "grid: " + "; ".join(changes), "the same campaign file and profile, a grid that only adds "
-                        "optimizers, schedules, curricula, cases or seeds, or a new --out")
+                        "optimizers, schedules, curricula, variants, cases or seeds, or a new --out")
                 self._write_record(campaign, source_text, old.get("created"),
                                    [*old.get("extended", []), {"added": added, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                                                               "provenance": provenance()}], old.get("provenance"))
+                                                               "provenance": provenance()}], old.get("provenance"),
+                                   old.get("analysis"), amended)
                 self.added = added
+            elif amended != old.get("amendments", []):
+                self._write_record(campaign, old.get("source_text"), old.get("created"), old.get("extended"),
+                                   old.get("provenance"), old.get("analysis"), amended)
             return True
         p.mkdir(parents=True, exist_ok=True)
         self._write_record(campaign, source_text)
@@ -200,15 +205,35 @@ class CampaignDirectory:
 
     added: list[str] = []  # what the last prepare added to an existing grid
 
+    def _amendments(self, old: dict, campaign: Campaign) -> list[dict]:
+        """The record's amendments to its declared analysis, plus this campaign's declaration when it
+        differs from the last one: a declaration made after runs finished is kept beside the first,
+        with how many had finished, so that its tests read as exploratory, never as declared."""
+        amendments = list(old.get("amendments", []))
+        new = campaign.analysis.to_json() if campaign.analysis is not None else None
+        last = amendments[-1]["analysis"] if amendments else old.get("analysis")
+        if new is None or new == last:
+            return amendments
+        finished = len(list((self.path / VERIFIED_DIR).glob("*.json"))) if (self.path / VERIFIED_DIR).is_dir() else 0
+        return [*amendments, {"analysis": new, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "runs_finished": finished}]
+
     def _write_record(self, campaign: Campaign, source_text: str | None, created: str | None = None,
-                      extended: list | None = None, first_provenance: dict | None = None) -> None:
+                      extended: list | None = None, first_provenance: dict | None = None,
+                      declared: dict | None = None, amendments: list | None = None) -> None:
         grid = campaign.grid()
+        record = campaign.to_json()
+        record.pop("analysis", None)
+        if amendments is None:  # a new directory: its analysis is the declared one
+            declared = campaign.analysis.to_json() if campaign.analysis is not None else None
         atomic_write_json(self.path / CAMPAIGN_FILE, {
-            **campaign.to_json(), "grid_hash": config_hash(grid), "runs": [r.run_id for r in campaign.runs()],
+            **record, **({"analysis": declared} if declared is not None else {}),
+            **({"amendments": amendments} if amendments else {}),
+            "grid_hash": config_hash(grid), "runs": [r.run_id for r in campaign.runs()],
             # JSON objects are written with sorted keys: keep the file's order for reports
             "order": {"optimizers": [c.label for c in campaign.optimizers],
                       "schedules": [c.label for c in campaign.schedules],
-                      **({"curricula": [c.label for c in campaign.curricula]} if campaign.curricula is not None else {})},
+                      **({"curricula": [c.label for c in campaign.curricula]} if campaign.curricula is not None else {}),
+                      **({"variants": [v.label for v in campaign.variants]} if campaign.variants is not None else {})},
             "source_text": source_text, "provenance": first_provenance or provenance(),
             "created": created or time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             **({"extended": extended} if extended else {}),

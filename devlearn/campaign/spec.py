@@ -28,6 +28,13 @@ A campaign file has four tables; every key is checked (an unknown key is a one-l
     [[grid.curricula]]                # objective schedules; default: one fixed task
     name = "trolley-withdrawal"
 
+    [[grid.variants]]                 # oracle variants: a label and the oracle options it changes
+    label = "tip-first"               # (the release order, the trolley's lead, noise while learning)
+    oracle_options = { release_order = "tip-first" }
+
+    [analysis]                        # what the report tests, declared before the first run
+    ...                               # (devlearn.campaign.analysis: comparisons, re-evaluation)
+
     [execution]                       # how it runs (never changes the records)
     executor = "local"                # "local" (loky pool, or in-process with workers = 1), "dask", or "gather"
                                       # (the parallel runs' batches as one oracle call: a batched backend's lockstep)
@@ -41,15 +48,20 @@ A campaign file has four tables; every key is checked (an unknown key is a one-l
     iterations = 3
     optimizer_options = { hill-climber = { initial_samples = 10, batch_size = 5 } }
 
-A profile may set any ``[grid]`` key except the optimizer, schedule and curriculum lists;
+A profile may set any ``[grid]`` key except the optimizer, schedule, curriculum and variant lists;
 ``oracle_options`` is merged over the grid's, ``optimizer_options`` / ``schedule_options`` /
-``curriculum_options`` are merged over the options of the optimizer / schedule / curriculum with
-that label, and ``execution`` over ``[execution]``. The profile
+``curriculum_options`` / ``variant_options`` are merged over the options of the optimizer /
+schedule / curriculum / variant with that label, and ``execution`` over ``[execution]``.
+
+A **variant** is a set of oracle options merged over the grid's for its runs: an axis of the grid
+like the others, so that what differs between two arms of a comparison (the release order, the
+trolley's lead, noise while learning) lives in one campaign directory, one dataset and one set of
+declared tests. The profile
 ``paper`` is always accepted: it is the ``[grid]`` itself, plus ``[profiles.paper]`` if present.
 
 Every run is a :class:`~devlearn.run.RunConfig`. Its seed is the grid seed and its ``run_key`` is
-a stable 32-bit hash of its cell (optimizer label, schedule label, case, and the curriculum label
-when the grid lists curricula), so every cell draws
+a stable 32-bit hash of its cell (optimizer label, schedule label, case, and the curriculum and
+variant labels when the grid lists them), so every cell draws
 independent streams (the samples compared by the report's tests are independent), and adding an
 optimizer or a case to a grid changes no other run's records.
 """
@@ -59,6 +71,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import itertools
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -75,14 +88,15 @@ DEFAULT_PROFILE = "paper"
 MAX_RUNS = 10_000  # the largest grid run without --max-runs (Campaign.check_size)
 EXECUTORS = ("local", "dask", "gather")
 
-_TOP_KEYS = ("campaign", "grid", "execution", "profiles")
+_TOP_KEYS = ("campaign", "grid", "analysis", "execution", "profiles")
 _CAMPAIGN_KEYS = ("name", "description")
 _GRID_KEYS = ("oracle", "oracle_options", "cases", "seeds", "iterations", "evaluations", "fall_penalty",
-              "motor_space_mode", "objectives", "optimizers", "schedules", "curricula")
+              "motor_space_mode", "objectives", "optimizers", "schedules", "curricula", "variants")
 _COMPONENT_KEYS = ("name", "label", "options")
 _EXECUTION_KEYS = ("executor", "workers", "parallel_runs", "chunks", "scheduler")
-_PROFILE_KEYS = tuple(k for k in _GRID_KEYS if k not in ("optimizers", "schedules", "curricula")) + (
-    "optimizer_options", "schedule_options", "curriculum_options", "execution")
+_VARIANT_KEYS = ("label", "oracle_options", "description")
+_PROFILE_KEYS = tuple(k for k in _GRID_KEYS if k not in ("optimizers", "schedules", "curricula", "variants")) + (
+    "optimizer_options", "schedule_options", "curriculum_options", "variant_options", "execution")
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
@@ -156,12 +170,38 @@ class RunSpec:
     seed: int
     config: RunConfig
     curriculum: str | None = None  # curriculum label; None: the grid has no curriculum axis
+    variant: str | None = None  # variant label; None: the grid has no variant axis
+
+    def axis(self, name: str) -> str | None:
+        """The run's label on one axis of the grid (``optimizer``, ``schedule``, ``curriculum``,
+        ``variant``, ``case``), None where the grid has no such axis."""
+        if name not in AXES:
+            raise KeyError(name)
+        return getattr(self, name)
 
 
-def _cell_key(optimizer: str, schedule: str, case: str, curriculum: str | None = None) -> int:
-    cell = f"{optimizer}/{schedule}/{case}" if curriculum is None else f"{optimizer}/{schedule}/{curriculum}/{case}"
-    digest = hashlib.sha256(cell.encode()).digest()
+AXES = ("optimizer", "schedule", "curriculum", "variant", "case")  # the axes of a cell, in run-id order
+
+
+def _cell_key(optimizer: str, schedule: str, case: str, curriculum: str | None = None, variant: str | None = None) -> int:
+    parts = [optimizer, schedule, *([curriculum] if curriculum is not None else []),
+             *([f"variant={variant}"] if variant is not None else []), case]
+    digest = hashlib.sha256("/".join(parts).encode()).digest()
     return int.from_bytes(digest[:4], "big")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """An oracle variant of the grid: its label (unique, file-safe) and the oracle options it merges
+    over the grid's."""
+
+    label: str
+    oracle_options: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        return {"label": self.label, "oracle_options": copy.deepcopy(self.oracle_options),
+                **({"description": self.description} if self.description else {})}
 
 
 @dataclass(frozen=True)
@@ -186,6 +226,8 @@ class Campaign:
     profiles: tuple[str, ...] = (DEFAULT_PROFILE,)
     objectives: dict[str, Any] = field(default_factory=dict)
     curricula: tuple[Component, ...] | None = None  # None: no curriculum axis (one fixed task)
+    variants: tuple[Variant, ...] | None = None  # None: no variant axis (the grid's oracle options alone)
+    analysis: Any = None  # the declared analysis (devlearn.campaign.analysis.Analysis), None when none is declared
 
     def grid(self) -> dict[str, Any]:
         """Everything that determines the records (what a campaign directory is checked against)."""
@@ -197,19 +239,23 @@ class Campaign:
             "schedules": {c.label: c.to_json() for c in self.schedules},
             **({"objectives": copy.deepcopy(self.objectives)} if self.objectives else {}),
             **({"curricula": {c.label: c.to_json() for c in self.curricula}} if self.curricula is not None else {}),
+            **({"variants": {v.label: v.to_json() for v in self.variants}} if self.variants is not None else {}),
         }
 
     @property
     def n_runs(self) -> int:
         """How many runs the grid makes, counted from its axes (no run is built to count them)."""
         curricula = len(self.curricula) if self.curricula is not None else 1
-        return len(self.optimizers) * len(self.schedules) * curricula * len(self.cases) * len(self.seeds)
+        variants = len(self.variants) if self.variants is not None else 1
+        return len(self.optimizers) * len(self.schedules) * curricula * variants * len(self.cases) * len(self.seeds)
 
     def size_text(self) -> str:
         """The axes whose product is :attr:`n_runs`, e.g. ``1 optimizer x 1 schedule x 5 cases x 3 seeds``."""
         axes = [("optimizer", len(self.optimizers)), ("schedule", len(self.schedules))]
         if self.curricula is not None:
             axes.append(("curriculum", len(self.curricula)))
+        if self.variants is not None:
+            axes.append(("variant", len(self.variants)))
         axes += [("case", len(self.cases)), ("seed", len(self.seeds))]
         return " x ".join(f"{n} {_plural(kind) if n != 1 else kind}" for kind, n in axes)
 
@@ -224,36 +270,37 @@ class Campaign:
                               "them all, or a smaller grid")
 
     def runs(self) -> list[RunSpec]:
-        """Every run of the grid, in a fixed order (optimizer, schedule, curriculum, case, seed). The
-        curriculum label is in the run id and cell key only when the grid lists curricula, so a grid
-        without them keeps the ids and streams of earlier versions."""
+        """Every run of the grid, in a fixed order (optimizer, schedule, curriculum, variant, case,
+        seed). The curriculum and variant labels are in the run id and cell key only when the grid
+        lists them, so a grid without them keeps the ids and streams of earlier versions."""
         return list(self._runs(self.seeds))
 
     def _runs(self, seeds: tuple[int, ...]) -> Iterator[RunSpec]:
         curricula = self.curricula if self.curricula is not None else (None,)
-        for opt in self.optimizers:
-            for sch in self.schedules:
-                for cur in curricula:
-                    for case in self.cases:
-                        key = _cell_key(opt.label, sch.label, case, None if cur is None else cur.label)
-                        for seed in seeds:
-                            cfg = RunConfig(
-                                oracle=self.oracle, optimizer=opt.name, schedule=sch.name, case=case,
-                                iterations=self.iterations, evaluations=self.evaluations, seed=seed,
-                                oracle_options=copy.deepcopy(self.oracle_options),
-                                optimizer_options=copy.deepcopy(opt.options), schedule_options=copy.deepcopy(sch.options),
-                                fall_penalty=self.fall_penalty, motor_space_mode=self.motor_space_mode, run_key=(key,),
-                                objectives=copy.deepcopy(self.objectives),
-                                curriculum="fixed" if cur is None else cur.name,
-                                curriculum_options={} if cur is None else copy.deepcopy(cur.options),
-                            )
-                            middle = f"{sch.label}" if cur is None else f"{sch.label}__{cur.label}"
-                            run_id = f"{opt.label}__{middle}__{case}__seed{seed}"
-                            yield RunSpec(run_id, opt.label, sch.label, case, seed, cfg,
-                                          None if cur is None else cur.label)
+        variants = self.variants if self.variants is not None else (None,)
+        for opt, sch, cur, var in itertools.product(self.optimizers, self.schedules, curricula, variants):
+            oracle_options = (self.oracle_options if var is None else _merge(self.oracle_options, var.oracle_options))
+            middle = "__".join([sch.label, *([cur.label] if cur is not None else []),
+                                *([var.label] if var is not None else [])])
+            for case in self.cases:
+                key = _cell_key(opt.label, sch.label, case, None if cur is None else cur.label,
+                                None if var is None else var.label)
+                for seed in seeds:
+                    cfg = RunConfig(
+                        oracle=self.oracle, optimizer=opt.name, schedule=sch.name, case=case,
+                        iterations=self.iterations, evaluations=self.evaluations, seed=seed,
+                        oracle_options=copy.deepcopy(oracle_options),
+                        optimizer_options=copy.deepcopy(opt.options), schedule_options=copy.deepcopy(sch.options),
+                        fall_penalty=self.fall_penalty, motor_space_mode=self.motor_space_mode, run_key=(key,),
+                        objectives=copy.deepcopy(self.objectives),
+                        curriculum="fixed" if cur is None else cur.name,
+                        curriculum_options={} if cur is None else copy.deepcopy(cur.options),
+                    )
+                    yield RunSpec(f"{opt.label}__{middle}__{case}__seed{seed}", opt.label, sch.label, case, seed, cfg,
+                                  None if cur is None else cur.label, None if var is None else var.label)
 
     def cells(self) -> Iterator[RunSpec]:
-        """One run of each cell (optimizer, schedule, curriculum, case), with the first seed: what the
+        """One run of each cell (optimizer, schedule, curriculum, variant, case), with the first seed: what the
         checks build, since a cell's runs differ only in their seed (checked by the seeds' parser)."""
         return self._runs(self.seeds[:1])
 
@@ -265,9 +312,18 @@ class Campaign:
             except ConfigError as exc:
                 raise ConfigError(f"{self.source or 'campaign'}: run {spec.run_id}", str(exc)) from None
 
+    def labels(self, axis: str) -> list[str]:
+        """The labels of one axis of the grid, in the file's order ([] when the grid has no such axis)."""
+        comps: dict[str, Any] = {"optimizer": self.optimizers, "schedule": self.schedules,
+                                 "curriculum": self.curricula or (), "variant": self.variants or ()}
+        if axis == "case":
+            return list(self.cases)
+        return [c.label for c in comps[axis]]
+
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "description": self.description, "profile": self.profile,
-                "source": self.source, "grid": self.grid(), "execution": self.execution.to_json()}
+                "source": self.source, "grid": self.grid(), "execution": self.execution.to_json(),
+                **({"analysis": self.analysis.to_json()} if self.analysis is not None else {})}
 
 
 def _plural(kind: str) -> str:
@@ -302,6 +358,39 @@ def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, def
     return out
 
 
+def _variant_list(raw: Any, where: str) -> list[dict]:
+    """The grid's variants: each a label and the oracle options it merges over the grid's."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(where, "must be a non-empty array of tables [[grid.variants]]")
+    out, labels = [], set()
+    for i, item in enumerate(raw):
+        w = f"{where}[{i}]"
+        _check_keys(item, _VARIANT_KEYS, w)
+        label = item.get("label")
+        if not isinstance(label, str) or not _LABEL.match(label):
+            raise ConfigError(f"{w} label", f"a label is required, got {label!r}", "letters, digits, '.', '_', '-'")
+        if label in labels:
+            raise ConfigError(f"{w} label", f"duplicate label {label!r}", "a distinct label per variant")
+        labels.add(label)
+        options = item.get("oracle_options", {})
+        if not isinstance(options, dict):
+            raise ConfigError(f"{w} oracle_options", "must be a table")
+        description = item.get("description", "")
+        if not isinstance(description, str):
+            raise ConfigError(f"{w} description", f"must be a string, got {description!r}")
+        out.append({"label": label, "oracle_options": options, "description": description})
+    return out
+
+
+def _drop_variant_options(variants: list[dict]) -> None:
+    """Another oracle than the file's (a smoke profile's synthetic stand-in): the variants keep their
+    labels, so the axis is still exercised, and drop the options written for the file's oracle."""
+    for v in variants:
+        v["oracle_options"] = {}
+
+
 def _seeds(raw: Any, where: str) -> tuple[int, ...]:
     if isinstance(raw, int) and not isinstance(raw, bool):
         if raw < 1:
@@ -324,6 +413,7 @@ def parse_campaign(
     ``--oracle-opt``). Options written for one oracle are dropped when a profile or an override
     switches to another oracle."""
     _check_keys(data, _TOP_KEYS, source)
+    file_cases = data.get("grid", {}).get("cases", list(CASES)) if isinstance(data.get("grid", {}), dict) else []
     meta = _check_keys(data.get("campaign", {}), _CAMPAIGN_KEYS, f"{source}: [campaign]")
     grid = dict(_check_keys(data.get("grid", {}), _GRID_KEYS, f"{source}: [grid]"))
     execution = dict(_check_keys(data.get("execution", {}), _EXECUTION_KEYS, f"{source}: [execution]"))
@@ -340,21 +430,28 @@ def parse_campaign(
     has_curricula = "curricula" in grid
     curricula = _component_list(grid.pop("curricula", None), "curriculum", registry.curricula,
                                 f"{source}: [[grid.curricula]]", [{"name": "fixed"}])
+    has_variants = "variants" in grid
+    variants = _variant_list(grid.pop("variants", None), f"{source}: [[grid.variants]]")
+    # checked in every profile, the one chosen or not: a typo in a profile not run today is still a typo
+    for name in profiles:
+        _check_keys(profiles[name], _PROFILE_KEYS, f"{source}: [profiles.{name}]")
     if profile in profiles:
         over = dict(_check_keys(profiles[profile], _PROFILE_KEYS, f"{source}: [profiles.{profile}]"))
-        for key, comps in (("optimizer_options", optimizers), ("schedule_options", schedules),
-                           ("curriculum_options", curricula)):
+        if "oracle" in over and over["oracle"] != grid.get("oracle"):
+            grid["oracle_options"] = {}
+            _drop_variant_options(variants)
+        for key, comps, field_ in (("optimizer_options", optimizers, "options"), ("schedule_options", schedules, "options"),
+                                   ("curriculum_options", curricula, "options"),
+                                   ("variant_options", variants, "oracle_options")):
             per = _check_keys(over.pop(key, {}), tuple(c["label"] for c in comps), f"{source}: [profiles.{profile}.{key}]")
             for c in comps:
                 if c["label"] in per:
                     if not isinstance(per[c["label"]], dict):
                         raise ConfigError(f"{source}: [profiles.{profile}.{key}] {c['label']}", "must be a table")
-                    c["options"] = _merge(c["options"], per[c["label"]])
+                    c[field_] = _merge(c[field_], per[c["label"]])
         if "execution" in over:
             execution = _merge(execution, _check_keys(over.pop("execution"), _EXECUTION_KEYS,
                                                       f"{source}: [profiles.{profile}.execution]"))
-        if "oracle" in over and over["oracle"] != grid.get("oracle"):
-            grid["oracle_options"] = {}
         if "oracle_options" in over:
             extra = over.pop("oracle_options")
             if not isinstance(extra, dict) or not isinstance(grid.get("oracle_options", {}), dict):
@@ -363,6 +460,7 @@ def parse_campaign(
         grid.update(over)
     if oracle is not None and oracle != grid.get("oracle"):
         grid["oracle"], grid["oracle_options"] = oracle, {}
+        _drop_variant_options(variants)
     if oracle_options:
         grid["oracle_options"] = _merge(grid.get("oracle_options", {}), oracle_options)
 
@@ -402,7 +500,14 @@ def parse_campaign(
         optimizers=tuple(Component(**c) for c in optimizers), schedules=tuple(Component(**c) for c in schedules),
         execution=exe, source=source, profiles=names, objectives=objectives,
         curricula=tuple(Component(**c) for c in curricula) if has_curricula else None,
+        variants=tuple(Variant(**v) for v in variants) if has_variants else None,
     )
+    if "analysis" in data:
+        from .analysis import parse_analysis  # the declarations read the grid's axes and labels
+
+        campaign = dataclasses.replace(campaign, analysis=parse_analysis(
+            data["analysis"], campaign, f"{source}: [analysis]",
+            tuple(c for c in file_cases if isinstance(c, str)) if isinstance(file_cases, list) else ()))
     for spec in campaign.cells():  # the run's own checks, on every cell: no copy of them here
         try:
             check_config(spec.config)
@@ -428,5 +533,5 @@ def load_campaign(
     return parse_campaign(data, profile=profile, source=str(p), oracle=oracle, oracle_options=oracle_options)
 
 
-__all__ = ["Campaign", "Component", "Execution", "RunSpec", "load_campaign", "parse_campaign", "DEFAULT_PROFILE",
-           "MAX_RUNS"]
+__all__ = ["AXES", "Campaign", "Component", "Execution", "RunSpec", "Variant", "load_campaign", "parse_campaign",
+           "DEFAULT_PROFILE", "MAX_RUNS"]

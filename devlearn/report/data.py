@@ -105,14 +105,17 @@ def _curriculum_order(record: dict) -> list[str]:
     return list(order)
 
 
-def _algorithm_labels(df: pd.DataFrame, one_schedule: bool, curricula: bool) -> pd.Series:
-    """What the report compares: the optimizer, with the schedule when the grid has several and the
-    curriculum when it has a curriculum axis (its runs are different tasks, never pooled)."""
+def _algorithm_labels(df: pd.DataFrame, one_schedule: bool, curricula: bool, variants: bool = False) -> pd.Series:
+    """What the report compares: the optimizer, with the schedule when the grid has several, the
+    curriculum when it has a curriculum axis (its runs are different tasks, never pooled) and the
+    variant when it has a variant axis (other oracle options: other records, never pooled)."""
     label = df["optimizer"].astype(str)
     if not one_schedule:
         label = label + "/" + df["schedule"].astype(str)
     if curricula and "curriculum" in df.columns:
         label = label + "/" + df["curriculum"].astype(str)
+    if variants and "variant" in df.columns:
+        label = label + "/" + df["variant"].astype(str)
     return label
 
 
@@ -158,17 +161,19 @@ def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> C
     sch_order = order.get("schedules", list(record["grid"]["schedules"]))
     case_order = record["grid"]["cases"]
     curricula = "curricula" in record["grid"]
+    variants = "variants" in record["grid"]
     for df in (runs, its, evs):
-        df["algorithm"] = _algorithm_labels(df, one_schedule, curricula)
+        df["algorithm"] = _algorithm_labels(df, one_schedule, curricula, variants)
     key = {
         "optimizer": {k: i for i, k in enumerate(opt_order)},
         "schedule": {k: i for i, k in enumerate(sch_order)},
         "curriculum": {k: i for i, k in enumerate(_curriculum_order(record))},
+        "variant": {k: i for i, k in enumerate(order.get("variants", list(record["grid"].get("variants") or {})))},
         "case": {k: i for i, k in enumerate(case_order)},
     }
 
     def in_order(df: pd.DataFrame) -> pd.DataFrame:
-        cols = [c for c in ("optimizer", "schedule", "curriculum", "case", "seed", "iteration", "evaluation")
+        cols = [c for c in ("optimizer", "schedule", "curriculum", "variant", "case", "seed", "iteration", "evaluation")
                 if c in df.columns]
         return df.sort_values(cols, key=lambda s: s.map(key[s.name]) if s.name in key else s,
                               kind="stable").reset_index(drop=True)
