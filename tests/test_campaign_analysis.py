@@ -27,7 +27,8 @@ ANALYSIS = {
     "comparisons": [
         {"name": "variant", "metrics": ["final_best", "fall_share", "iterations_to:0.1"],
          "a": {"variant": "plain"}, "b": {"variant": "other"}, "margin": 0.14},
-        {"name": "vs-none", "family": "maturation", "metrics": "auc", "a": {"case": "case1"}, "b": {"case": "none"}},
+        {"name": "vs-none", "family": "maturation", "metrics": "auc", "a": {"case": "case1"}, "b": {"case": "none"},
+         "family_by": ["variant"]},
     ],
     "reevaluation": {"rollouts": 3, "conditions": [{"label": "again"}]},
 }
@@ -97,9 +98,26 @@ def test_the_declared_analysis_expands_by_the_pairing_rule():
     assert [(p[0]["variant"], p[0]["case"], p[1]["case"]) for p in vs_none.pairs(labels)] == [
         ("plain", "case1", "none"), ("other", "case1", "none")]
     assert order.family == "variant" and vs_none.family == "maturation"
+    assert [vs_none.family_of(a) for a, _ in vs_none.pairs(labels)] == ["maturation/plain", "maturation/other"]
+    assert order.family_of(pairs[0][0]) == "variant"
     assert order.margin == pytest.approx((0.36, 0.64))
     assert [m.name for m in a.measures] == ["final_best", "fall_share", "iterations_to:0.1", "auc"]
     assert a.reevaluation.condition("again").rollouts == 3
+
+
+def test_a_list_of_labels_compares_each_against_the_other_side():
+    d = _grid(optimizers=[{"name": "hill-climber"}, {"name": "random-search"}, {"name": "cma"}])
+    d["analysis"] = {"comparisons": [{"name": "vs-hc", "metrics": ["final_best"], "family_by": ["case"],
+                                      "a": {"optimizer": ["random-search", "cma"]}, "b": {"optimizer": "hill-climber"},
+                                      "only": {"variant": "plain"}}]}
+    c = parse_campaign(d)
+    labels = {ax: c.labels(ax) for ax in ("optimizer", "schedule", "curriculum", "variant", "case")}
+    comp = c.analysis.comparisons[0]
+    pairs = comp.pairs(labels)
+    assert [(p[0]["optimizer"], p[1]["optimizer"], p[0]["case"]) for p in pairs] == [
+        ("random-search", "hill-climber", "case1"), ("random-search", "hill-climber", "none"),
+        ("cma", "hill-climber", "case1"), ("cma", "hill-climber", "none")]
+    assert {comp.family_of(p[0]) for p in pairs} == {"vs-hc/case1", "vs-hc/none"}
 
 
 def test_pairwise_compares_every_pair_of_an_axis():
@@ -128,6 +146,8 @@ def test_pairwise_compares_every_pair_of_an_axis():
                        "margin": 0.7}]}, "margin"),
     ({"comparisons": [{"name": "x", "metric": ["final_best"]}]}, "key 'metric': unknown key"),
     ({"alpha": 1.5}, "alpha"),
+    ({"comparisons": [{"name": "x", "metrics": ["final_best"], "a": {"case": "case1"}, "b": {"case": "none"},
+                       "family_by": ["case"]}]}, "family_by"),
     ({"reevaluation": {"conditions": [{"label": "a", "rollouts": 0}]}}, "rollouts"),
     ({"reevaluation": {"conditions": [{"label": "a", "jitter": -1}]}}, "jitter"),
     ({"reevaluation": {"points": ["mean"], "conditions": [{"label": "a"}]}}, "points"),
@@ -192,3 +212,19 @@ def test_reevaluation_measures_rank_a_failed_rollout_below_every_one_that_stood(
     assert math.isnan(run_measure(parse_measure("reeval:x"), its, reevaluation=re))  # never re-evaluated so
     table = measure_table([parse_measure("final_best"), parse_measure("reeval:m")], its, re)
     assert table.to_dict("records") == [{"run_id": "r", "final_best": 0.2, "reeval:m": 0.4}]
+
+
+@pytest.mark.parametrize("name", ["order_power.toml", "compare_optimizers_linear.toml"])
+def test_shipped_declared_campaigns_expand_every_comparison(name):
+    from pathlib import Path
+
+    from devlearn.campaign import load_campaign
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / name
+    for profile in ("paper", "smoke"):
+        c = load_campaign(path, profile=profile)
+        c.validate()
+        labels = {ax: c.labels(ax) for ax in ("optimizer", "schedule", "curriculum", "variant", "case")}
+        assert all(comp.pairs(labels) for comp in c.analysis.comparisons), profile
+        assert c.analysis.reevaluation is not None and {m.condition for m in c.analysis.measures} - {None} <= {
+            cond.label for cond in c.analysis.reevaluation.conditions}

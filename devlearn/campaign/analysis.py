@@ -13,8 +13,10 @@ lists its tests as exploratory. Every key is checked, as everywhere in a campaig
     [[analysis.comparisons]]
     name = "order"                      # the comparison's name; its family by default
     family = "order"                    # Holm's correction runs over every test of one family
+    family_by = ["case"]                # optional: one family per label of these axes ("order/case1", ...)
     metrics = ["fall_share", "iterations_to:0.1", "reeval:noise"]   # devlearn.campaign.measures
-    a = { variant = "paper" }           # cell selectors: the axes they name, the labels they fix
+    a = { variant = "paper" }           # cell selectors: the axes they name, the labels they fix (a list
+                                        # of labels: each of them against each of the other side's)
     b = { variant = "tip-first" }
     only = { case = ["case1"] }         # optional: restrict the other axes
     margin = 0.14                       # optional: equivalence when A12 lies within 0.5 +/- 0.14 (TOST)
@@ -48,6 +50,7 @@ test per metric and per combination of the other axes' labels (``only`` restrict
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -60,7 +63,7 @@ if TYPE_CHECKING:
     from .spec import Campaign
 
 _ANALYSIS_KEYS = ("alpha", "power", "comparisons", "friedman", "reevaluation")
-_COMPARISON_KEYS = ("name", "family", "metrics", "a", "b", "pairwise", "only", "margin", "description")
+_COMPARISON_KEYS = ("name", "family", "family_by", "metrics", "a", "b", "pairwise", "only", "margin", "description")
 _FRIEDMAN_KEYS = ("name", "metric", "treatments", "only")
 _REEVAL_KEYS = ("rollouts", "points", "conditions")
 _CONDITION_KEYS = ("label", "oracle_options", "rollouts", "jitter", "description")
@@ -129,12 +132,17 @@ class Comparison:
     name: str
     family: str
     metrics: tuple[Measure, ...]
-    a: dict[str, str] = field(default_factory=dict)
-    b: dict[str, str] = field(default_factory=dict)
+    a: dict[str, str | tuple[str, ...]] = field(default_factory=dict)
+    b: dict[str, str | tuple[str, ...]] = field(default_factory=dict)
     pairwise: str | None = None
     only: dict[str, tuple[str, ...]] = field(default_factory=dict)
     margin: tuple[float, float] | None = None  # the A12 interval of equivalence
     description: str = ""
+    family_by: tuple[str, ...] = ()  # axes whose labels split the family ("maturation/cma", ...)
+
+    def family_of(self, cell: dict[str, str]) -> str:
+        """The family of a test of ``cell`` (either side: the family axes are never the compared ones)."""
+        return "/".join([self.family, *(cell[ax] for ax in self.family_by if ax in cell)])
 
     def pairs(self, labels: dict[str, list[str]]) -> list[tuple[dict[str, str], dict[str, str]]]:
         """Every (cell A, cell B) this comparison tests, each a full {axis: label}, given the grid's
@@ -143,8 +151,8 @@ class Comparison:
         if self.pairwise is not None:
             values = [v for v in labels.get(self.pairwise, []) if v in self.only.get(self.pairwise, (v,))]
             sides = [({self.pairwise: x}, {self.pairwise: y}) for x, y in itertools.combinations(values, 2)]
-        else:
-            sides = [(dict(self.a), dict(self.b))]
+        else:  # a list of labels on a side: each of them against each of the other side's
+            sides = [(x, y) for x in _expand(self.a) for y in _expand(self.b) if x != y]
         out = []
         for a, b in sides:
             fixed = set(a)
@@ -159,10 +167,16 @@ class Comparison:
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "family": self.family, "metrics": [m.name for m in self.metrics],
-                **({"a": self.a, "b": self.b} if self.pairwise is None else {"pairwise": self.pairwise}),
+                **({"a": _json_selector(self.a), "b": _json_selector(self.b)} if self.pairwise is None
+                   else {"pairwise": self.pairwise}),
                 **({"only": {k: list(v) for k, v in self.only.items()}} if self.only else {}),
                 **({"margin": list(self.margin)} if self.margin is not None else {}),
-                **({"description": self.description} if self.description else {})}
+                **({"description": self.description} if self.description else {}),
+                **({"family_by": list(self.family_by)} if self.family_by else {})}
+
+
+def _json_selector(sel: dict[str, str | tuple[str, ...]]) -> dict[str, str | list[str]]:
+    return {k: v if isinstance(v, str) else list(v) for k, v in sel.items()}
 
 
 @dataclass(frozen=True)
@@ -211,14 +225,25 @@ def _axes(campaign: Campaign) -> dict[str, list[str]]:
     return {ax: campaign.labels(ax) for ax in ("optimizer", "schedule", "curriculum", "variant", "case")}
 
 
-def _selector(raw: Any, known: dict[str, set[str]], where: str) -> dict[str, str]:
+def _selector(raw: Any, known: dict[str, set[str]], where: str) -> dict[str, str | tuple[str, ...]]:
     sel = _table(raw, tuple(known), where)
     if not sel:
         raise ConfigError(where, "must name at least one axis", tuple(known))
+    out: dict[str, str | tuple[str, ...]] = {}
     for ax, v in sel.items():
-        if not isinstance(v, str) or v not in known[ax]:
-            raise ConfigError(f"{where} {ax}", f"unknown label {v!r}", sorted(known[ax]))
-    return dict(sel)
+        vs = v if isinstance(v, list) and v else [v]
+        for one in vs:
+            if not isinstance(one, str) or one not in known[ax]:
+                raise ConfigError(f"{where} {ax}", f"unknown label {one!r}", sorted(known[ax]))
+        out[ax] = v if isinstance(v, str) else tuple(v)
+    return out
+
+
+def _expand(sel: dict[str, str | tuple[str, ...]]) -> list[dict[str, str]]:
+    """The single cells a selector names: a list of labels on an axis names each of them."""
+    axes = list(sel)
+    choices = [[v] if isinstance(v, str) else list(v) for v in sel.values()]
+    return [dict(zip(axes, combo)) for combo in itertools.product(*choices)]
 
 
 def _only(raw: Any, known: dict[str, set[str]], where: str) -> dict[str, tuple[str, ...]]:
@@ -290,14 +315,19 @@ def _reevaluation(raw: Any, where: str) -> Reevaluation:
 
 
 def parse_analysis(raw: Any, campaign: Campaign, where: str = "[analysis]",
-                   known_cases: tuple[str, ...] = ()) -> Analysis:
+                   known_cases: tuple[str, ...] = (), other_oracle: bool = False) -> Analysis:
     """The declared analysis of a resolved campaign (see the module docstring). Labels are checked
     against the grid's axes (cases against the chosen profile's and ``known_cases``, the file's own
-    grid); a measure reading a re-evaluation condition needs that condition declared."""
+    grid); a measure reading a re-evaluation condition needs that condition declared.
+    ``other_oracle``: the campaign runs another oracle than the file's (a smoke profile's stand-in),
+    so the conditions keep their labels and drop the oracle options written for the file's oracle,
+    as the grid's variants do."""
     table = _table(raw, _ANALYSIS_KEYS, where)
     labels = _axes(campaign)
     known = {ax: set(ls) | (set(known_cases) if ax == "case" else set()) for ax, ls in labels.items() if ls}
     reeval = _reevaluation(table["reevaluation"], f"{where} reevaluation") if "reevaluation" in table else None
+    if reeval is not None and other_oracle:
+        reeval = Reevaluation(tuple(dataclasses.replace(c, oracle_options={}) for c in reeval.conditions), reeval.points)
     conditions = {c.label for c in reeval.conditions} if reeval is not None else set()
 
     def measures(raw_metrics: Any, w: str) -> tuple[Measure, ...]:
@@ -342,8 +372,13 @@ def parse_analysis(raw: Any, campaign: Campaign, where: str = "[analysis]",
         description = c.get("description", "")
         if not isinstance(description, str):
             raise ConfigError(f"{w} description", f"must be a string, got {description!r}")
+        family_by = c.get("family_by", [])
+        compared = set(a) | ({pairwise} if pairwise else set())
+        if not isinstance(family_by, list) or any(ax not in known or ax in compared for ax in family_by):
+            raise ConfigError(f"{w} family_by", f"must be a list of axes the comparison does not compare, got {family_by!r}",
+                              tuple(ax for ax in known if ax not in compared))
         comparisons.append(Comparison(name, family, metrics, a, b, pairwise, only, _margin(c.get("margin"), f"{w} margin"),
-                                      description))
+                                      description, tuple(family_by)))
     friedman = []
     for i, f in enumerate(_tables(table.get("friedman", []), f"{where} friedman")):
         w = f"{where} friedman[{i}]"
@@ -366,9 +401,13 @@ def analysis_from_record(record: dict) -> Analysis | None:
     raw = record.get("analysis")
     if raw is None:
         return None
-    comps = [Comparison(c["name"], c["family"], tuple(parse_measure(m) for m in c["metrics"]), dict(c.get("a", {})),
-                        dict(c.get("b", {})), c.get("pairwise"), {k: tuple(v) for k, v in c.get("only", {}).items()},
-                        (float(c["margin"][0]), float(c["margin"][1])) if c.get("margin") else None, c.get("description", ""))
+    def sel(raw: dict) -> dict[str, str | tuple[str, ...]]:
+        return {k: v if isinstance(v, str) else tuple(v) for k, v in raw.items()}
+
+    comps = [Comparison(c["name"], c["family"], tuple(parse_measure(m) for m in c["metrics"]), sel(c.get("a", {})),
+                        sel(c.get("b", {})), c.get("pairwise"), {k: tuple(v) for k, v in c.get("only", {}).items()},
+                        (float(c["margin"][0]), float(c["margin"][1])) if c.get("margin") else None, c.get("description", ""),
+                        tuple(c.get("family_by", ())))
              for c in raw.get("comparisons", [])]
     fried = [FriedmanTest(f["name"], parse_measure(f["metric"]), f["treatments"],
                           {k: tuple(v) for k, v in f.get("only", {}).items()}) for f in raw.get("friedman", [])]

@@ -413,7 +413,8 @@ def parse_campaign(
     ``--oracle-opt``). Options written for one oracle are dropped when a profile or an override
     switches to another oracle."""
     _check_keys(data, _TOP_KEYS, source)
-    file_cases = data.get("grid", {}).get("cases", list(CASES)) if isinstance(data.get("grid", {}), dict) else []
+    file_grid = data.get("grid", {}) if isinstance(data.get("grid", {}), dict) else {}
+    file_cases, file_oracle = file_grid.get("cases", list(CASES)), file_grid.get("oracle")
     meta = _check_keys(data.get("campaign", {}), _CAMPAIGN_KEYS, f"{source}: [campaign]")
     grid = dict(_check_keys(data.get("grid", {}), _GRID_KEYS, f"{source}: [grid]"))
     execution = dict(_check_keys(data.get("execution", {}), _EXECUTION_KEYS, f"{source}: [execution]"))
@@ -507,7 +508,8 @@ def parse_campaign(
 
         campaign = dataclasses.replace(campaign, analysis=parse_analysis(
             data["analysis"], campaign, f"{source}: [analysis]",
-            tuple(c for c in file_cases if isinstance(c, str)) if isinstance(file_cases, list) else ()))
+            tuple(c for c in file_cases if isinstance(c, str)) if isinstance(file_cases, list) else (),
+            other_oracle=campaign.oracle != file_oracle))
     for spec in campaign.cells():  # the run's own checks, on every cell: no copy of them here
         try:
             check_config(spec.config)
