@@ -100,7 +100,7 @@ def test_the_declared_analysis_expands_by_the_pairing_rule():
     assert order.family == "variant" and vs_none.family == "maturation"
     assert [vs_none.family_of(a) for a, _ in vs_none.pairs(labels)] == ["maturation/plain", "maturation/other"]
     assert order.family_of(pairs[0][0]) == "variant"
-    assert order.margin == pytest.approx((0.36, 0.64))
+    assert order.margin == 0.14
     assert [m.name for m in a.measures] == ["final_best", "fall_share", "iterations_to:0.1", "auc"]
     assert a.reevaluation.condition("again").rollouts == 3
 
@@ -175,6 +175,9 @@ def test_the_record_keeps_the_first_declaration_and_an_amendment_apart(tmp_path)
     run_campaign(parse_campaign(d), out, progress=False)
     record = json.loads((out / "campaign.json").read_text())
     assert analysis_from_record(record) == declared  # the declaration before the data stays the declaration
+    old_style = copy.deepcopy(record)
+    old_style["analysis"]["comparisons"][0]["margin"] = [0.36, 0.64]  # as the first records wrote it
+    assert analysis_from_record(old_style).comparisons[0].margin == pytest.approx(0.14)
     (amendment,) = record["amendments"]
     assert amendment["analysis"]["alpha"] == 0.01 and amendment["runs_finished"] == 2
 

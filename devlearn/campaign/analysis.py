@@ -136,7 +136,7 @@ class Comparison:
     b: dict[str, str | tuple[str, ...]] = field(default_factory=dict)
     pairwise: str | None = None
     only: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    margin: tuple[float, float] | None = None  # the A12 interval of equivalence
+    margin: float | None = None  # equivalence when A12 lies within 0.5 +/- margin
     description: str = ""
     family_by: tuple[str, ...] = ()  # axes whose labels split the family ("maturation/cma", ...)
 
@@ -170,7 +170,7 @@ class Comparison:
                 **({"a": _json_selector(self.a), "b": _json_selector(self.b)} if self.pairwise is None
                    else {"pairwise": self.pairwise}),
                 **({"only": {k: list(v) for k, v in self.only.items()}} if self.only else {}),
-                **({"margin": list(self.margin)} if self.margin is not None else {}),
+                **({"margin": self.margin} if self.margin is not None else {}),
                 **({"description": self.description} if self.description else {}),
                 **({"family_by": list(self.family_by)} if self.family_by else {})}
 
@@ -258,16 +258,13 @@ def _only(raw: Any, known: dict[str, set[str]], where: str) -> dict[str, tuple[s
     return out
 
 
-def _margin(raw: Any, where: str) -> tuple[float, float] | None:
+def _margin(raw: Any, where: str) -> float | None:
     if raw is None:
         return None
     if isinstance(raw, (int, float)) and not isinstance(raw, bool) and 0 < raw < 0.5:
-        return (0.5 - float(raw), 0.5 + float(raw))
-    if (isinstance(raw, list) and len(raw) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw)
-            and 0 <= raw[0] < 0.5 < raw[1] <= 1):
-        return (float(raw[0]), float(raw[1]))
-    raise ConfigError(where, f"must be a half-width in (0, 0.5) or an A12 interval [low, high] around 0.5, got {raw!r}",
-                      "e.g. 0.14 (A12 within [0.36, 0.64])")
+        return float(raw)
+    raise ConfigError(where, f"must be a half-width of A12 around 0.5 in (0, 0.5), got {raw!r}",
+                      "e.g. 0.14 (equivalence when A12 lies within [0.36, 0.64])")
 
 
 def _probability(raw: Any, where: str, default: float) -> float:
@@ -395,6 +392,13 @@ def parse_analysis(raw: Any, campaign: Campaign, where: str = "[analysis]",
                     _probability(table.get("power"), f"{where} power", 0.8))
 
 
+def _recorded_margin(raw: Any) -> float | None:
+    """A recorded margin: a half-width, or the interval [0.5 - m, 0.5 + m] records of 0deac78 wrote."""
+    if raw is None:
+        return None
+    return float(raw[1] - raw[0]) / 2 if isinstance(raw, list) else float(raw)
+
+
 def analysis_from_record(record: dict) -> Analysis | None:
     """The analysis a campaign record (``campaign.json``) declares, parsed as when it was declared,
     or None when it declares none."""
@@ -406,7 +410,7 @@ def analysis_from_record(record: dict) -> Analysis | None:
 
     comps = [Comparison(c["name"], c["family"], tuple(parse_measure(m) for m in c["metrics"]), sel(c.get("a", {})),
                         sel(c.get("b", {})), c.get("pairwise"), {k: tuple(v) for k, v in c.get("only", {}).items()},
-                        (float(c["margin"][0]), float(c["margin"][1])) if c.get("margin") else None, c.get("description", ""),
+                        _recorded_margin(c.get("margin")), c.get("description", ""),
                         tuple(c.get("family_by", ())))
              for c in raw.get("comparisons", [])]
     fried = [FriedmanTest(f["name"], parse_measure(f["metric"]), f["treatments"],
