@@ -1,0 +1,85 @@
+"""The inference statistics against hand-worked values, brute-force enumeration and scipy's own."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from devlearn.report import inference as inf
+from devlearn.report.inference import mann_whitney
+
+INF = math.inf
+
+
+def _enumerated_p(x, y) -> float:
+    """Two-sided p by listing every split of the pooled values: 2 min(P(R <= r), P(R >= r)), at most 1."""
+    pooled = np.concatenate([np.asarray(x, float), np.asarray(y, float)])
+    ranks = stats.rankdata(pooled)
+    n, total = len(x), len(pooled)
+    obs = ranks[:n].sum()
+    sums = np.array([ranks[list(c)].sum() for c in itertools.combinations(range(total), n)])
+    return min(1.0, 2 * min(np.mean(sums <= obs + 1e-9), np.mean(sums >= obs - 1e-9)))
+
+
+def test_complete_separation_5_vs_5_is_2_over_252():
+    res = mann_whitney([1, 2, 3, 4, 5], [6, 7, 8, 9, 10])
+    assert res.method == inf.EXACT and res.U == 0.0
+    assert res.p == pytest.approx(2 / 252) and res.p == pytest.approx(0.00794, abs=1e-5)
+
+
+def test_ties_never_go_below_the_exact_minimum_and_equal_the_enumeration():
+    # one group all -inf (runs that all fell): scipy's default falls back to the normal form, p 0.0075
+    fell, walked = [-INF] * 5, [0.1, 0.2, 0.3, 0.4, 0.5]
+    assert stats.mannwhitneyu(fell, walked).pvalue < 2 / 252  # the bug this module exists for
+    res = mann_whitney(fell, walked)
+    assert res.method == inf.EXACT_TIES and res.U == 0.0
+    assert res.p >= 2 / 252 and res.p == pytest.approx(_enumerated_p(fell, walked)) == pytest.approx(2 / 252)
+    rng = np.random.default_rng(4)
+    for _ in range(30):  # heavy ties, unequal sizes, infinities: the counted p is the listed one
+        n, m = rng.integers(2, 7, 2)
+        x = rng.choice([-INF, 0.0, 1.0, 2.0, INF], n)
+        y = rng.choice([-INF, 0.0, 1.0, 3.0], m)
+        res = mann_whitney(x, y)
+        assert res.p == pytest.approx(_enumerated_p(x, y), abs=1e-12)
+        assert res.p >= 2 / math.comb(n + m, n) - 1e-12
+        assert res.U == pytest.approx(stats.mannwhitneyu(x, y).statistic)
+    same = mann_whitney([2.0] * 4, [2.0] * 3)
+    assert same.p == 1.0 and same.U == 6.0
+
+
+def test_no_ties_agrees_with_scipy_exact():
+    rng = np.random.default_rng(5)
+    for n, m in [(3, 9), (5, 5), (8, 7), (12, 10)]:
+        x, y = rng.normal(0.8, 1, n), rng.normal(0, 1, m)
+        x[0] = -INF  # infinities without ties still go the exact way
+        res = mann_whitney(x, y)
+        ref = stats.mannwhitneyu(x, y, method="exact")
+        assert res.method == inf.EXACT
+        assert (res.U, res.p) == pytest.approx((ref.statistic, ref.pvalue))
+        # the counted distribution (used by the power functions) gives the same p as scipy
+        sizes = (1,) * (n + m)
+        obs2 = int(np.rint(2 * stats.rankdata(np.concatenate([x, y]))[:n].sum()))
+        assert inf._exact_p(sizes, n, obs2) == pytest.approx(ref.pvalue)
+
+
+def test_monte_carlo_floor_and_reproducibility():
+    x, y = np.arange(30.0), np.arange(30.0) + 100  # complete separation, too many splits to count here
+    res = mann_whitney(x, y, rng=np.random.default_rng(0), max_splits=10, n_resamples=199)
+    # each side never below 1/(R+1): the two-sided p is twice that
+    assert res.method == inf.MONTE_CARLO and res.p == pytest.approx(2 / 200)
+    a = mann_whitney(x[:8], y[:6] - 96, rng=np.random.default_rng(1), max_splits=10, n_resamples=999)
+    b = mann_whitney(x[:8], y[:6] - 96, rng=np.random.default_rng(1), max_splits=10, n_resamples=999)
+    assert a == b
+    exact = mann_whitney(x[:8], y[:6] - 96)
+    assert a.p == pytest.approx(exact.p, abs=0.03) and a.U == exact.U
+    with pytest.raises(ValueError, match="rng"):
+        mann_whitney(x, y, max_splits=10)
+
+
+def test_nan_is_refused():
+    with pytest.raises(ValueError, match="NaN"):
+        mann_whitney([1.0, math.nan, 2.0], [3.0, 4.0])
+    with pytest.raises(ValueError, match="at least one"):
+        mann_whitney([], [1.0])
