@@ -83,3 +83,44 @@ def test_nan_is_refused():
         mann_whitney([1.0, math.nan, 2.0], [3.0, 4.0])
     with pytest.raises(ValueError, match="at least one"):
         mann_whitney([], [1.0])
+
+
+def test_a12_ci_brackets_the_estimate_is_reproducible_and_covers():
+    rng = np.random.default_rng(6)
+    x, y = rng.normal(0.5, 1, 12), rng.normal(0, 1, 9)
+    res = inf.a12_ci(x, y, rng=np.random.default_rng(0), n_resamples=2000)
+    assert res == inf.a12_ci(x, y, rng=np.random.default_rng(0), n_resamples=2000)
+    assert res.a12 == pytest.approx(stats.mannwhitneyu(x, y).statistic / (12 * 9))
+    assert 0 <= res.low <= res.a12 <= res.high <= 1 and res.high - res.low > 0.2
+    # coverage of the true A12 = Phi(delta / sqrt 2) over repeated samples, near the nominal 95 %
+    delta, hits = 1.0, 0
+    for _ in range(200):
+        r = inf.a12_ci(rng.normal(delta, 1, 10), rng.normal(0, 1, 10), rng=rng, n_resamples=999)
+        hits += r.low <= stats.norm.cdf(delta / math.sqrt(2)) <= r.high
+    assert 0.85 <= hits / 200 <= 0.99
+    few = inf.a12_ci([1, 2, 3, 4], [0, 1, 2, 3, 4], rng=rng)
+    assert math.isnan(few.low) and math.isnan(few.high) and few.a12 == pytest.approx(0.6)
+    sep = inf.a12_ci([5.0, 6, 7, 8, 9], [-INF] * 5, rng=rng, n_resamples=500)
+    assert (sep.a12, sep.low, sep.high) == (1.0, 1.0, 1.0)
+
+
+def test_tost_equivalent_different_and_too_small():
+    rng = np.random.default_rng(7)
+    same_big = inf.tost_a12(rng.normal(0, 1, 200), rng.normal(0, 1, 200), margin=0.14, rng=rng, n_resamples=2000)
+    assert same_big.equivalent and same_big.p < 0.05
+    assert 0.36 < same_big.low <= same_big.high < 0.64  # the 90 % interval inside the margin
+    apart = inf.tost_a12(rng.normal(2, 1, 30), rng.normal(0, 1, 30), margin=0.14, rng=rng, n_resamples=2000)
+    assert not apart.equivalent and apart.p_upper > 0.5 and apart.p_lower < 0.01
+    # perfectly interleaved groups (A12 near 0.5): 60 runs each show equivalence, 6 each cannot
+    odd, even = np.arange(1.0, 121, 2), np.arange(2.0, 122, 2)
+    many = inf.tost_a12(odd, even, margin=0.14, rng=rng, n_resamples=2000)
+    assert many.equivalent and 0.36 < many.low and many.high < 0.64
+    small = inf.tost_a12(odd[:6], even[:6], margin=0.14, rng=rng, n_resamples=2000)
+    assert inf.a12_ci(odd[:6], even[:6], rng=rng).a12 == pytest.approx(15 / 36)
+    assert not small.equivalent and small.p > 0.05 and small.low < 0.36  # too wide to fit in the margin
+    tiny = inf.tost_a12([1.0, 1.1, 0.9], [1.0, 1.05, 0.95], margin=0.14, rng=rng)
+    assert tiny.p == 1.0 and not tiny.equivalent  # under 5 runs: no interval, nothing shown
+    const = inf.tost_a12([-INF] * 5, [-INF] * 5, margin=0.14, rng=rng, n_resamples=200)
+    assert const.p == 1.0 and not const.equivalent  # all fell in both: a point is not an interval
+    with pytest.raises(ValueError, match="margin"):
+        inf.tost_a12([1.0] * 5, [2.0] * 5, margin=0.6, rng=rng)
