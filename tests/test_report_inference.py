@@ -124,3 +124,50 @@ def test_tost_equivalent_different_and_too_small():
     assert const.p == 1.0 and not const.equivalent  # all fell in both: a point is not an interval
     with pytest.raises(ValueError, match="margin"):
         inf.tost_a12([1.0] * 5, [2.0] * 5, margin=0.6, rng=rng)
+
+
+def test_power_matches_the_verified_facts_at_5_vs_5():
+    # verified-facts.md: 5 vs 5, Holm over 3: about 18 % power at A12 0.8, 44 % at 0.9
+    assert inf.power_at(0.8, 5, 5, family_size=3, rng=np.random.default_rng(0), n_sim=20000) == pytest.approx(0.18, abs=0.015)
+    assert inf.power_at(0.9, 5, 5, family_size=3, rng=np.random.default_rng(1), n_sim=20000) == pytest.approx(0.44, abs=0.015)
+    assert inf.min_detectable_a12(5, 5, family_size=3, rng=np.random.default_rng(2)) > 0.95
+    # the smallest p, 2/252 = 0.0079, never passes Holm over 7 (0.05 / 7 = 0.0071): nothing is detectable
+    assert math.isnan(inf.min_detectable_a12(5, 5, family_size=7, rng=np.random.default_rng(3)))
+    assert inf.power_at(0.999, 5, 5, family_size=7, rng=np.random.default_rng(3)) == 0.0
+    assert inf.power_at(1.0, 5, 5, family_size=6, rng=np.random.default_rng(3)) == 1.0
+
+
+def test_power_is_that_of_the_very_test():
+    # the rejection region used by the power functions decides as mann_whitney itself does
+    n_a, n_b, level = 6, 7, 0.05 / 2
+    u_crit = inf._critical_u(n_a, n_b, level)
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        x, y = rng.normal(1.2, 1, n_a), rng.normal(0, 1, n_b)
+        res = mann_whitney(x, y)
+        assert (res.U >= u_crit) == (res.p < level and res.U > n_a * n_b / 2)
+    # power_at against a plain simulation that calls the test on each campaign
+    delta = math.sqrt(2) * stats.norm.ppf(0.85)
+    hits = sum(mann_whitney(rng.normal(delta, 1, n_a), rng.normal(0, 1, n_b)).p < level for _ in range(600))
+    assert inf.power_at(0.85, n_a, n_b, family_size=2, rng=rng) == pytest.approx(hits / 600, abs=0.06)
+
+
+def test_power_is_monotone_in_n_and_in_a12_and_fast():
+    def curve(a12s, n):
+        return [inf.power_at(a, n, n, rng=np.random.default_rng(9), n_sim=2000) for a in a12s]
+
+    by_a12 = curve([0.55, 0.65, 0.75, 0.85, 0.95], 8)  # one set of draws: exactly monotone
+    assert by_a12 == sorted(by_a12) and by_a12[-1] > by_a12[0] + 0.5
+    by_n = [inf.power_at(0.75, n, n, rng=np.random.default_rng(n), n_sim=4000) for n in (5, 8, 12, 20, 30)]
+    assert all(b > a for a, b in zip(by_n, by_n[1:]))
+    mdes = [inf.min_detectable_a12(n, n, family_size=3, rng=np.random.default_rng(n)) for n in (6, 10, 20, 40)]
+    assert all(b < a for a, b in zip(mdes, mdes[1:])) and mdes[-1] < 0.72
+    # and the min detectable A12 is where power_at reaches 80 % on the same draws
+    mde = inf.min_detectable_a12(12, 12, rng=np.random.default_rng(10))
+    assert inf.power_at(mde + 0.005, 12, 12, rng=np.random.default_rng(10)) >= 0.8
+    assert inf.power_at(mde - 0.005, 12, 12, rng=np.random.default_rng(10)) < 0.8
+    import time
+
+    t = time.perf_counter()
+    inf.min_detectable_a12(30, 30, family_size=7, rng=np.random.default_rng(11))
+    assert time.perf_counter() - t < 1.0
