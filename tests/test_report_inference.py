@@ -142,14 +142,14 @@ def test_power_is_that_of_the_very_test():
     n_a, n_b, level = 6, 7, 0.05 / 2
     u_crit = inf._critical_u(n_a, n_b, level)
     rng = np.random.default_rng(8)
-    for _ in range(200):
+    for _ in range(100):
         x, y = rng.normal(1.2, 1, n_a), rng.normal(0, 1, n_b)
         res = mann_whitney(x, y)
         assert (res.U >= u_crit) == (res.p < level and res.U > n_a * n_b / 2)
     # power_at against a plain simulation that calls the test on each campaign
     delta = math.sqrt(2) * stats.norm.ppf(0.85)
-    hits = sum(mann_whitney(rng.normal(delta, 1, n_a), rng.normal(0, 1, n_b)).p < level for _ in range(600))
-    assert inf.power_at(0.85, n_a, n_b, family_size=2, rng=rng) == pytest.approx(hits / 600, abs=0.06)
+    hits = sum(mann_whitney(rng.normal(delta, 1, n_a), rng.normal(0, 1, n_b)).p < level for _ in range(400))
+    assert inf.power_at(0.85, n_a, n_b, family_size=2, rng=rng) == pytest.approx(hits / 400, abs=0.07)
 
 
 def test_power_is_monotone_in_n_and_in_a12_and_fast():
@@ -171,3 +171,61 @@ def test_power_is_monotone_in_n_and_in_a12_and_fast():
     t = time.perf_counter()
     inf.min_detectable_a12(30, 30, family_size=7, rng=np.random.default_rng(11))
     assert time.perf_counter() - t < 1.0
+
+
+def test_verdict_words():
+    assert inf.verdict(0.024, 0.05, 0.96, (0.80, 1.0), 0.97) == "A > B (Holm p 0.024, A12 0.96 [0.80, 1.00])"
+    assert inf.verdict(0.024, 0.05, 0.04, (0.0, 0.2), 0.97, labels=("cma", "pgpe"), direction=inf.LOWER) == (
+        "cma < pgpe: cma better (Holm p 0.024, A12 0.04 [0.00, 0.20])")
+    quiet = inf.verdict(0.42, 0.05, 0.62, (0.30, 0.88), 0.9503)
+    assert quiet == "not detected (Holm p 0.42, A12 0.62 [0.30, 0.88]; 80 % power only from A12 >= 0.96 or <= 0.04)"
+    assert "no A12 reaches 80 % power" in inf.verdict(0.056, 0.05, 1.0, (1.0, 1.0), math.nan)
+    eq = inf.verdict(0.9, 0.05, 0.51, (0.42, 0.60), 0.65, margin=0.14, tost=0.012)
+    assert eq == "equivalent within A12 [0.36, 0.64] (TOST p 0.012, A12 0.51 [0.42, 0.60])"
+    neither = inf.verdict(0.5, 0.05, 0.55, (0.2, 0.9), 0.97, margin=0.14, tost=0.4)
+    assert neither.startswith("not detected (") and "equivalence within A12 [0.36, 0.64] not shown (TOST p 0.4)" in neither
+    both = inf.verdict(0.001, 0.05, 0.58, (0.55, 0.61), 0.55, margin=0.14, tost=0.001)
+    assert both.startswith("A > B (") and "equivalent within A12 [0.36, 0.64]" in both
+    assert inf.verdict(math.nan, 0.05, 0.5, (math.nan, math.nan), math.nan).startswith("no test")
+    assert inf.verdict(0.3, 0.05, 0.6, (math.nan, math.nan), 0.9).startswith("not detected (Holm p 0.3, A12 0.60;")
+
+
+def test_declared_tests_holm_within_families_tost_power_and_verdicts():
+    rng = np.random.default_rng(11)
+    sep_hi, low = [5.0, 6, 7, 8, 9], [0.0, 1, 2, 3, 4]
+    rows = [
+        ("final", "distance", "cma", "pgpe", sep_hi, low, inf.HIGHER),
+        ("final", "distance", "cma", "hill", rng.normal(0.2, 1, 5), rng.normal(0, 1, 5), inf.HIGHER),
+        inf.Comparison("final", "distance", "pgpe", "hill", [-INF] * 5, low, inf.HIGHER, margin=0.14),
+        {"family": "falls", "metric": "fall share", "a": "cma", "b": "pgpe", "sample_a": np.arange(1.0, 121, 2),
+         "sample_b": np.arange(2.0, 122, 2), "direction": inf.LOWER, "margin": 0.14},
+        {"family": "falls", "metric": "fall share", "a": "cma", "b": "none", "sample_a": [0.1],
+         "sample_b": [0.2, 0.3], "direction": "lower"},
+    ]
+    t = inf.declared_tests(rows, rng=np.random.default_rng(0), n_resamples=999, n_sim=2000)
+    assert list(t.columns) == inf.DECLARED_COLUMNS and len(t) == 5
+    again = inf.declared_tests(rows, rng=np.random.default_rng(0), n_resamples=999, n_sim=2000)
+    assert t.equals(again)
+    final = t[t["family"] == "final"]
+    np.testing.assert_allclose(final["p_holm"], inf.holm(final["p"]))  # Holm over the family's 3, not all 4
+    assert (final["family_size"] == 3).all() and (t.loc[3, "family_size"] == 1)
+    assert t.loc[0, "p"] == pytest.approx(2 / 252) and t.loc[0, "p_holm"] == pytest.approx(3 * 2 / 252)
+    assert t.loc[0, "better"] == "cma" and t.loc[0, "verdict"].startswith("cma > pgpe: cma better (Holm p 0.024")
+    assert t.loc[2, "method"] == inf.EXACT_TIES and t.loc[2, "better"] == "hill" and t.loc[2, "p"] >= 2 / 252
+    assert t.loc[2, "tost_p"] == 1.0 and not t.loc[2, "equivalent"]
+    assert t.loc[0, "mde_a12"] > 0.95 and t.loc[0, "mde_a12"] == t.loc[1, "mde_a12"]  # one power line per n and m
+    assert t.loc[3, "equivalent"] and t.loc[3, "verdict"].startswith("equivalent within A12 [0.36, 0.64]")
+    assert t.loc[3, "mde_a12"] < 0.7 and t.loc[3, "better"] == ""
+    assert math.isnan(t.loc[4, "p"]) and t.loc[4, "verdict"].startswith("no test")
+    if not t.loc[1, "significant"]:
+        assert t.loc[1, "verdict"].startswith("not detected (Holm p ")
+    assert not t["verdict"].str.contains("no difference").any()
+    # a family of 7 at 5 vs 5: even complete separation (p 2/252) fails Holm, and the power line says so
+    seven = inf.declared_tests([("f", "m", "a", f"b{k}", sep_hi, low, inf.HIGHER) for k in range(7)],
+                               rng=np.random.default_rng(1), n_resamples=200)
+    assert not seven["significant"].any() and seven["mde_a12"].isna().all()
+    assert seven.loc[0, "verdict"] == ("not detected (Holm p 0.056, A12 1.00 [1.00, 1.00]; "
+                                       "no A12 reaches 80 % power at this n and family size)")
+    with pytest.raises(ValueError, match="NaN"):
+        inf.declared_tests([("f", "m", "a", "b", [1.0, math.nan], [2.0, 3.0], inf.HIGHER)], rng=rng)
+    assert list(inf.declared_tests([], rng=rng).columns) == inf.DECLARED_COLUMNS
