@@ -229,3 +229,50 @@ def test_declared_tests_holm_within_families_tost_power_and_verdicts():
     with pytest.raises(ValueError, match="NaN"):
         inf.declared_tests([("f", "m", "a", "b", [1.0, math.nan], [2.0, 3.0], inf.HIGHER)], rng=rng)
     assert list(inf.declared_tests([], rng=rng).columns) == inf.DECLARED_COLUMNS
+
+
+def _cells(rng, n_blocks=20):
+    """Blocks (case, seed) x optimizers: a shared block effect, 'cma' ahead of everyone by a lot."""
+    import pandas as pd
+
+    base = rng.normal(0, 2, (n_blocks, 1))
+    shift = np.array([3.0, 0.6, 0.5, 0.0, -0.2])
+    values = base + rng.normal(0, 0.5, (n_blocks, 5)) + shift
+    return pd.DataFrame(values, columns=["cma", "pgpe", "pibb", "hill", "random"])
+
+
+def test_friedman_one_treatment_dominates():
+    table = _cells(np.random.default_rng(12))
+    res = inf.friedman_cd(table)
+    assert res.mean_ranks.index[0] == "cma" and res.mean_ranks.iloc[0] == 1.0  # best in every block
+    ref = stats.friedmanchisquare(*(-table.to_numpy()).T)
+    assert (res.statistic, res.p) == pytest.approx((ref.statistic, ref.pvalue)) and res.p < 1e-6
+    assert res.mean_ranks.sum() == pytest.approx(15.0)  # 1 + ... + 5 per block
+    assert (res.pairwise_p.loc["cma", ["hill", "random"]] < 0.05).all()
+    assert res.pairwise_p.loc["pgpe", "pibb"] > 0.05 and res.pairwise_p.loc["cma", "cma"] == 1.0
+    np.testing.assert_allclose(res.pairwise_p, res.pairwise_p.T)
+    # Demsar's table: k = 5, alpha 0.05, q = 2.728; CD = q sqrt(k (k + 1) / (6 N))
+    assert res.cd == pytest.approx(2.728 * math.sqrt(5 * 6 / (6 * 20)), rel=1e-3)
+    low = inf.friedman_cd(-table, higher_is_better=False)  # the same order when lower is better
+    assert list(low.mean_ranks.index) == list(res.mean_ranks.index)
+    holed = table.copy()
+    holed.iloc[0, 1] = math.nan
+    holed.iloc[3, 0] = -INF  # a run that fell: last in its block
+    res2 = inf.friedman_cd(holed, posthoc="conover")
+    assert res2.dropped == 1 and res2.n_blocks == 19 and res2.cd is None and res2.mean_ranks["cma"] > 1.0
+    assert (res2.pairwise_p.loc["cma", ["hill", "random"]] < 0.05).all()
+    with pytest.raises(ValueError, match="3 treatments"):
+        inf.friedman_cd(table[["cma", "hill"]])
+    tied = inf.friedman_cd(table * 0)
+    assert (tied.statistic, tied.p) == (0.0, 1.0)
+
+
+def test_cd_diagram_writes_a_png(tmp_path):
+    res = inf.friedman_cd(_cells(np.random.default_rng(13)))
+    out = inf.cd_diagram(res, tmp_path / "figs" / "cd.png", title="final distance")
+    data = out.read_bytes()
+    assert out == tmp_path / "figs" / "cd.png" and data[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib.image
+
+    h, w = matplotlib.image.imread(out).shape[:2]
+    assert w >= 800 and h >= 300
