@@ -276,3 +276,44 @@ def test_cd_diagram_writes_a_png(tmp_path):
 
     h, w = matplotlib.image.imread(out).shape[:2]
     assert w >= 800 and h >= 300
+
+
+def test_planner_simulates_the_very_test():
+    rng = np.random.default_rng(14)
+    xs, ys = rng.choice([-INF, 0.1, 0.2, 0.3], (150, 6)), rng.choice([-INF, 0.0, 0.15], (150, 6))
+    ours = inf._batch_significant(xs, ys, 0.05, +1, inf.PLANNER_EXACT_SPLITS)
+    ref = [(r.p < 0.05 and r.U > 18) for r in (mann_whitney(x, y) for x, y in zip(xs, ys))]
+    assert list(ours) == ref and 0 < ours.mean() < 1
+
+
+def test_planner_needs_more_seeds_for_a_smaller_effect():
+    rng = np.random.default_rng(15)
+    pa, pb = rng.normal(0.5, 1, 8), rng.normal(0, 1, 8)
+    big = inf.plan_seeds(pa, pb, target_a12=0.9, rng=np.random.default_rng(0), n_sim=400)
+    small = inf.plan_seeds(pa, pb, target_a12=0.75, rng=np.random.default_rng(0), n_sim=400)
+    assert big.model == "location shift" and big.a12 == pytest.approx(0.9, abs=0.01)
+    assert big.n is not None and small.n is not None and small.n > big.n + 4
+    for plan in (big, small):  # the answer is the first n of the curve at the power
+        c = plan.curve
+        assert list(c["n"]) == sorted(c["n"]) and c.loc[c["n"] == plan.n, "power"].item() >= 0.8
+        assert (c.loc[c["n"] < plan.n, "power"] < 0.8).all()
+    assert "seeds per cell reach 80 % power" in str(big)
+    again = inf.plan_seeds(pa, pb, target_a12=0.9, rng=np.random.default_rng(0), n_sim=400)
+    assert again.n == big.n and again.curve.equals(big.curve)
+    down = inf.plan_seeds(pa, pb, target_a12=0.1, rng=np.random.default_rng(0), n_sim=400)
+    assert down.n == pytest.approx(big.n, abs=2) and down.a12 == pytest.approx(0.1, abs=0.01)
+    none = inf.plan_seeds(pa, pb, target_a12=0.55, n_max=12, rng=np.random.default_rng(0), n_sim=300)
+    assert none.n is None and str(none).startswith("not reached by n_max = 12")
+
+
+def test_planner_from_the_pilots_own_distributions():
+    # separated pilots: every resampled campaign separates completely, so n is where 2 / C(2n, n) first
+    # passes the level: 4 (2/70 = 0.029 < 0.05; 3 gives 2/20), 5 under Holm over 3 (2/252 < 0.0167)
+    walked, fell = [0.3, 0.25, 0.4, 0.35, 0.31], [-INF, -INF, 0.1, 0.05, -INF]
+    plan = inf.plan_seeds(walked, fell, rng=np.random.default_rng(0), n_sim=200)
+    assert plan.model == "empirical" and plan.a12 == 1.0 and plan.n == 4
+    assert inf.plan_seeds(walked, fell, family_size=3, rng=np.random.default_rng(0), n_sim=200).n == 5
+    reversed_ = inf.plan_seeds(fell, walked, family_size=3, rng=np.random.default_rng(0), n_sim=200)
+    assert reversed_.n == 5 and reversed_.a12 == 0.0
+    with pytest.raises(ValueError, match="cannot be reached"):  # -inf ties cap a shifted A12
+        inf.plan_seeds([-INF, -INF, -INF, 0.1], [-INF, -INF, 0.2, 0.3], target_a12=0.95, rng=np.random.default_rng(0))
