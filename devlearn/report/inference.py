@@ -15,8 +15,8 @@ Conventions:
   two-sided p = 2 min(P(U <= u), P(U >= u)), capped at 1, under the permutation distribution of the
   observed values (midranks, ties kept): scipy's convention for its exact test and its
   ``permutation_test``; with ties that distribution need not be symmetric, and doubling the smaller
-  tail keeps every p at or above 2 / C(n+m, n), the smallest the facts of a 5 vs 5 campaign allow
-  (2/252 = 0.0079, so Holm over k tests can pass only for k <= 6);
+  tail keeps every p at or above 2 / C(n+m, n) (2/252 = 0.0079 at 5 vs 5, so Holm over k such tests
+  can pass only for k <= 6);
 * the power of a test is the probability of a significant result (p < alpha / family size, the first
   step of Holm's rule, which a single true effect in a family of m must pass) in the direction of the
   effect.
