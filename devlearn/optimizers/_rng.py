@@ -44,9 +44,21 @@ def random_state(rng: np.random.Generator) -> np.random.RandomState:
     return np.random.RandomState(np.random.MT19937(np.random.SeedSequence(child_seed(rng))))
 
 
-def torch_generator(rng: np.random.Generator):
+def require_torch(owner: str):
+    """The ``torch`` module, or one ``ConfigError`` saying how to install it: torch is an extra
+    (``devlearn[torch]``), since the registry's build pulls several GB of CUDA libraries."""
+    try:
+        import torch
+    except ImportError:
+        from ..errors import ConfigError
+
+        raise ConfigError(owner, "needs torch, which is not installed", 'pip install "devlearn[torch]"') from None
+    return torch
+
+
+def torch_generator(rng: np.random.Generator, owner: str = "torch"):
     """A CPU ``torch.Generator`` seeded from ``rng``."""
-    import torch
+    torch = require_torch(owner)
 
     gen = torch.Generator(device="cpu")
     gen.manual_seed(child_seed(rng))

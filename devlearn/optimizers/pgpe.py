@@ -170,7 +170,7 @@ class PGPE(Optimizer):
 
     def __init__(self, dim, rng, options=None):
         super().__init__(dim, rng, options)
-        self.torch_rng = torch_generator(rng)
+        self.torch_rng = torch_generator(rng, owner="optimizer 'pgpe'")
         self.mean: np.ndarray | None = None
         self.std: np.ndarray | None = None
         self.box: Box | None = None

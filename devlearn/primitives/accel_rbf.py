@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import erf
 
 from ..registry import primitives
 from .base import Primitive
@@ -53,6 +52,8 @@ def position_basis(times: np.ndarray, n_basis: int, duration: float) -> np.ndarr
     k = s * math.sqrt(2.0)
     t = np.asarray(times, dtype=float)[:, None]
     u0, u1 = -c[None, :] / k, (t - c[None, :]) / k
+
+    from scipy.special import erf  # imported when a target is computed: import devlearn stays light
 
     def prim(u):  # an antiderivative of erf
         return u * erf(u) + np.exp(-u * u) / math.sqrt(math.pi)

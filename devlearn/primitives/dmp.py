@@ -47,7 +47,6 @@ from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..registry import primitives
 from .base import Primitive
@@ -106,6 +105,8 @@ def _responses(options: DMPOptions, times: tuple[float, ...]) -> tuple[np.ndarra
     n_steps = int(math.ceil(t_end / o.dt - 1e-9))
     grid = o.dt * np.arange(n_steps + 1)
     A = np.array([[0.0, 1.0 / tau], [-a * b / tau, -a / tau]])  # d[e, z]/dt = A [e, z] + [0, f/tau]
+    from scipy.linalg import expm  # imported when a DMP is built: import devlearn stays light
+
     Phi = expm(A * o.dt)
     Gam = np.linalg.solve(A, (Phi - np.eye(2)) @ np.array([0.0, 1.0 / tau]))  # zero-order hold of f
     mid = grid[:-1] + 0.5 * o.dt
