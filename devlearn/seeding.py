@@ -5,7 +5,11 @@ equals the corresponding ``spawn()`` child but needs no counter, so a resumed ru
 process derives exactly the same seeds. Nothing here touches the global numpy RNG.
 
 * the optimizer's generator: spawn key ``(*run_key, 0)``;
-* evaluation ``index`` of iteration ``it``: spawn key ``(*run_key, 1, it, index)``.
+* evaluation ``index`` of iteration ``it``: spawn key ``(*run_key, 1, it, index)``;
+* the rollout noise of an evaluation (:mod:`devlearn.oracles.noise`), one stream per kind: its
+  seed's own spawn key followed by ``(ROLLOUT_NOISE, kind)``. A fixed word rather than a count, so
+  that any other use of an evaluation's key (the ``function`` oracles draw from it directly) cannot
+  collide with it.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import numpy as np
 
 OPTIMIZER_STREAM = 0
 EVALUATION_STREAM = 1
+ROLLOUT_NOISE = 0x6E6F6973  # "nois": the spawn-key word of a rollout's noise under an evaluation's key
 
 
 def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generator:
@@ -22,3 +27,11 @@ def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generat
 
 def evaluation_seeds(seed: int, iteration: int, n: int, run_key: tuple[int, ...] = ()) -> list[np.random.SeedSequence]:
     return [np.random.SeedSequence(seed, spawn_key=(*run_key, EVALUATION_STREAM, iteration, i)) for i in range(n)]
+
+
+def rollout_noise_rng(seed: np.random.SeedSequence, kind: int) -> np.random.Generator:
+    """The generator of one kind of rollout noise of the evaluation seeded by ``seed``: its child
+    ``(*seed.spawn_key, ROLLOUT_NOISE, kind)``, addressed, so it needs no spawn counter."""
+    child = np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, ROLLOUT_NOISE, kind),
+                                   pool_size=seed.pool_size)
+    return np.random.default_rng(child)

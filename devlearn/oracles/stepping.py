@@ -15,8 +15,8 @@ non-finite sensor value, or an exception MuJoCo raised in a simulation ends it a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -58,6 +58,62 @@ class Stepping:
     def chunk_at(self, s: int) -> int:
         """Physics steps of the chunk that starts at step ``s`` (the last one may be short)."""
         return min(self.chunk, self.n_steps - s)
+
+
+@dataclass(frozen=True)
+class Start:
+    """How each simulation of a block departs from the shared model and its initial state (rollout
+    noise): per-simulation values ``model`` (n, ...) of some ``MjModel`` array fields, given through
+    ``Batch.expand``, and the initial ``qpos`` (n, nq) and ``qvel`` (n, nv) replacing the reset's.
+
+    One order for a block (:func:`step_batch`) and a lone ``MjData`` (:func:`start_data`): the
+    model's values; its derived constants computed again when a value ``mj_setConst`` reads changed
+    (masses, inertias), since the solver's regularisation and the actuators' scales follow them;
+    the reset; the state; the forward pass the hooks' :meth:`Hook.start` reads."""
+
+    model: Mapping[str, np.ndarray] = field(default_factory=dict)
+    qpos: np.ndarray | None = None
+    qvel: np.ndarray | None = None
+
+    @property
+    def set_const(self) -> bool:
+        """Whether a field of ``model`` is one ``mj_setConst`` reads."""
+        return any(name in mujoco.MjModel._setconst_inputs for name in self.model)
+
+
+def start_data(model: mujoco.MjModel, data: mujoco.MjData, keyframe: int, start: Start | None = None,
+               row: int = 0) -> None:
+    """Put a lone ``data`` in its initial state (``keyframe``, -1 for qpos0), with ``start``'s row
+    ``row`` written first into ``model`` (the caller's own copy), then forwarded: what
+    :func:`step_batch` does to each of its simulations."""
+    if start is not None:
+        for name, values in start.model.items():
+            getattr(model, name)[:] = values[row]
+        if start.set_const:
+            mujoco.mj_setConst(model, data)
+    if keyframe >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, keyframe)
+    else:
+        mujoco.mj_resetData(model, data)
+    if start is not None:
+        if start.qpos is not None:
+            data.qpos[:] = start.qpos[row]
+        if start.qvel is not None:
+            data.qvel[:] = start.qvel[row]
+    mujoco.mj_forward(model, data)
+
+
+def _start_batch(b: mjbatch.Batch, keyframe: int, start: Start) -> None:
+    """:func:`start_data` for every simulation of ``b``."""
+    for name, values in start.model.items():
+        b.expand(name)[:] = values
+    if start.set_const:
+        b.set_const()
+    state = {name: b.bind(name) for name in ("qpos", "qvel") if getattr(start, name) is not None}
+    b.reset(keyframe=keyframe, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+    for name, bound in state.items():
+        bound[:] = getattr(start, name)
+    b.forward()
 
 
 def _overrides(hook: Hook, name: str) -> bool:
@@ -206,14 +262,21 @@ def step_data(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
 
 
 def step_batch(stepping: Stepping, servo_ctrl: np.ndarray, servo_actuators: np.ndarray,
-               hooks: Sequence[Hook], record_qpos: bool = False) -> Stepped:
-    """Step ``servo_ctrl`` (n, n_steps, J), the controls of ``servo_actuators``, through ``hooks``."""
+               hooks: Sequence[Hook], record_qpos: bool = False, start: Start | None = None) -> Stepped:
+    """Step ``servo_ctrl`` (n, n_steps, J), the controls of ``servo_actuators``, through ``hooks``,
+    each simulation from the model's initial state or as ``start`` departs from it."""
     m = stepping.model
     n, n_steps = servo_ctrl.shape[0], stepping.n_steps
     b = mjbatch.Batch(m, n, stepping.threads)
     sensordata = b.bind("sensordata")  # bound before the first call, or it stays zero
     bound = {name: b.bind(name) for hook in hooks for name in hook.binds}
-    b.reset(keyframe=stepping.keyframe)
+    if start is None:
+        b.reset(keyframe=stepping.keyframe)
+    else:
+        clash = sorted(set(start.model) & {name for hook in hooks for name in hook.expands})
+        if clash:  # a hook sets its expanded fields for every simulation: it would undo the start's
+            raise ValueError(f"model fields {clash} are both a start's and a hook's")
+        _start_batch(b, stepping.keyframe, start)
     bound.update({name: b.expand(name) for hook in hooks for name in hook.expands})
     block = Block(stepping, hooks)
     block.start(np.array(sensordata), bound)  # t = 0 after reset's mj_forward
