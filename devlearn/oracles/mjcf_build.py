@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import ConfigError, one_line
 from ..joints import JointTable
 from ..tasks.base import ModelBuild, ModelFacts
+from .noise import NoiseOptions, RolloutNoise
 from .robot_parts import attachments_of, task_of
 from .rollout import CompiledRobot
 from .rollout_options import RolloutOptions
@@ -144,7 +145,8 @@ def compile_robot(table: JointTable, options: Any) -> CompiledRobot:
     stepping = Stepping(model, n_steps, chunk, chunk * max(1, int(round(_WINDOW / (chunk * dt)))),
                         threads=rollout.threads or _default_threads(), keyframe=keyframe)
     height = float(data.subtree_com[model.body(root).id][2])
-    return CompiledRobot(stepping, servo_ids, scorer, rigs, times, update_of_step, q_init, ramp, height)
+    noise = RolloutNoise.bind(options.part(NoiseOptions), model, table.names, table.low, table.high, root, keyframe)
+    return CompiledRobot(stepping, servo_ids, scorer, rigs, times, update_of_step, q_init, ramp, height, noise)
 
 
 def _check_servos(model: mujoco.MjModel, table: JointTable, servo_ids: np.ndarray, where: str) -> None:

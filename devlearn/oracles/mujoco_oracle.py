@@ -13,9 +13,11 @@ target angle at every physics step, fed to the joint's position
 actuator for ``t_end`` seconds (paper: 9 s) and scored by the task; a rollout that blows up is
 ``diverged`` (NaN fitness), never a number (:mod:`devlearn.oracles.stepping`).
 
-The options are the rollout's (:mod:`devlearn.oracles.rollout_options`), the task's and the
-attachments', composed (:mod:`devlearn.oracles.robot_parts`). The seed of each candidate is unused:
-the rollout is deterministic.
+The options are the rollout's (:mod:`devlearn.oracles.rollout_options`), its noise's
+(:mod:`devlearn.oracles.noise`), the task's and the attachments', composed
+(:mod:`devlearn.oracles.robot_parts`). The rollout is deterministic; with noise on it is perturbed
+by draws from the candidate's own seed, so one seed still gives one rollout. With noise off (the
+default) the seed is never read.
 """
 
 from __future__ import annotations
@@ -38,7 +40,9 @@ from ..maturation import ParameterLayout
 from ..options import compose_options
 from ..primitives import build_primitive
 from ..registry import oracles
+from ..seeding import evaluation_seeds
 from .base import Oracle
+from .noise import NoiseOptions
 from .robot_parts import attachments_of, options_class, task_class
 from .rollout_options import RolloutOptions, TableOption
 
@@ -100,10 +104,11 @@ class MujocoOracle(Oracle):
 
     @classmethod
     def default_options_class(cls) -> type:
-        """The options of a table with no ``[task]`` and no attachment: the rollout's, the walk's
-        and this oracle's own."""
+        """The options of a table with no ``[task]`` and no attachment: the rollout's, its noise's,
+        the walk's and this oracle's own."""
         return compose_options(f"{cls.__name__}Options",
-                               [RolloutOptions, task_class(None).Options, *cls.own_options], cls.own_defaults)
+                               [RolloutOptions, NoiseOptions, task_class(None).Options, *cls.own_options],
+                               cls.own_defaults)
 
     own_options: ClassVar[tuple[type, ...]] = ()  # an oracle's own option parts (the mjcf oracle's ``joints``)
     own_defaults: ClassVar[dict[str, Any]] = {}  # its calibration of its parts' options
@@ -189,27 +194,33 @@ class MujocoOracle(Oracle):
                 results[i] = Evaluation(math.nan, Status.ERROR, 0.0, {"error": str(exc)})
         for a in range(0, len(runnable), self.options.max_block):
             rows = runnable[a:a + self.options.max_block]
-            records = self._rollout(self.targets(x[rows]))
+            records = self._rollout(self.targets(x[rows]), [seeds[i] for i in rows])
             for i, rec in zip(rows, records):
                 results[i] = rec
         assert all(r is not None for r in results)
         return results  # type: ignore[return-value]
 
-    def _rollout(self, targets: np.ndarray) -> list[Evaluation]:
-        """The records of a block of servo targets on the options' backend."""
+    def _rollout(self, targets: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
+        """The records of a block of servo targets on the options' backend (MJX runs no noise:
+        refused when the oracle is built)."""
         if self.options.backend == "mjx":
             from .mjx.backend import rollout
 
             return rollout(self.compiled, targets)
-        return self.compiled.rollout(targets)[0]
+        return self.compiled.rollout(targets, seeds=seeds)[0]
 
-    def replay(self, params: np.ndarray) -> tuple[Evaluation, np.ndarray]:
+    def replay(self, params: np.ndarray,
+               seed: np.random.SeedSequence | None = None) -> tuple[Evaluation, np.ndarray]:
         """One candidate's record and the positions (n_steps, nq) of every physics step (to render),
-        on the CPU backend whatever ``backend`` says: the positions are recorded there only."""
+        on the CPU backend whatever ``backend`` says: the positions are recorded there only. With
+        noise on, ``seed`` is the evaluation's; by default the one ``devlearn evaluate`` uses with
+        its default ``--seed 0``, so a render shows the rollout that command scores."""
         x = self._layout.validate(params, "--params")
         if x.ndim != 1:
             raise ConfigError("--params", f"expected one vector, got shape {x.shape}", f"({self._layout.dim},)")
-        records, qpos = self.compiled.rollout(self.targets(x[None, :]), record_qpos=True)
+        if seed is None:
+            seed = evaluation_seeds(0, 0, 1)[0]
+        records, qpos = self.compiled.rollout(self.targets(x[None, :]), record_qpos=True, seeds=[seed])
         assert qpos is not None
         return records[0], qpos[0]
 

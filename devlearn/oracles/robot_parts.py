@@ -1,6 +1,7 @@
 """What a joint table composes: its task, its attachments, and the options of the three.
 
-A MuJoCo oracle is the rollout (:class:`~devlearn.oracles.rollout_options.RolloutOptions`), the
+A MuJoCo oracle is the rollout (:class:`~devlearn.oracles.rollout_options.RolloutOptions`), its
+noise (:class:`~devlearn.oracles.noise.NoiseOptions`), the
 task the table's ``[task]`` names (``name``, default ``walk-forward``; its other keys are the
 task's option defaults for this robot) and one attachment per section a registered attachment
 owns (``[trolley]``). Their options form one flat class (:func:`devlearn.options.compose_options`),
@@ -19,6 +20,7 @@ from ..joints import JointTable
 from ..options import build_options, compose_options, options_as_dict
 from ..registry import tasks
 from ..tasks.base import Task
+from .noise import NoiseOptions
 from .rollout_options import RolloutOptions
 
 DEFAULT_TASK = "walk-forward"  # a table without [task]: every table was a walking robot's before tasks had names
@@ -50,10 +52,11 @@ def task_defaults(table: JointTable, task_cls: type[Task]) -> dict[str, Any]:
 
 def options_class(name: str, table: JointTable, extra: Sequence[type] = (),
                   defaults: Mapping[str, Any] | None = None) -> type:
-    """The flat options class of a robot: the rollout's, its task's, its attachments', then ``extra``
-    (an oracle's own fields); ``defaults`` (an oracle's calibration) over the table's ``[task]``."""
+    """The flat options class of a robot: the rollout's, its noise's, its task's, its attachments',
+    then ``extra`` (an oracle's own fields); ``defaults`` (an oracle's calibration) over the table's
+    ``[task]``."""
     task_cls = task_class(table)
-    parts = [RolloutOptions, task_cls.Options, *(a.Options for a in attachments_of(table)), *extra]
+    parts = [RolloutOptions, NoiseOptions, task_cls.Options, *(a.Options for a in attachments_of(table)), *extra]
     return compose_options(name, parts, {**task_defaults(table, task_cls), **dict(defaults or {})})
 
 

@@ -32,7 +32,8 @@ the host from the recorded sensors; the two agree unless a force sits within rou
   chunk on (the model is shared by every world until then: the where that picks a world's values
   costs a few array selections per step), so the wheels give exactly 0 N as on the CPU.
 
-Attachments other than the trolley are refused, one ConfigError line.
+Attachments other than the trolley, and rollout noise (:mod:`devlearn.oracles.noise`), are
+refused, one ConfigError line each.
 """
 
 from __future__ import annotations
@@ -112,10 +113,14 @@ def _fall(robot: CompiledRobot) -> tuple[int, float] | None:
 
 
 def check_supported(robot: CompiledRobot) -> None:
-    """Raise one ConfigError line if JAX and MJX are missing or the device cannot run ``robot``
-    (an attachment other than the trolley), before any rollout is asked for."""
+    """Raise one ConfigError line if the device cannot run ``robot`` (rollout noise, an attachment
+    other than the trolley) or JAX and MJX are missing, before any rollout is asked for."""
     from . import require
 
+    if robot.noise.on:  # the lockstep program has no per-world model values, states or target draws
+        on = ", ".join(robot.noise.options.active)
+        raise ConfigError("oracle option backend='mjx'", f"does not run rollout noise ({on} > 0)",
+                          "every noise option 0, or backend='cpu'")
     require()
     _trolley(robot)
 
