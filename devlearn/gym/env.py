@@ -59,6 +59,7 @@ of 50). The terminal observation of a fall is of the state at the fall.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from typing import Any
 
@@ -70,7 +71,8 @@ from .. import registry
 from ..errors import ConfigError
 from ..maturation import MotorSpace, get_case
 from ..oracles.hooks import DIVERGED, RAN_OUT, Hook
-from ..oracles.stepping import LoneBlock
+from ..oracles.noise import RolloutNoise
+from ..oracles.stepping import LoneBlock, start_data
 from ..render import View, view_camera
 from ..tasks.base import EpisodeMonitor, TaskScorer
 from .offscreen import Offscreen
@@ -100,8 +102,10 @@ class RobotEnv(gym.Env):
     interval, +1 its high end); ``"joint-range"``: the servo targets themselves (rad), ``Box`` of the
     joint table's ranges, clipped to the same motor space. ``case="none"`` (default) opens every
     joint's whole range at any psi; ``reset(options={"psi": ...})`` moves the clock.
-    ``reset_noise`` (0, off, by default) perturbs each episode's initial joint angles and velocities
-    (see :meth:`reset`).
+    The oracle's rollout noise options (:mod:`devlearn.oracles.noise`: ``init_qpos_noise``,
+    ``init_qvel_noise``, ``friction_scale_noise``, ``mass_scale_noise``, ``target_noise``; 0, off,
+    by default) perturb each episode as they perturb a rollout (see :meth:`reset`); ``reset_noise``
+    s is the env's older name for ``init_qpos_noise = init_qvel_noise = s``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -147,6 +151,9 @@ class RobotEnv(gym.Env):
         self.motor_space = MotorSpace(self.oracle.layout, get_case(case), motor_space_mode)  # type: ignore[arg-type]
         self.psi = _clock("psi", psi)
         self.reset_noise = _clock("reset_noise", reset_noise)
+        self._noise = self._episode_noise(self.reset_noise, "reset_noise")
+        self.noise_seed: np.random.SeedSequence | None = None  # the key of this episode's noise (None: off)
+        self._target_rng: np.random.Generator | None = None
         self._open_motor_space()
         self.normalized = action_space == "normalized"
         self.action_space = (gym.spaces.Box(-1.0, 1.0, (len(table),), dtype=np.float32) if self.normalized
@@ -167,16 +174,35 @@ class RobotEnv(gym.Env):
         self._low = np.where(np.abs(low - table.low) <= 1e-12, table.low, low)
         self._high = np.where(np.abs(high - table.high) <= 1e-12, table.high, high)
 
+    def _episode_noise(self, reset_noise: float, field: str) -> RolloutNoise:
+        """The oracle's rollout noise, with ``reset_noise`` s > 0 for both its initial-state scales."""
+        noise = self.robot.noise
+        if not reset_noise > 0:
+            return noise
+        if noise.options.init_qpos_noise > 0 or noise.options.init_qvel_noise > 0:
+            raise ConfigError(field, "is the env's name for init_qpos_noise and init_qvel_noise together",
+                              "reset_noise, or the oracle's init_qpos_noise and init_qvel_noise, not both")
+        try:
+            return noise.with_options(dataclasses.replace(noise.options, init_qpos_noise=reset_noise,
+                                                          init_qvel_noise=reset_noise))
+        except ValueError as exc:
+            raise ConfigError(field, str(exc)) from None
+
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """The oracle's initial state (qpos0 or the table's keyframe), perturbed when ``reset_noise``
-        is > 0; the dynamics are deterministic.
+        """The oracle's initial state (qpos0 or the table's keyframe), perturbed by the rollout noise
+        when it is on; the dynamics are deterministic.
 
-        ``reset_noise`` s (default 0: off, the oracle's state to the bit) adds to each of the table's
-        joint angles a uniform draw in [-s, s] rad (clipped to the joint's range) and to each of
-        their velocities one in [-s, s] rad/s; the root's pose, the trolley and the passive joints
-        keep the initial state. The draws come from ``self.np_random``, which ``seed`` seeds
-        (Gymnasium's rule: the same seed, the same episode), never from numpy's global RNG.
+        The noise is the oracle's (:mod:`devlearn.oracles.noise`; off by default: the oracle's state
+        to the bit, and nothing drawn): an episode is the oracle's rollout under the noise of one key.
+        Each reset with noise on draws that key, :attr:`noise_seed` = ``SeedSequence(k)`` with ``k``
+        a 63-bit integer from ``self.np_random``, which ``seed`` seeds (Gymnasium's rule: the same
+        seed, the same episode; numpy's global RNG is never used). The initial state, friction and
+        masses are then drawn from it at the reset, and the servo target noise from it at each step,
+        J numbers per step, as the oracle draws them: ``oracle.evaluate(params, [env.noise_seed])``
+        is the same rollout. ``reset_noise`` s (the env's older name) sets both initial-state scales:
+        each table joint's angle plus a uniform draw in [-s, s] rad (clipped to its range), its
+        velocity one in [-s, s] rad/s.
 
         ``options`` (Gymnasium's convention) may hold ``psi`` (the maturation clock of this episode's
         motor space) and ``reset_noise``. Each stays in force for later resets, so an autoreset (a
@@ -191,24 +217,21 @@ class RobotEnv(gym.Env):
                 raise ConfigError("reset options", f"unknown keys {unknown}", RESET_OPTIONS)
             psi = _clock("reset option psi", options["psi"]) if "psi" in options else self.psi
             noise = _clock("reset option reset_noise", options["reset_noise"]) if "reset_noise" in options else None
+            episode_noise = self._episode_noise(noise, "reset option reset_noise") if noise is not None else None
             if psi != self.psi:
                 self.psi = psi
                 self._open_motor_space()
-            if noise is not None:
-                self.reset_noise = noise
+            if noise is not None and episode_noise is not None:
+                self.reset_noise, self._noise = noise, episode_noise
         super().reset(seed=seed)
         m, d, robot = self.model, self.data, self.robot
-        if robot.stepping.keyframe >= 0:
-            mujoco.mj_resetDataKeyframe(m, d, robot.stepping.keyframe)
-        else:
-            mujoco.mj_resetData(m, d)
-        if self.reset_noise > 0:
-            s, n, table = self.reset_noise, len(self._qadr), self.oracle.table  # type: ignore[attr-defined]
-            q = d.qpos[self._qadr]
-            lo, hi = np.minimum(table.low, q), np.maximum(table.high, q)  # an initial angle off the range stays reachable
-            d.qpos[self._qadr] = np.clip(q + self.np_random.uniform(-s, s, n), lo, hi)
-            d.qvel[self._vadr] += self.np_random.uniform(-s, s, n)
-        mujoco.mj_forward(m, d)
+        start, self.noise_seed, self._target_rng = None, None, None
+        if self._noise.on:
+            self.noise_seed = np.random.SeedSequence(int(self.np_random.integers(2**63)))
+            start = self._noise.start([self.noise_seed])
+            if self._noise.options.target_noise > 0:
+                self._target_rng = self._noise.target_rng(self.noise_seed)
+        start_data(m, d, robot.stepping.keyframe, start)  # the oracle's start of one row
         monitor = self.task.monitor(1)
         assert isinstance(monitor, EpisodeMonitor)  # checked in __init__
         self.monitor = monitor
@@ -228,6 +251,8 @@ class RobotEnv(gym.Env):
         if self.status != RAN_OUT or self.update >= self.n_updates:
             raise RuntimeError("step called on a finished episode: call reset")
         target = self.to_targets(action)  # checked before anything is simulated
+        if self._target_rng is not None:  # the servo's error, drawn as the oracle draws it (one update)
+            target = target + self._noise.target_draw(self._target_rng, target.shape)
         for _ in range(self._bounds[self.update], self._bounds[self.update + 1]):
             if self.sim.step(target, stop=self._fails) != RAN_OUT:
                 break
