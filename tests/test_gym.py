@@ -356,6 +356,39 @@ def test_reset_noise_is_off_by_default_and_seeded_by_resets_seed():
     assert np.array_equal(env.data.qpos[env._qadr], q0)
 
 
+def test_an_episode_under_rollout_noise_is_the_oracles_rollout_of_its_noise_seed():
+    """Every kind of the oracle's noise on: the env draws the oracle's numbers, from the key each reset
+    draws from np_random, and scores the oracle's fitness to the bit."""
+    options = {"threads": 1, "t_end": 1.0, "settle_time": 0.0, "init_qpos_noise": 0.03, "init_qvel_noise": 0.1,
+               "friction_scale_noise": 0.2, "mass_scale_noise": 0.2, "target_noise": 0.02}
+    env = RobotEnv(action_space="joint-range", **options)
+    oracle = oracles.get("acroban")(options)
+    ret, info, _, _ = episode(env, WALK)
+    first = env.noise_seed
+    record = oracle.evaluate(WALK[None, :], [first])[0]
+    assert info["status"] == record.outcome == "ok" and info["score"] == record.fitness
+    assert abs(ret - record.fitness) < 1e-9 and info["grip_released"] is None
+    assert episode(env, WALK)[1]["score"] == info["score"] and env.noise_seed.entropy == first.entropy  # seed=0 again
+    env.reset(seed=1)
+    assert env.noise_seed.entropy != first.entropy
+
+
+def test_without_noise_a_reset_draws_nothing_and_reset_noise_names_both_initial_state_scales():
+    env = RobotEnv(t_end=0.1, threads=1)
+    env.reset(seed=0)
+    assert env.noise_seed is None and env.np_random.random() == np.random.default_rng(0).random()
+    noisy = RobotEnv(t_end=0.1, threads=1, reset_noise=0.02)
+    assert noisy._noise.options.init_qpos_noise == noisy._noise.options.init_qvel_noise == 0.02
+    noisy.reset(seed=0)
+    assert noisy.noise_seed is not None
+    with pytest.raises(ConfigError) as err:
+        RobotEnv(t_end=0.1, threads=1, reset_noise=0.02, init_qpos_noise=0.01)
+    assert err.value.field == "reset_noise" and "init_qpos_noise" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        env.reset(options={"reset_noise": 4.0})  # beyond pi rad: not a perturbation
+    assert err.value.field == "reset option reset_noise" and env.reset_noise == 0.0 and not env._noise.on
+
+
 @pytest.mark.parametrize("options, field", [({"noise": 0.1}, "reset options"), ({"psi": -1}, "reset option psi"),
                                             ({"reset_noise": "a"}, "reset option reset_noise"),
                                             (["psi"], "reset options")])

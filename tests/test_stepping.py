@@ -98,3 +98,53 @@ def test_a_lone_block_steps_one_simulation_as_step_batch_steps_a_row(tmp_path):
     assert stepped.qpos is not None
     assert (sim.end, sim.steps) == (stepped.ends[0], stepped.steps[0]) == ("stopped", 121)
     assert d.qpos.tobytes() == stepped.qpos[0, 120].tobytes()
+
+
+def test_a_start_departs_each_row_from_the_model_as_start_data_departs_a_lone_mjdata(tmp_path):
+    """Per-row model values (masses, so the derived constants too; friction) and initial state: row 1
+    of step_batch is a lone MjData started by start_data from the same row, to the bit; row 0 is
+    another rollout."""
+    import copy
+
+    import mujoco
+
+    from devlearn.oracles.stepping import LoneBlock, Start, start_data
+
+    oracle = registry.oracles.get("mjcf")({"joints": str(write_robot(tmp_path)), "t_end": 0.5, "threads": 1})
+    robot = oracle.compiled
+    m = robot.model
+    targets = oracle.targets(np.stack([oracle.layout.neutral()] * 2))
+    qpos = np.repeat(m.qpos0[None], 2, axis=0)
+    qpos[:, 7:] += [[0.05, -0.05, 0.1, 0.1], [-0.05, 0.05, 0.2, 0.0]]
+    qvel = np.zeros((2, m.nv))
+    qvel[1, 6] = 0.3
+    start = Start({"body_mass": m.body_mass[None] * [[1.0], [1.2]], "geom_friction": m.geom_friction[None] * [[[1.0]], [[0.8]]]},
+                  qpos, qvel)
+    assert start.set_const
+    stepped = step_batch(robot.stepping, targets, robot.servo_actuators, [], record_qpos=True, start=start)
+    model = copy.deepcopy(m)
+    d = mujoco.MjData(model)
+    start_data(model, d, robot.stepping.keyframe, start, row=1)
+    sim = LoneBlock(robot.stepping, d, robot.servo_actuators, [], {}, model=model)
+    while sim.steps < robot.n_steps and sim.step(targets[1, sim.steps]) == "ok":
+        pass
+    assert stepped.qpos is not None and d.qpos.tobytes() == stepped.qpos[1, -1].tobytes()
+    assert not np.array_equal(stepped.qpos[0, -1], stepped.qpos[1, -1])
+    plain = step_batch(robot.stepping, targets, robot.servo_actuators, [], record_qpos=True)
+    assert plain.qpos is not None and not np.array_equal(plain.qpos[1, -1], stepped.qpos[1, -1])
+
+
+def test_a_start_and_a_hook_cannot_both_set_a_model_field(tmp_path):
+    import pytest
+
+    from devlearn.oracles.stepping import Start
+
+    class Expands(Hook):
+        expands = ("geom_friction",)
+
+    oracle = registry.oracles.get("mjcf")({"joints": str(write_robot(tmp_path)), "t_end": 0.1, "threads": 1})
+    robot = oracle.compiled
+    start = Start({"geom_friction": robot.model.geom_friction[None].copy()})
+    with pytest.raises(ValueError, match="geom_friction"):
+        step_batch(robot.stepping, oracle.targets(oracle.layout.neutral()[None]), robot.servo_actuators, [Expands()],
+                   start=start)
