@@ -168,7 +168,7 @@ def test_the_initial_posture_noise_moves_the_table_joints_and_the_start_is_settl
     arms = settle.passive_qpos
     assert len(arms) == 8 and np.abs(start.qpos[:, arms] - q0[arms]).max() > 1e-3  # the passive arms follow
     for q, v in zip(start.qpos, start.qvel):
-        depth, pos, jac = settle._probe(q)
+        depth, pos, jac = settle._probe(q, mujoco.MjData(model))
         assert depth <= settle.depth0 + 1e-12  # no deeper in the floor than the initial state
         assert np.abs(pos - settle.pos0).max() < 1e-9 and np.abs(jac @ v - settle.vel0).max() < 1e-9  # hands held
 

@@ -251,25 +251,24 @@ class Settle:
                    and robot[int(model.jnt_bodyid[j])]]
         settle = cls(model, robot, root_z, 0.0, np.array([model.jnt_qposadr[j] for j in passive], dtype=int),
                      np.array([model.jnt_dofadr[j] for j in passive], dtype=int), np.zeros(0), np.zeros(0))
-        depth, pos, jac = settle._probe(qpos)
+        depth, pos, jac = settle._probe(qpos, mujoco.MjData(model))
         if not (len(pos) and np.abs(jac[:, settle.passive_dof]).max(initial=0.0) > 0):  # no equality to hold
             return dataclasses.replace(settle, depth0=depth, passive_qpos=np.zeros(0, int),
                                        passive_dof=np.zeros(0, int))
         return dataclasses.replace(settle, depth0=depth, pos0=pos, vel0=jac @ qvel)
 
-    def _probe(self, qpos: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """At ``qpos``: the robot's deepest penetration into the rest of the world (m, >= 0), the
-        active equalities' residual (rows,) and its Jacobian (rows, nv)."""
+    def _probe(self, qpos: np.ndarray, d: mujoco.MjData) -> tuple[float, np.ndarray, np.ndarray]:
+        """At ``qpos`` (computed in the scratch ``d``): the robot's deepest penetration into the rest
+        of the world (m, >= 0), the active equalities' residual (rows,) and its Jacobian (rows, nv)."""
         import mujoco
 
         m = self.model
-        d = mujoco.MjData(m)
+        mujoco.mj_resetData(m, d)
         d.qpos[:] = qpos
         mujoco.mj_fwdPosition(m, d)
-        depth = 0.0
-        for c in d.contact[:d.ncon]:
-            if self.robot[m.geom_bodyid[c.geom1]] != self.robot[m.geom_bodyid[c.geom2]]:
-                depth = max(depth, -float(c.dist))
+        contact = d.contact
+        across = self.robot[m.geom_bodyid[contact.geom1]] != self.robot[m.geom_bodyid[contact.geom2]]
+        depth = max(0.0, -float(contact.dist[across].min(initial=0.0)))
         rows = np.flatnonzero(d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY))
         if mujoco.mj_isSparse(m):
             jac = np.zeros((d.nefc, m.nv))
@@ -280,13 +279,16 @@ class Settle:
 
     def apply(self, qpos: np.ndarray, qvel: np.ndarray, moved: bool) -> None:
         """Settle a start ``qpos`` (nq,), ``qvel`` (nv,) in place; ``moved``: its posture was perturbed."""
+        import mujoco
+
+        d = mujoco.MjData(self.model)  # scratch: settling reads nothing but qpos
         if moved and self.root_z is not None:
-            depth = self._probe(qpos)[0]
+            depth = self._probe(qpos, d)[0]
             qpos[self.root_z] += max(0.0, depth - self.depth0)
         if not len(self.passive_dof):
             return
         for _ in range(self.ITERATIONS if moved else 1):
-            _, pos, jac = self._probe(qpos)
+            _, pos, jac = self._probe(qpos, d)
             if len(pos) != len(self.pos0):  # other equalities are active: nothing to hold to
                 return
             r = pos - self.pos0
