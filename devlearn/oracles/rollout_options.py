@@ -20,9 +20,10 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   to, the CPU's: the option is part of the oracle's options, so a campaign cannot mix the two. A
   GPU wants blocks of thousands: raise ``max_block`` with it.
 
-A MuJoCo oracle's options are these, its task's (:mod:`devlearn.tasks`: the walk's
-``fall_fraction`` and ``settle_time``) and each attachment's (:mod:`devlearn.attachments`: the
-trolley's), composed into one flat class by :func:`devlearn.options.compose_options`.
+A MuJoCo oracle's options are these, its rollout noise's (:mod:`devlearn.oracles.noise`: off by
+default), its task's (:mod:`devlearn.tasks`: the walk's ``fall_fraction`` and ``settle_time``) and
+each attachment's (:mod:`devlearn.attachments`: the trolley's), composed into one flat class by
+:func:`devlearn.options.compose_options`.
 """
 
 from __future__ import annotations

@@ -7,6 +7,10 @@ knows nothing of robots or tasks. Between two *chunks* (``Stepping.chunk`` physi
 whole number of chunks) each hook sees the sensors of every step and may end simulations. An ended
 simulation stops stepping, so a rollout ended at ``t`` costs about ``t / t_end`` of a full one.
 
+Each simulation starts from the model's initial state, or as a :class:`Start` departs from it (its
+own model values and initial state: the rollout noise, :mod:`devlearn.oracles.noise`), in one order
+for a block and a lone ``MjData`` (:func:`start_data`).
+
 Divergence is found here, for every task: MuJoCo does not produce NaN when it blows up (it resets
 the state to ``qpos0``, which the oracle disables), so a rise of the warning counters
 ``mjWARN_BADQACC``, ``BADQPOS`` or ``BADQVEL`` (``Batch.rollout`` stops such a simulation), a
