@@ -119,6 +119,18 @@ def test_a_noisy_record_depends_on_its_seed_not_on_its_batch_block_threads_or_pr
     assert rows(shipped.evaluate(candidates, seeds)) == rows(together)
 
 
+def test_a_noisy_batch_is_the_same_in_any_chunking_of_the_loop(candidates):
+    """The loop's chunks (one per worker) carry their rows' seeds; what a worker receives is the
+    pickled oracle (the test above)."""
+    from devlearn.executors import SerialExecutor
+    from devlearn.loop import evaluate_batch
+
+    oracle, seeds = acroban(**ALL), evaluation_seeds(4, 2, 3)
+    one = evaluate_batch(oracle, candidates, seeds, SerialExecutor(), chunks=1)
+    assert rows(evaluate_batch(oracle, candidates, seeds, SerialExecutor(), chunks=3)) == rows(one)
+    assert rows(one) == rows(oracle.evaluate(candidates, seeds))
+
+
 def test_two_seeds_give_two_rollouts_and_one_seed_one(candidates):
     oracle = acroban(**ALL)
     x = np.repeat(candidates[:1], 3, axis=0)
