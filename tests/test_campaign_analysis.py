@@ -231,3 +231,28 @@ def test_shipped_declared_campaigns_expand_every_comparison(name):
         assert all(comp.pairs(labels) for comp in c.analysis.comparisons), profile
         assert c.analysis.reevaluation is not None and {m.condition for m in c.analysis.measures} - {None} <= {
             cond.label for cond in c.analysis.reevaluation.conditions}
+
+
+def test_the_report_runs_the_declared_tests_and_keeps_amendments_exploratory(tmp_path):
+    from devlearn.report import make_report
+
+    d = _grid(seeds=3)
+    d["analysis"] = ANALYSIS
+    out = tmp_path / "c"
+    run_campaign(parse_campaign(d), out, progress=False)
+    d["analysis"] = ANALYSIS | {"comparisons": [dict(ANALYSIS["comparisons"][0], name="late", family="late")]}
+    run_campaign(parse_campaign(d), out, progress=False)  # declared again after the runs: an amendment
+    res = make_report(out, formats=("md",), n_resamples=200)
+    tests = res.tables["declared_tests"]
+    declared = tests[tests["status"] == "declared"]
+    assert set(declared["family"]) == {"variant", "maturation/plain", "maturation/other"}
+    assert len(declared[declared["family"] == "variant"]) == 3 * 2  # 3 measures x 2 cases
+    late = tests[tests["family"] == "late"]
+    assert len(late) == 6 and late["status"].str.startswith("exploratory (declared after 12 runs").all()
+    reeval = tests[tests["metric"].str.startswith("reeval")]
+    assert reeval.empty or reeval["verdict"].str.startswith("not measured").all()
+    assert not tests["verdict"].str.contains("no difference").any()
+    md = res.files["report.md"].read_text()
+    assert "## Declared tests" in md and "## Measures per cell" in md and "exploratory" in md
+    cells = res.tables["measures_per_cell"]
+    assert {"final_best", "fall_share", "auc"} <= set(cells["measure"])

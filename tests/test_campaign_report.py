@@ -220,4 +220,4 @@ def test_report_keeps_the_campaign_files_order(tmp_path):
     overview = md.split("## Overview")[1].split("##")[0]
     assert overview.index("| random-search | case4 |") < overview.index("| hill-climber | case4 |") < overview.index(
         "| random-search | case1 |")
-    assert "## Comparisons between optimizers" in md
+    assert "## Comparisons between optimizers (exploratory)" in md

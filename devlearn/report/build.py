@@ -46,7 +46,7 @@ import pandas as pd
 from .. import registry
 from ..errors import ConfigError, DevlearnWarning
 from ..storage import atomic_write_bytes
-from . import analysis, joint_exploration, sections
+from . import analysis, declared, joint_exploration, sections
 from .data import REPAIR_RUNS, load_campaign_data, runs_line
 from .document import Document, to_html, to_markdown
 from .figures import write_csv
@@ -116,10 +116,14 @@ def make_report(
                                else ([], pd.DataFrame()))
     segments = analysis.stage_segments(data) if data.curricula else pd.DataFrame()
 
+    declared_result = declared.declared(data, None, rng, n_resamples)
+
     doc = Document(f"Campaign report: {data.record['name']}")
     sections.intro(doc, data)
     sections.integrity(doc, data)
     sections.overview(doc, summary, data)
+    if declared_result is not None:
+        res.files.update(declared.section(doc, declared_result, declared.axis_labels(data), out / "figures"))
     res.files.update(sections.figures(doc, data, curves, out / "figures", targets, smooth))
     if opts is not None:
         res.files.update(sections.objectives(doc, data, opts, points, hv_series, hv_table, out / "figures"))
@@ -139,6 +143,9 @@ def make_report(
     tests = [t for *_, t in case_tests] + [t for _, t in optimizer_tests]
     tables = {"summary": summary, "tests": pd.concat(tests, ignore_index=True) if tests else pd.DataFrame(),
               "first_hits": curves.hits, "runs": runs}
+    if declared_result is not None:
+        tables.update({"declared_tests": declared_result.tests, "measures": declared_result.measures,
+                       "measures_per_cell": declared_result.cells})
     if opts is not None and not hv_table.empty:
         tables["hypervolume"] = hv_table
     if not segments.empty:

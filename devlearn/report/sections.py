@@ -159,11 +159,16 @@ def power_note(t: pd.DataFrame, alpha: float) -> list[Paragraph]:
                       "more seeds are needed.")]
 
 
+EXPLORATORY = ("Exploratory: every pair, chosen by the report and not declared in the campaign file before its first "
+               "run (see Declared tests, where the campaign declares any); scipy's Mann-Whitney U on the final best. "
+               "A test that does not pass detects nothing: it does not show that the groups are alike.")
+
+
 def case_comparisons(doc: Document, tests: Sequence[tuple[str, str, pd.DataFrame]], alpha: float,
                      words: fmt.Words = fmt.WALK, score_word: str = "distance") -> None:
     """``tests``: (optimizer, metric, tests table) as :func:`.analysis.case_tests` makes them (their
     metrics named as for a walk, renamed here for the campaign's task)."""
-    doc.add(Heading("Comparisons between cases"))
+    doc.add(Heading("Comparisons between cases (exploratory)"), Paragraph(EXPLORATORY))
     names = {"fall rate": words.rate, "final best distance": f"final best {score_word}"}
     for alg, metric, t in tests:
         doc.add(Table(fmt.tests_table(t, as_percent=(metric == "fall rate"), words=words),
@@ -173,7 +178,7 @@ def case_comparisons(doc: Document, tests: Sequence[tuple[str, str, pd.DataFrame
 
 def optimizer_comparisons(doc: Document, tests: Sequence[tuple[str, pd.DataFrame]], alpha: float,
                           words: fmt.Words = fmt.WALK, score_word: str = "distance") -> None:
-    doc.add(Heading("Comparisons between optimizers"))
+    doc.add(Heading("Comparisons between optimizers (exploratory)"), Paragraph(EXPLORATORY))
     for case, t in tests:
         doc.add(Table(fmt.tests_table(t, words=words),
                       f"{case}, final best {score_word}: pairwise two-sided Mann-Whitney U over "
