@@ -256,3 +256,21 @@ def test_the_report_runs_the_declared_tests_and_keeps_amendments_exploratory(tmp
     assert "## Declared tests" in md and "## Measures per cell" in md and "exploratory" in md
     cells = res.tables["measures_per_cell"]
     assert {"final_best", "fall_share", "auc"} <= set(cells["measure"])
+
+
+def test_plan_reads_two_cells_of_pilots_and_needs_more_seeds_for_a_smaller_effect(tmp_path, capsys):
+    from devlearn.cli import main
+
+    d = _grid(seeds=4)
+    out = tmp_path / "pilot"
+    run_campaign(parse_campaign(d), out, progress=False)
+    args = ["plan", "--a", f"{out}:variant=plain,case=case1", "--b", f"{out}:variant=other,case=case1",
+            "--measure", "final_best", "--target-a12", "0.9", "--target-a12", "0.7", "--sims", "200", "--n-max", "40"]
+    assert main(args) == 0
+    plans = json.loads(capsys.readouterr().out)["plans"]
+    assert [p["target_a12"] for p in plans] == [None, 0.9, 0.7] and plans[0]["pilot_runs"] == [4, 4]
+    big, small = plans[1]["seeds_per_cell"], plans[2]["seeds_per_cell"]
+    assert big is not None and (small is None or small > big)
+    assert main(["plan", "--a", f"{out}:variant=nope", "--b", str(out), "--measure", "final_best"]) == 2
+    assert "no finished run matches" in capsys.readouterr().err
+    assert main(["plan", "--a", f"{out}:colour=red", "--b", str(out), "--measure", "final_best"]) == 2
