@@ -217,7 +217,8 @@ def test_reevaluation_measures_rank_a_failed_rollout_below_every_one_that_stood(
     assert table.to_dict("records") == [{"run_id": "r", "final_best": 0.2, "reeval:m": 0.4}]
 
 
-@pytest.mark.parametrize("name", ["order_power.toml", "compare_optimizers_linear.toml"])
+@pytest.mark.parametrize("name", ["order_power.toml", "compare_optimizers_linear.toml", "order_tow.toml", "order_competence.toml",
+                                  "order_amplitude_control.toml", "order_slope.toml"])
 def test_shipped_declared_campaigns_expand_every_comparison(name):
     from pathlib import Path
 
