@@ -5,15 +5,31 @@ equals the corresponding ``spawn()`` child but needs no counter, so a resumed ru
 process derives exactly the same seeds. Nothing here touches the global numpy RNG.
 
 * the optimizer's generator: spawn key ``(*run_key, 0)``;
-* evaluation ``index`` of iteration ``it``: spawn key ``(*run_key, 1, it, index)``.
+* evaluation ``index`` of iteration ``it``: spawn key ``(*run_key, 1, it, index)``;
+* re-evaluation rollout ``k`` of point ``p`` (its index in
+  :data:`devlearn.campaign.analysis.POINTS`) under the condition labelled ``label``: the oracle's
+  seed ``(*run_key, 2, stable_hash(label), p, k)``, the parameter jitter's ``(*run_key, 3,
+  stable_hash(label), p, k)``. Addressed by the label, not by the condition's position, so that
+  adding a condition changes no other condition's rows; the jitter has a stream of its own, so it
+  never shares bits with the noise an oracle draws from its seed (or its seed's children).
 """
 
 from __future__ import annotations
+
+import hashlib
 
 import numpy as np
 
 OPTIMIZER_STREAM = 0
 EVALUATION_STREAM = 1
+REEVALUATION_STREAM = 2
+JITTER_STREAM = 3
+
+
+def stable_hash(text: str) -> int:
+    """A 32-bit hash of ``text`` that is the same in every process and version (Python's ``hash``
+    of a string is salted per process): the first 4 bytes of its SHA-256, big-endian."""
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "big")
 
 
 def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generator:
@@ -22,3 +38,14 @@ def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generat
 
 def evaluation_seeds(seed: int, iteration: int, n: int, run_key: tuple[int, ...] = ()) -> list[np.random.SeedSequence]:
     return [np.random.SeedSequence(seed, spawn_key=(*run_key, EVALUATION_STREAM, iteration, i)) for i in range(n)]
+
+
+def reevaluation_seed(seed: int, run_key: tuple[int, ...], label: str, point: int, k: int) -> np.random.SeedSequence:
+    """The oracle's seed of re-evaluation rollout ``k`` of point ``point`` under condition ``label``."""
+    return np.random.SeedSequence(seed, spawn_key=(*run_key, REEVALUATION_STREAM, stable_hash(label), point, k))
+
+
+def jitter_rng(seed: int, run_key: tuple[int, ...], label: str, point: int, k: int) -> np.random.Generator:
+    """The generator of that rollout's parameter jitter (a stream apart from the oracle's seed)."""
+    return np.random.default_rng(np.random.SeedSequence(
+        seed, spawn_key=(*run_key, JITTER_STREAM, stable_hash(label), point, k)))

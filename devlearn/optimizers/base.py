@@ -198,6 +198,14 @@ class Optimizer(ABC):
         :meth:`exploration_variances`): where a linearised diagnostic takes its derivatives."""
         return None
 
+    def recommendation(self) -> np.ndarray | None:
+        """(dim,) the point this optimizer itself would return as its result, or None when it has
+        none of its own (a hill-climber's, a random search's result is the loop's best). A
+        distribution's mean (CMA-ES, PI-BB, PGPE) or a library's ``recommend()`` (nevergrad): a
+        point never evaluated as such, so re-scoring it (``devlearn reevaluate``) reads the
+        search's centre instead of its luckiest rollout. Inside the box of the last ask."""
+        return None
+
     def exploration_per_joint(self, layout: Any, reference: Box | None = None) -> np.ndarray | None:
         """(J,) each joint's share of the exploration (:mod:`devlearn.optimizers.exploration`):
         ``layout`` maps parameters to joints; widths from ``reference`` (default: the layout's whole

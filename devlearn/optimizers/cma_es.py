@@ -242,6 +242,10 @@ class CMAES(Optimizer):
         """The mean as a point in parameter space (pycma's mean through the box's transform)."""
         return None if self.es is None or self.box is None else self._phenotype_mean()
 
+    def recommendation(self) -> np.ndarray | None:
+        """The distribution's mean (:meth:`search_mean`), as pycma's ``es.result.xfavorite``."""
+        return self.search_mean()
+
     def exploration_variances(self) -> np.ndarray | None:
         """``(sigma * sigma_vec)^2 * diag(C)`` per parameter (pycma's ``stds`` squared); 0 for a
         frozen parameter, which never reaches a rollout."""

@@ -204,6 +204,7 @@ class NevergradOptimizer(Optimizer):
         self._best_z: np.ndarray | None = None  # nevergrad's value of the last batch's best candidate
         self._rebuild = False
         self.n_told = 0
+        self.box: Box | None = None  # the box of the last ask, where recommendation() maps nevergrad's value
 
     def _build(self, box: Box, start_z: np.ndarray | None = None) -> None:
         ng = import_nevergrad()
@@ -247,10 +248,30 @@ class NevergradOptimizer(Optimizer):
                 raise OptimizerFailed(self._metamodel_failure(exc)) from exc
             raise
         z = np.array([c.value for c in self._asked], dtype=float).reshape(len(self._asked), self.dim)
+        self.box = box
         if self.projection is None:
             return from_unit(z, box)
         x, self._moved = self.projection.to_params(z, box)
         return x
+
+    def recommendation(self) -> np.ndarray | None:
+        """nevergrad's own ``recommend()``, mapped into the box of the last ask as its candidates
+        are, asked of a copy so that this changes nothing. None before the first tell, once the
+        objectives changed (the archive it would read is of the old ones) and with several
+        objectives (a front has no one point)."""
+        box = getattr(self, "box", None)  # a checkpoint written before the box was kept has none
+        if self.ng_optimizer is None or box is None or self.n_told == 0 or self._rebuild or self._reference_told:
+            return None
+        import copy
+
+        state = np.random.get_state()
+        try:
+            z = np.array(copy.deepcopy(self.ng_optimizer).recommend().value, dtype=float).reshape(1, self.dim)
+        finally:
+            np.random.set_state(state)
+        if self.projection is None:
+            return from_unit(z, box)[0]
+        return self.projection.to_params(z, box)[0][0]
 
     def next_batch_size(self) -> int | None:
         return self.options.batch_size

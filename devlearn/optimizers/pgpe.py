@@ -204,6 +204,10 @@ class PGPE(Optimizer):
     def next_batch_size(self) -> int | None:
         return 2 * self.options.pairs
 
+    def recommendation(self) -> np.ndarray | None:
+        """The distribution's mean mu (inside the box: every step clips it)."""
+        return None if self.mean is None else self.mean.copy()
+
     def largest_batch(self) -> tuple[int, str | None]:
         return 2 * self.options.pairs, "pairs"
 

@@ -215,6 +215,10 @@ class PIBB(Optimizer):
     def search_mean(self) -> np.ndarray | None:
         return None if self.mean is None else self.mean.copy()
 
+    def recommendation(self) -> np.ndarray | None:
+        """The distribution's mean theta (inside the box: every update clips it)."""
+        return self.search_mean()
+
     def exploration_variances(self) -> np.ndarray | None:
         """The diagonal of the covariance Sigma (None before the first ask)."""
         return None if self.covar is None else np.diag(self.covar).copy()
