@@ -314,6 +314,12 @@ def _reevaluation(raw: Any, where: str) -> Reevaluation:
     return Reevaluation(tuple(conditions), tuple(points))
 
 
+def parse_reevaluation(raw: Any, where: str = "[analysis.reevaluation]") -> Reevaluation:
+    """A re-evaluation table (``[analysis.reevaluation]``, see the module docstring), checked as in a
+    campaign file: what ``devlearn reevaluate --conditions-from FILE`` reads from any file."""
+    return _reevaluation(raw, where)
+
+
 def parse_analysis(raw: Any, campaign: Campaign, where: str = "[analysis]",
                    known_cases: tuple[str, ...] = (), other_oracle: bool = False) -> Analysis:
     """The declared analysis of a resolved campaign (see the module docstring). Labels are checked
@@ -419,4 +425,4 @@ def analysis_from_record(record: dict) -> Analysis | None:
 
 
 __all__ = ["Analysis", "Comparison", "Condition", "FriedmanTest", "POINTS", "Reevaluation", "analysis_from_record",
-           "parse_analysis"]
+           "parse_analysis", "parse_reevaluation"]

@@ -107,7 +107,9 @@ def run_measure(measure: Measure, iterations: pd.DataFrame, *, floor: float = ma
                 reevaluation: pd.DataFrame | None = None) -> float:
     """One run's value of ``measure`` from its ``iterations`` rows (columns ``iteration``,
     ``evaluations`` (cumulative), ``best_fitness``, ``fall_rate``) and, for ``reeval:`` measures,
-    its re-evaluation rows (columns ``condition``, ``status``, ``fitness``; :mod:`.reevaluate`).
+    its re-evaluation rows (columns ``condition``, ``status``, ``fitness``, and ``point``, of which
+    the ``best`` rows are read; :mod:`.reevaluate`: a run without a best has one ``missing`` row,
+    ranked as a fall).
     NaN when the run lacks what the measure reads (a condition it was never re-evaluated under)."""
     g = iterations.sort_values("iteration")
     k = measure.kind
@@ -137,6 +139,8 @@ def run_measure(measure: Measure, iterations: pd.DataFrame, *, floor: float = ma
         if reevaluation is None or not len(reevaluation):
             return math.nan
         rows = reevaluation[reevaluation["condition"] == measure.argument]
+        if "point" in rows.columns:  # a table of several points (:mod:`.reevaluate`): the run's best
+            rows = rows[rows["point"] == "best"]
         if not len(rows):
             return math.nan
         stood = (rows["status"] == "ok").to_numpy()
