@@ -46,9 +46,12 @@ from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
+from .analysis import Reevaluation, analysis_from_record
 from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
 from .lockstep import GatheringExecutor
+from .reevaluate import check_conditions
+from .reevaluate_campaign import reevaluate_campaign
 from .spec import MAX_RUNS, Campaign, Execution, RunSpec
 
 
@@ -71,6 +74,7 @@ class CampaignResult:
     repaired: list[str] = field(default_factory=list)  # finished runs whose damaged files were restored
     failed: dict[str, str] = field(default_factory=dict)  # run_id -> error
     wall_time_s: float = 0.0
+    reevaluation: dict[str, Any] | None = None  # what the declared re-evaluation did (None: none declared)
 
     @property
     def complete(self) -> bool:
@@ -79,7 +83,8 @@ class CampaignResult:
     def to_json(self) -> dict[str, Any]:
         return {"out": str(self.path), "total": self.total, "skipped": len(self.skipped),
                 "completed": len(self.completed), "repaired": sorted(self.repaired), "failed": self.failed,
-                "complete": self.complete, "wall_time_s": self.wall_time_s}
+                "complete": self.complete, "wall_time_s": self.wall_time_s,
+                **({"reevaluation": self.reevaluation} if self.reevaluation is not None else {})}
 
 
 @contextmanager
@@ -123,6 +128,8 @@ def run_campaign(
     execution = execution or campaign.execution
     campaign.check_size(max_runs)
     campaign.validate()
+    if campaign.analysis is not None and campaign.analysis.reevaluation is not None:  # a typo fails now, not after the runs
+        check_conditions([spec.config for spec in campaign.cells()], campaign.analysis.reevaluation)
     cd = CampaignDirectory(out)
     # the executor first: an unreachable scheduler leaves no directory behind
     with open_executor(execution) as (executor, chunks):
@@ -183,6 +190,42 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
 
 def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
                 on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
+    """The grid's runs, then, when the record declares ``[analysis.reevaluation]``, the re-evaluation
+    of every finished run (:mod:`.reevaluate_campaign`): after the grid rather than as each run
+    finishes, so that it never competes with the runs for the workers, and one call that resumes
+    covers every run. A run that failed is skipped, named, and re-evaluated by the rerun that
+    finishes it."""
+    result = _run_grid(campaign, cd, execution, progress, on_run, executor, chunks)
+    analysis = analysis_from_record(cd.record())
+    if analysis is not None and analysis.reevaluation is not None:
+        result.reevaluation = _reevaluate(cd, analysis.reevaluation, executor, chunks, progress)
+    return result
+
+
+def _reevaluate(cd: CampaignDirectory, reevaluation: Reevaluation, executor: Executor, chunks: int,
+                progress: bool) -> dict[str, Any]:
+    """The declared re-evaluation into ``DIR/reevaluation``; its summary, or the error that stopped it."""
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(cd.record().get("runs", [])), desc="reevaluate", unit="run", dynamic_ncols=True)
+    try:
+        done = reevaluate_campaign(cd.path, reevaluation, executor=executor, chunks=chunks,
+                                   on_run=None if bar is None else lambda _run, _outcome: bar.update(1))
+        return done.to_json()
+    except KeyboardInterrupt:
+        raise CampaignInterrupted("campaign interrupted while re-evaluating its runs; rerun the same command to "
+                                  "resume") from None
+    except InUseError as exc:
+        return {"error": str(exc)}
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
+              on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
     specs = campaign.runs()
     result = CampaignResult(cd.path, len(specs))
     t0 = time.perf_counter()

@@ -89,9 +89,12 @@ def main(args) -> int:
         print(f"devlearn: {exc}", file=sys.stderr)
         return 130
     print(json.dumps({"campaign": campaign.name, "profile": campaign.profile, **result.to_json()}, indent=2))
+    reevaluation_error = result.reevaluation is not None and "error" in result.reevaluation
+    if reevaluation_error:
+        print(f"devlearn: re-evaluation not done: {result.reevaluation['error']}", file=sys.stderr)  # type: ignore[index]
     if result.failed:
         for run_id, err in result.failed.items():
             print(f"devlearn: run {run_id} failed: {err}", file=sys.stderr)
         print("devlearn: rerun the same command to retry the failed runs", file=sys.stderr)
         return 1
-    return 0
+    return 1 if reevaluation_error else 0
