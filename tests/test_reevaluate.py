@@ -19,7 +19,7 @@ from devlearn.campaign.analysis import Condition, Reevaluation
 from devlearn.campaign.directory import CampaignDirectory
 from devlearn.campaign.measures import measure_table, parse_measure
 from devlearn.campaign.reevaluate import condition_oracles, jittered, reevaluate_run, run_config
-from devlearn.campaign.reevaluate_campaign import (
+from devlearn.campaign.reevaluations import (
     OUT_DIR,
     load_reevaluation,
     reevaluate_campaign,
@@ -178,6 +178,41 @@ def test_a_rerun_resumes_after_a_lost_table_and_an_interruption(copy_of):
     r = reevaluate_campaign(copy_of)
     assert r.kept == seen and len(r.done) == 2
     pd.testing.assert_frame_equal(load_reevaluation(copy_of), before)
+
+
+def test_an_interrupted_campaign_resumes_its_reevaluation(copy_of, monkeypatch):
+    import devlearn.campaign.reevaluations as rc
+    from devlearn.campaign import CampaignInterrupted
+
+    before = load_reevaluation(copy_of)
+    shutil.rmtree(copy_of / OUT_DIR)
+    calls = []
+    real = rc.reevaluate_run
+
+    def ctrl_c_at_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(rc, "reevaluate_run", ctrl_c_at_the_second)
+    campaign = parse_campaign(copy.deepcopy(CAMPAIGN))
+    with pytest.raises(CampaignInterrupted, match="re-evaluating"):
+        run_campaign(campaign, copy_of, progress=False)
+    monkeypatch.setattr(rc, "reevaluate_run", real)
+    result = run_campaign(campaign, copy_of, progress=False)
+    assert result.reevaluation["kept"] == 1 and result.reevaluation["done"] == 2
+    pd.testing.assert_frame_equal(load_reevaluation(copy_of), before)
+
+
+def test_an_unfinished_run_is_skipped_and_named(copy_of, capsys):
+    run_id = json.loads((copy_of / "campaign.json").read_text())["runs"][1]
+    (copy_of / "runs" / run_id / "summary.json").unlink()
+    (copy_of / "verified" / f"{run_id}.json").unlink()
+    shutil.rmtree(copy_of / OUT_DIR)
+    code, stdout, err = cli(["reevaluate", str(copy_of)], capsys)
+    assert code == 0 and json.loads(stdout)["skipped"] == {run_id: "not finished"} and json.loads(stdout)["done"] == 2
+    assert "1 runs not re-evaluated" in err
 
 
 def test_another_declaration_is_refused_and_changes_nothing(copy_of):

@@ -7,13 +7,13 @@ consolidated into a Parquet dataset partitioned by optimizer and case.
 
 See ``docs/campaigns.md``, :mod:`.spec` (file format), :mod:`.engine` (execution, resume, repair),
 :mod:`.directory` (its files and seals), :mod:`.dataset` (the Parquet layout), :mod:`.reevaluate` (a
-run's points re-scored under conditions) and :mod:`.reevaluate_campaign` (every run's, resumable).
+run's points re-scored under conditions) and :mod:`.reevaluations` (every run's, resumable).
 """
 
 from .dataset import load_table
 from .engine import CampaignDirectory, CampaignInterrupted, CampaignResult, open_executor, run_campaign
 from .reevaluate import reevaluate_run
-from .reevaluate_campaign import ReevaluationResult, load_reevaluation, reevaluate_campaign, reevaluate_one
+from .reevaluations import ReevaluationResult, load_reevaluation, reevaluate_campaign, reevaluate_one
 from .spec import Campaign, Component, Execution, RunSpec, load_campaign, parse_campaign
 
 __all__ = [

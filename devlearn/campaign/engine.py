@@ -51,7 +51,7 @@ from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
 from .lockstep import GatheringExecutor
 from .reevaluate import check_conditions
-from .reevaluate_campaign import reevaluate_campaign
+from .reevaluations import reevaluate_campaign
 from .spec import MAX_RUNS, Campaign, Execution, RunSpec
 
 
@@ -191,7 +191,7 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
 def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
                 on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
     """The grid's runs, then, when the record declares ``[analysis.reevaluation]``, the re-evaluation
-    of every finished run (:mod:`.reevaluate_campaign`): after the grid rather than as each run
+    of every finished run (:mod:`.reevaluations`): after the grid rather than as each run
     finishes, so that it never competes with the runs for the workers, and one call that resumes
     covers every run. A run that failed is skipped, named, and re-evaluated by the rerun that
     finishes it."""

@@ -108,7 +108,7 @@ def reevaluation_from_args(args, declared: Any = None):
 def main(args) -> int:
     from ..campaign.analysis import analysis_from_record
     from ..campaign.directory import CAMPAIGN_FILE, CampaignDirectory
-    from ..campaign.reevaluate_campaign import reevaluate_campaign, reevaluate_one
+    from ..campaign.reevaluations import reevaluate_campaign, reevaluate_one
     from ..executors import cap_workers, make_executor
 
     path = Path(args.path)
@@ -143,6 +143,9 @@ def main(args) -> int:
                                          on_run=None if bar is None else lambda _run, _outcome: bar.update(1))
         else:
             result = reevaluate_one(path, reevaluation, out=args.out, executor=executor, chunks=workers)
+    except KeyboardInterrupt:  # the tables written so far are whole: a rerun keeps them
+        print("devlearn: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
     finally:
         if bar is not None:
             bar.close()

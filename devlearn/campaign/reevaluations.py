@@ -55,6 +55,8 @@ OUT_DIR = "reevaluation"
 LOCK_FILE = ".reevaluate.lock"
 IDENTITY = ("run_id", "optimizer", "schedule", "curriculum", "variant", "case", "seed")  # as the dataset's tables
 _SOURCES = (MANIFEST, BEST, CHECKPOINT)  # the run files a table is made from
+_KEPT_REMEDY = "restore it from the study's history (git)"
+_AGAIN = "rerun devlearn reevaluate to make it again"
 
 
 def declaration_hash(reevaluation: Reevaluation) -> str:
@@ -97,7 +99,7 @@ def kept_run_damage(run_dir: Path, iterations: Path | None = None) -> str | None
             return "its summary does not mark it complete"
         best = summary.get("best_fitness")
         if (run_dir / BEST).exists():
-            record = read_json_object(run_dir / BEST, "")
+            record = read_json_object(run_dir / BEST, _KEPT_REMEDY)
             if not isinstance(record.get("params"), list):
                 return "its best.json holds no params"
             if record.get("fallen") is not True and not _same(record.get("fitness"), best):
@@ -363,10 +365,9 @@ def load_reevaluation(path: str | Path, out: str | Path | None = None) -> pd.Dat
     metas = {m.stem: m for m in where.glob("*.json")} if where.is_dir() else {}
     for run_id in [r for r in order if r in metas] + sorted(r for r in metas if r not in order):
         table = where / f"{run_id}.parquet"
-        want = read_json_object(metas[run_id], "").get("table")
+        want = read_json_object(metas[run_id], _AGAIN).get("table")
         if not table.is_file() or file_seal(table) != want:
-            raise DamagedError(table, "is missing or not the table its JSON records",
-                               "rerun devlearn reevaluate to make it again")
+            raise DamagedError(table, "is missing or not the table its JSON records", _AGAIN)
         frames.append(read_parquet(table))
     if not frames:
         return pd.DataFrame()
