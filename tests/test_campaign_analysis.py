@@ -256,7 +256,11 @@ def test_the_report_runs_the_declared_tests_and_keeps_amendments_exploratory(tmp
     md = res.files["report.md"].read_text()
     assert "## Declared tests" in md and "## Measures per cell" in md and "exploratory" in md
     cells = res.tables["measures_per_cell"]
-    assert {"final_best", "fall_share", "auc"} <= set(cells["measure"])
+    assert {"final_best", "fall_share", "auc", "reeval:again", "reeval:again:stood"} <= set(cells["measure"])
+    again = cells[cells["measure"] == "reeval:again"]
+    assert (again["n"] == 3).all()  # the campaign re-evaluated every run's best under its declared condition
+    final = cells[cells["measure"] == "final_best"].set_index(["variant", "case"])["median"]
+    assert np.allclose(again.set_index(["variant", "case"])["median"].loc[final.index], final)  # no noise: the same
 
 
 def test_plan_reads_two_cells_of_pilots_and_needs_more_seeds_for_a_smaller_effect(tmp_path, capsys):

@@ -19,7 +19,9 @@ as the campaign file's declared tests name it, and says which way is better:
 * ``reeval:C`` (higher): the median score of the run's best over the ``K`` rollouts of the
   re-evaluation condition ``C``, a failed rollout ranked below every one that stood (the robust
   distance when ``C`` draws noise, the tow-free distance when ``C`` removes the trolley's lead);
-* ``reeval:C:stood`` (higher): the share of those rollouts that did not fail.
+* ``reeval:C:stood`` (higher): the share of those rollouts that did not fail;
+* ``reeval:C:recommendation`` (higher): ``reeval:C`` of the optimizer's own recommendation (CMA-ES's,
+  PI-BB's or PGPE's mean) instead of its best rollout; NaN for an optimizer without one.
 
 Why these and not others: the fall share and the time to a target are where the release order is
 known to act (trunk-first falls 3-4 times less), and the re-evaluated scores are what a gait does
@@ -49,10 +51,12 @@ _PATTERNS: tuple[tuple[str, str, Better], ...] = (
     ("rollouts_to", rf"rollouts_to:({_NUMBER})", "lower"),
     ("auc", r"auc", "higher"),
     ("reeval_stood", r"reeval:([A-Za-z0-9][A-Za-z0-9._-]*):stood", "higher"),
+    ("reeval_recommendation", r"reeval:([A-Za-z0-9][A-Za-z0-9._-]*):recommendation", "higher"),
     ("reeval", r"reeval:([A-Za-z0-9][A-Za-z0-9._-]*)", "higher"),
 )
 MEASURE_FORMS = ("final_best", "fall_share", "fall_share_last:N", "fall_share_last_quarter", "iterations_to:T",
-                 "rollouts_to:T", "auc", "reeval:CONDITION", "reeval:CONDITION:stood")
+                 "rollouts_to:T", "auc", "reeval:CONDITION", "reeval:CONDITION:stood",
+                 "reeval:CONDITION:recommendation")
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,7 @@ class Measure:
     @property
     def condition(self) -> str | None:
         """The re-evaluation condition a ``reeval:`` measure reads (None for the others)."""
-        return self.argument if self.kind in ("reeval", "reeval_stood") else None
+        return self.argument if self.kind.startswith("reeval") else None
 
 
 def parse_measure(name: str, where: str = "measure") -> Measure:
@@ -135,12 +139,17 @@ def run_measure(measure: Measure, iterations: pd.DataFrame, *, floor: float = ma
             return math.nan
         filled = np.where(np.isfinite(best), best, floor)
         return float((n * filled).sum() / n.sum())
-    if k in ("reeval", "reeval_stood"):
+    if k.startswith("reeval"):
         if reevaluation is None or not len(reevaluation):
             return math.nan
         rows = reevaluation[reevaluation["condition"] == measure.argument]
-        if "point" in rows.columns:  # a table of several points (:mod:`.reevaluate`): the run's best
-            rows = rows[rows["point"] == "best"]
+        point = "recommendation" if k == "reeval_recommendation" else "best"
+        if "point" in rows.columns:  # a table of several points (:mod:`.reevaluate`)
+            rows = rows[rows["point"] == point]
+            if point == "recommendation" and (rows["status"] == "missing").all():
+                return math.nan  # an optimizer without a recommendation: nothing to rank
+        elif point == "recommendation":
+            return math.nan
         if not len(rows):
             return math.nan
         stood = (rows["status"] == "ok").to_numpy()

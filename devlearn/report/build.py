@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from .. import registry
+from ..campaign.reevaluations import load_reevaluation
 from ..errors import ConfigError, DevlearnWarning
 from ..storage import atomic_write_bytes
 from . import analysis, declared, joint_exploration, sections
@@ -116,7 +117,7 @@ def make_report(
                                else ([], pd.DataFrame()))
     segments = analysis.stage_segments(data) if data.curricula else pd.DataFrame()
 
-    declared_result = declared.declared(data, None, rng, n_resamples)
+    declared_result = declared.declared(data, load_reevaluation(data.path), rng, n_resamples)
 
     doc = Document(f"Campaign report: {data.record['name']}")
     sections.intro(doc, data)

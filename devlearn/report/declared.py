@@ -158,8 +158,10 @@ def declared(data: CampaignData, reevaluation: pd.DataFrame | None, rng: np.rand
         for m in (an.measures if an is not None else ()):
             measures.setdefault(m.name, m)
     if reevaluation is not None and len(reevaluation):
+        has_rec = "point" in reevaluation.columns and (
+            (reevaluation["point"] == "recommendation") & (reevaluation["status"] != "missing")).any()
         for cond in dict.fromkeys(reevaluation["condition"].astype(str)):
-            for name in (f"reeval:{cond}", f"reeval:{cond}:stood"):
+            for name in (f"reeval:{cond}", f"reeval:{cond}:stood", *([f"reeval:{cond}:recommendation"] if has_rec else [])):
                 measures.setdefault(name, parse_measure(name))
     frame = run_measures(data, list(measures.values()), reevaluation)
     labels = axis_labels(data)
