@@ -151,6 +151,20 @@ class ScoredPosition(Protocol):
     def scored_position(self) -> np.ndarray: ...
 
 
+@runtime_checkable
+class ScoredRecord(Protocol):
+    """A task monitor that says which sensor record each simulation's fitness was read from: its
+    sensors, (n, nsensordata), and its time, (n,) s, both NaN for a diverged one. An attachment
+    reading its own sensors at that instant (the trolley's travel and lead) needs it, so that its
+    measure and the fitness describe the same moment: t_end, or the fall."""
+
+    @property
+    def scored_sensors(self) -> np.ndarray: ...
+
+    @property
+    def scored_time(self) -> np.ndarray: ...
+
+
 class Task(ABC):
     """A motor task for MuJoCo robots (see the module docstring); ``options`` is its ``Options``."""
 

@@ -150,17 +150,27 @@ class WalkForward:
 
 class WalkMonitor(TaskMonitor):
     """Ends a simulation at the first step its CoM is below the fall height; integrates the metrics
-    over the steps up to the fall or ``t_end``; keeps the CoM at ``t_end`` and at the fall, and
-    offers where the fitness was read (:attr:`scored_position`) to the hooks that need it."""
+    over the steps up to the fall or ``t_end``; keeps the sensors at ``t_end`` and at the fall, and
+    offers where and when the fitness was read (:attr:`scored_position`, :attr:`scored_sensors`,
+    :attr:`scored_time`) to the hooks that need it.
+
+    Time base: the sensor record of physics step ``s`` describes the state that step began from,
+    at ``s dt`` (MuJoCo computes sensors before it integrates). The fitness is read from record
+    ``end_step`` (t_end) when the robot stays up, else from the first record below the fall height
+    (possibly in the settle time); a fallen record's ``sim_time`` counts that step too, one ``dt``
+    later than the state it was read from."""
 
     def __init__(self, task: WalkForward, n: int):
         self.task = task
         self.acc = {k: np.zeros(n) for k in ("energy", "gyro2", "hy", "hz", "hy2", "hz2")}
         self.com0 = np.zeros((n, 3))
-        self.com_end = np.zeros((n, 3))  # CoM at the fall
-        self.com_at_end = np.full((n, 3), np.nan)  # CoM at t_end, for the rollouts still up then
+        self.at_fall = np.zeros((n, 0))  # sensors at the fall (those at t = 0 until then); sized by start
+        self.fall_step = np.zeros(n, dtype=np.int64)  # the record the fall was read from
+        self.at_end = np.zeros((n, 0))  # sensors at t_end, for the rollouts still up then (NaN otherwise)
         self.z_fall = np.zeros(n)
         self.com_scored = np.full((n, 3), np.nan)  # the CoM the fitness is read at (NaN: diverged)
+        self.sensors_scored = np.zeros((n, 0))  # the sensors it is read from (NaN: diverged)
+        self.time_scored = np.full(n, np.nan)  # s, the time of that record (NaN: diverged)
 
     # -- one step at a time, for a Gymnasium episode (EpisodeMonitor) --------------------------
     def fails(self, sensors: np.ndarray) -> bool:
@@ -173,17 +183,29 @@ class WalkMonitor(TaskMonitor):
 
     def failed_score(self) -> float:
         """The distance at simulation 0's fall, as its record has it."""
-        return float(self.com_end[0, 0]) - float(self.com0[0, 0])
+        return float(self.at_fall[0, self.task.probes.com]) - float(self.com0[0, 0])
 
     @property
     def scored_position(self) -> np.ndarray:
         """(n, 3): the CoM each simulation's fitness is read at (NaN for a diverged one)."""
         return self.com_scored
 
+    @property
+    def scored_sensors(self) -> np.ndarray:
+        """(n, nsensordata): the sensor record each simulation's fitness is read from (NaN for a
+        diverged one), set by :meth:`evaluations` before the hooks' metrics."""
+        return self.sensors_scored
+
+    @property
+    def scored_time(self) -> np.ndarray:
+        """(n,) s: the time of that record, ``t_end`` or the fall's (NaN for a diverged one)."""
+        return self.time_scored
+
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
         c = self.task.probes.com
         self.com0 = sensors[:, c:c + 3].copy()
-        self.com_end = self.com0.copy()
+        self.at_fall = np.array(sensors, dtype=float)
+        self.at_end = np.full_like(self.at_fall, np.nan)
         self.z_fall = self.task.fall_fraction * self.com0[:, 2]
 
     def below(self, rows: np.ndarray, sensors: np.ndarray) -> np.ndarray:
@@ -192,22 +214,22 @@ class WalkMonitor(TaskMonitor):
         return sensors[:, :, self.task.probes.com + 2] < self.z_fall[rows, None]
 
     def window(self, w: Window) -> None:
-        pr, end_step, rec, s0, k = self.task.probes, self.task.end_step, w.sensors, w.s0, w.k
+        end_step, rec, s0, k = self.task.end_step, w.sensors, w.s0, w.k
         below = self.below(w.rows, rec)
         fell = below.any(axis=1) & ~w.diverged
         j_fall = np.where(fell, np.argmax(below, axis=1), k - 1)
         w.end(fell, j_fall, FELL)
         if s0 <= end_step < s0 + k:  # record end_step - s0 holds the sensors at t_end
             up = ~(w.diverged | (fell & (j_fall < end_step - s0)))
-            self.com_at_end[w.rows[up]] = rec[up, end_step - s0, pr.com:pr.com + 3]
+            self.at_end[w.rows[up]] = rec[up, end_step - s0]
         valid = w.valid & ((s0 + np.arange(k))[None, :] < end_step)  # metrics describe the t_end rollout
         self._accumulate(w.rows, rec, valid, w.dt)
-        self.com_end[w.rows[fell]] = rec[fell, j_fall[fell], pr.com:pr.com + 3]
+        self.at_fall[w.rows[fell]] = rec[fell, j_fall[fell]]
+        self.fall_step[w.rows[fell]] = s0 + j_fall[fell]
 
     def finish(self, rows: np.ndarray, sensors: np.ndarray) -> None:
         if self.task.settle_steps == 0:  # no settle time: the sensors of the state after the last step
-            c = self.task.probes.com
-            self.com_at_end[rows] = sensors[:, c:c + 3]
+            self.at_end[rows] = sensors
 
     def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
         """One record per simulation of the block: fitness, status, time and metrics at the fall or t_end."""
@@ -217,10 +239,14 @@ class WalkMonitor(TaskMonitor):
             raise ValueError(f"the walk-forward task cannot score simulations ended for {sorted(unknown)}")
         ran_out = stepped.ends == RAN_OUT
         steps = np.where(ran_out, end_step, stepped.steps)  # up to t_end: the settle time is not scored
-        com_end = self.com_end.copy()
-        com_end[ran_out] = self.com_at_end[ran_out]
+        read = self.at_fall.copy()  # the sensors the fitness is read from
+        read[ran_out] = self.at_end[ran_out]
+        com_end = read[:, pr.com:pr.com + 3]
         scored = np.maximum(np.minimum(steps, end_step), 1)
-        self.com_scored = np.where((stepped.ends == DIVERGED)[:, None], np.nan, com_end)
+        div = stepped.ends == DIVERGED
+        self.com_scored = np.where(div[:, None], np.nan, com_end)
+        self.sensors_scored = np.where(div[:, None], np.nan, read)
+        self.time_scored = np.where(div, np.nan, np.where(ran_out, end_step, self.fall_step) * dt)
         extra = [h.metrics(scored) for h in hooks]  # after com_scored: a hook may read it
         out = []
         for i in range(len(stepped.ends)):
