@@ -8,6 +8,10 @@ under the default and two other option sets, plus the small biped of ``tests/tes
     python benchmarks/records_snapshot.py save before.pkl     # on the old code
     python benchmarks/records_snapshot.py save after.pkl      # on the new code
     python benchmarks/records_snapshot.py compare before.pkl after.pkl   # exact equality, NaN == NaN
+
+A metric the new records add (a key the old ones lack) is not a difference: every old field must
+stay identical, and the added keys are listed apart, so that a new measure can join the records
+without hiding a change in an old one. A metric the new records lost is a difference.
 """
 import argparse
 import importlib.util
@@ -73,24 +77,35 @@ def snapshot() -> dict:
 
 
 def same(x, y) -> bool:
+    """Exact equality, NaN == NaN; a dict ``y`` may hold keys ``x`` lacks (added metrics)."""
     if isinstance(x, float) and isinstance(y, float):
         return (math.isnan(x) and math.isnan(y)) or x == y
     if isinstance(x, dict):
-        return x.keys() == y.keys() and all(same(x[k], y[k]) for k in x)
+        return isinstance(y, dict) and x.keys() <= y.keys() and all(same(x[k], y[k]) for k in x)
     if isinstance(x, (list, tuple)):
         return len(x) == len(y) and all(same(u, v) for u, v in zip(x, y))
     return x == y
 
 
+def added_keys(x, y) -> set:
+    """The metric names record ``y`` holds and the older ``x`` does not."""
+    return set(y[3]) - set(x[3])
+
+
 def compare(a: dict, b: dict) -> int:
     assert a.keys() == b.keys(), (a.keys(), b.keys())
     bad = 0
+    added: dict[str, int] = {}
     for k in a:
         assert len(a[k]) == len(b[k]), k
         for i, (x, y) in enumerate(zip(a[k], b[k])):
             if not same(x, y):
                 bad += 1
                 print("DIFF", k, i, x, y)
+            for name in added_keys(x, y):
+                added[name] = added.get(name, 0) + 1
+    for name, n in sorted(added.items()):
+        print(f"added metric {name}: in {n} records")
     print("records:", sum(len(v) for v in a.values()), "differences:", bad)
     return bad
 
