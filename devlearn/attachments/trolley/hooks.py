@@ -28,9 +28,37 @@ what compiling such a robot finds (actuator, sensor addresses, the equalities ho
   ``free_distance`` (m of forward CoM displacement from ``trolley_free_at`` to where the fitness
   is read; the fitness when absent, 0 when never free, NaN when the rollout diverged).
 
-With ``mode="absent"`` the hands never hold: ``hand_force`` and ``hand_support`` are 0 and
-``grip_released`` 0. A released hand's force sensor in the other modes still reads the grip body's
-own weight, and their metrics keep counting it, so that records stay comparable across versions.
+How much of a walk is the trolley's (``TOW_METRICS``; ``hand_support`` is vertical and does not
+measure a tow). The fitness (the CoM's forward displacement) and both distances below are read at
+the same sensor record, the one the walk task reads the fitness from
+(:class:`~devlearn.tasks.base.ScoredRecord`): ``t_end`` when the robot stays up, the fall's record
+when it fell (which may lie in the settle time); ``t`` is that record's time (a fallen record's
+``sim_time`` is one physics step later: it counts the step that fell). NaN when the rollout diverged
+or the task's monitor does not say where it reads.
+
+* ``trolley_travel`` (m): the front wheel point W's forward (x) displacement from t = 0 to ``t``,
+  the trolley's own travel whether or not a hand still holds it. Why: a tow moves the trolley as
+  far as the robot; a guide stops ``Vtarget / k`` ahead of a robot that stands.
+* ``beyond_lead`` (m): the fitness minus the lead ``pull * Vtarget * min(t, t_free)``, with the
+  rollout's own ``TrolleyParams.pull`` and ``.speed`` and ``t_free`` the time from which no hand
+  holds the handle or the drive is off (``trolley_free_at``; 0 when absent, so the lead is 0 and
+  ``beyond_lead`` is the fitness). Why: the trolley leads 0.36 m in 9 s, the size of the learned
+  distances; a robot towed at the lead's speed scores about 0, one that stands about minus the
+  lead, and once the trolley lets the robot go (withdrawn, hands released, or unpowered) it leads
+  no further, so what the robot walks from then is its own.
+* ``hand_pull`` (N, with grips): the mean over the scored steps (those of ``hand_support``) of the
+  handle's forward force on the hands, summed over the grips; positive when the trolley pulls the
+  robot forward, negative when the robot pushes or holds it back. It is the x of each grip's force
+  sensor, whose frame is the grip site's: the trolley's forward axis, which turns with the
+  trolley's free yaw (0.17 rad at most for the example gait; its mean differs from the world x by
+  1e-4 N there). Why a mean force and not the impulse: it compares across rollouts of any length
+  (a fall shortens the impulse, not the pull) and sits beside ``hand_force`` and ``hand_support``,
+  also means; the impulse is ``hand_pull`` times the scored time.
+
+With ``mode="absent"`` the hands never hold: ``hand_force``, ``hand_support`` and ``hand_pull``
+are 0, ``grip_released`` 0 and ``trolley_travel`` about 0 (the wheels are parked). A released
+hand's force sensor in the other modes still reads the grip body's own weight, and their metrics
+keep counting it, so that records stay comparable across versions.
 Why these are exact, measured: ``benchmarks/results/trolley_stage.md``.
 """
 
@@ -44,7 +72,7 @@ from typing import ClassVar, Literal
 import numpy as np
 
 from ...oracles.hooks import Hook, Window
-from ...tasks.base import ScoredPosition
+from ...tasks.base import ScoredPosition, ScoredRecord
 from .controller import TrolleyController, TrolleyParams
 
 _NEVER = np.iinfo(np.int64).max  # free step of a robot guided to the end
@@ -96,8 +124,9 @@ class WithdrawParams:
         return math.ceil(self.time / dt - 1e-9) if math.isfinite(self.time) else math.inf
 
 
-GRIP_METRICS = ("hand_force", "grip_released", "hand_support")  # GripRelease.metrics, when there are grips
-WITHDRAWAL_METRICS = ("trolley_free_at", "free_distance")  # TrolleyWithdrawal.metrics
+GRIP_METRICS = ("hand_force", "grip_released", "hand_support", "hand_pull")  # GripRelease.metrics, with grips
+WITHDRAWAL_METRICS = ("trolley_free_at", "free_distance", "trolley_travel", "beyond_lead")  # TrolleyWithdrawal's
+TOW_METRICS = ("trolley_travel", "beyond_lead", "hand_pull")  # how much of a walk is the trolley's (the docstring)
 
 
 @dataclass(frozen=True)
@@ -181,6 +210,7 @@ class GripRelease(Hook):
         self.support = np.zeros(n)  # smoothed upward force of the handle, fraction of the weight
         self.force = np.zeros(n)  # sum over scored steps of the hands' force norms
         self.up = np.zeros(n)  # sum over scored steps of the hands' upward force
+        self.pull = np.zeros(n)  # sum over scored steps of the hands' forward force (grip frame x)
         self.eq_active: np.ndarray | None = None
 
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
@@ -208,6 +238,7 @@ class GripRelease(Hook):
         for a, force in zip(r.grips, forces):
             self.force[rows] += (wt * force).sum(axis=1)
             self.up[rows] += (wt * rec[:, :, a + 2]).sum(axis=1)
+            self.pull[rows] += (wt * rec[:, :, a]).sum(axis=1)
         if self.eq_active is None or not r.grip_equalities:
             return
         up = sum(rec[:, :, a + 2] for a in r.grips) / r.robot_weight  # (n, k)
@@ -228,6 +259,7 @@ class GripRelease(Hook):
             "hand_force": self.force / scored_steps,
             "grip_released": np.fmin.reduce(self.released_at, axis=1),
             "hand_support": self.up / scored_steps / self.rig.robot_weight,
+            "hand_pull": self.pull / scored_steps,
         }
 
 
@@ -245,10 +277,12 @@ class TrolleyWithdrawal(Hook):
         self.free_step = np.full(n, _NEVER, dtype=np.int64)  # first step not guided
         self.x0 = np.zeros(n)
         self.x_free = np.full(n, np.nan)  # CoM x at that step
+        self.front0 = np.zeros(n)  # x of the front wheel point W at t = 0
         self.prm: tuple[np.ndarray, ...] = ()
 
     def start(self, sensors: np.ndarray, bound: dict[str, np.ndarray]) -> None:
         self.x0 = sensors[:, self.rig.com].copy()
+        self.front0 = sensors[:, self.rig.front].copy()
         if self.expands:
             self.prm = tuple(bound[name] for name in self.expands)
             for field, value in zip(self.prm, self.rig.drive_prm):
@@ -295,4 +329,18 @@ class TrolleyWithdrawal(Hook):
         return {
             "trolley_free_at": np.where(free, self.free_step * self.rig.timestep, np.nan),
             "free_distance": np.where(free, end - self.x_free, 0.0),
+            **self.tow(end),
+        }
+
+    def tow(self, end: np.ndarray) -> dict[str, np.ndarray]:
+        """``trolley_travel`` and ``beyond_lead`` (the module docstring), ``end`` the CoM x the
+        fitness is read at; NaN without a monitor that says when (:class:`~devlearn.tasks.base.ScoredRecord`)."""
+        r = self.rig
+        if not isinstance(self.monitor, ScoredRecord):
+            return {"trolley_travel": np.full(len(end), np.nan), "beyond_lead": np.full(len(end), np.nan)}
+        t = self.monitor.scored_time
+        towed = np.minimum(t, self.free_step * r.timestep)  # the lead stops when the trolley lets the robot go
+        return {
+            "trolley_travel": self.monitor.scored_sensors[:, r.front] - self.front0,
+            "beyond_lead": (end - self.x0) - r.drive.pull * r.drive.speed * towed,
         }
