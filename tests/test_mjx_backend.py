@@ -18,8 +18,10 @@ from devlearn.errors import ConfigError
 from devlearn.evaluation import Status
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.oracles.acroban import AcrobanOracle
+from devlearn.oracles.hooks import Hook
 from devlearn.oracles.mjx.device import DeviceOutput, bucket
 from devlearn.oracles.mjx.replay import score
+from devlearn.oracles.stepping import step_batch
 
 T_END = 0.5  # s: long enough for the trolley's drive and the hands' forces to act, short to compile and run
 
@@ -71,6 +73,50 @@ def test_host_scoring_applies_the_task_rules_to_recorded_sensors():
     assert set(ok.metrics) == set(robot.metric_names)
 
 
+class _Recorder(Hook):
+    """Every sensor record of a CPU block, as the device returns them (frozen after a row's end)."""
+
+    def __init__(self, n: int, n_steps: int, nsd: int):
+        self.sensors = np.full((n, n_steps, nsd), np.nan)
+        self.final = np.full((n, nsd), np.nan)
+
+    def start(self, sensors, bound):
+        self.sensors0 = sensors.copy()
+
+    def window(self, w):
+        self.sensors[w.rows, w.s0:w.s0 + w.k] = w.sensors
+        for r, last in zip(w.rows, w.s0 + w.last):
+            self.sensors[r, last + 1:] = self.sensors[r, last]
+
+    def finish(self, rows, sensors):
+        self.final[rows] = sensors
+
+
+@pytest.mark.parametrize("options", [{}, {"withdraw": "release", "withdraw_time": 0.2}, {"trolley_pull": 0.5}])
+def test_host_scoring_gives_the_cpu_records_with_the_tow_measures(options):
+    # the MJX backend scores the device's sensors with the robot's own hooks (replay.score): given
+    # the CPU's own sensor records it must give the CPU's records, the trolley's tow measures included
+    oracle = AcrobanOracle({"t_end": 2.0, "threads": 1, **options})
+    robot = oracle.compiled
+    rng = np.random.default_rng(2024)
+    falls = np.vstack([MotorSpace(oracle.layout, get_case(c)).box(p).uniform(rng, 6)
+                       for c, p in (("case2", 0.0), ("case3", 3.0), ("case4", 2.0))])[[0, 13]]
+    x = np.vstack([oracle.layout.neutral(), falls])  # standing; falls when a grip lets go; falls held
+    targets = oracle.targets(x)
+    cpu, _ = robot.rollout(targets)
+    n = len(x)
+    rec = _Recorder(n, robot.n_steps, robot.model.nsensordata)
+    monitor = robot.task.monitor(n)
+    step_batch(robot.stepping, targets, robot.servo_actuators,
+               [monitor, *(h for r in robot.rigs for h in r.hooks(n, monitor)), rec])
+    host = score(robot, DeviceOutput(rec.sensors0, rec.sensors, rec.final, np.full((n, 2), -1)))
+    assert "fell" in [r.outcome for r in cpu]  # a fall is measured too
+    for a, b in zip(cpu, host):
+        assert b.outcome == a.outcome and b.fitness == a.fitness and b.sim_time == a.sim_time
+        for name in ("trolley_travel", "beyond_lead", "hand_pull"):
+            assert b.metrics[name] == a.metrics[name], name
+
+
 @pytest.fixture(scope="module")
 def paired():
     """The same gaits (the neutral one, and random case-3 gaits at psi 2) through both backends."""
@@ -97,6 +143,9 @@ def test_mjx_records_match_the_cpu_oracle(paired):
         assert b.metrics["hand_support"] == pytest.approx(a.metrics["hand_support"], abs=2e-3)
         assert b.metrics["hand_force"] == pytest.approx(a.metrics["hand_force"], rel=0.05)
         assert math.isnan(b.metrics["grip_released"]) == math.isnan(a.metrics["grip_released"])
+        assert b.metrics["trolley_travel"] == pytest.approx(a.metrics["trolley_travel"], abs=5e-4)
+        assert b.metrics["beyond_lead"] == pytest.approx(a.metrics["beyond_lead"], abs=5e-4)
+        assert b.metrics["hand_pull"] == pytest.approx(a.metrics["hand_pull"], abs=0.05)
 
 
 @pytest.mark.slow
@@ -121,5 +170,7 @@ def test_the_trolley_is_withdrawn_on_mjx_as_on_the_cpu(withdraw):
             if not math.isnan(a.metrics[name]):
                 assert b.metrics[name] == pytest.approx(a.metrics[name]), name
         assert b.metrics["free_distance"] == pytest.approx(a.metrics["free_distance"], abs=5e-4)
+        assert b.metrics["beyond_lead"] == pytest.approx(a.metrics["beyond_lead"], abs=5e-4)
+        assert b.metrics["trolley_travel"] == pytest.approx(a.metrics["trolley_travel"], abs=5e-4)
         assert b.metrics["hand_force"] == pytest.approx(a.metrics["hand_force"], rel=0.05, abs=0.05)
     assert not math.isnan(a.metrics["trolley_free_at"])  # the withdrawal happened in these rollouts

@@ -1,8 +1,9 @@
 """Scoring a block the device stepped: its recorded sensors through the robot's own hooks.
 
-The walk task's fall rule and metrics and the trolley's grip metrics are the CPU oracle's code,
-not a port of it: :func:`score` hands the recorded sensors to a :class:`~devlearn.oracles.stepping.Block`
-of the same hooks, a window at a time, exactly as :func:`~devlearn.oracles.stepping.step_batch`
+The walk task's fall rule and metrics and the trolley's metrics (its grips', its withdrawal's and
+its tow measures, read where the task reads the fitness) are the CPU oracle's code, not a port of
+it: :func:`score` hands the recorded sensors to a :class:`~devlearn.oracles.stepping.Block` of the
+same hooks, a window at a time, exactly as :func:`~devlearn.oracles.stepping.step_batch`
 does, and stops a row where step_batch would stop stepping it. The hooks' controls are called at
 every chunk from the latest recorded sensors, as step_batch calls them, into scratch arrays: the
 device applied them (:mod:`.device`), but a hook also keeps state there (the trolley's withdrawal
