@@ -1,16 +1,18 @@
 """A run's outcome in plain words: what a person should read after ``devlearn run``.
 
 The JSON summary on stdout is for programs. These few lines on stderr are for the person who
-typed the command: the best in the oracle's unit beside what the neutral posture scores, the final
-psi and the joints it released, the failures by name, and one sentence saying whether the run
-learned anything. A run that stays at the neutral posture's score must say so: a number alone
-(``0.0148``) does not tell a newcomer that nothing was learned.
+typed the command: the best in the oracle's unit beside what the neutral posture scores (and what
+a robot's helpers say of it: the trolley, how much of it is its lead), the final psi and the joints
+it released, the failures by name, and one sentence saying whether the run learned anything. A
+run that stays at the neutral posture's score must say so: a number alone (``0.0148``) does not
+tell a newcomer that nothing was learned.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -57,9 +59,12 @@ def released_groups(motor_space: MotorSpace, psi: float) -> tuple[int, int, list
     return len(opened), table.n_groups, frozen, lo, hi
 
 
-def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral: float | None = None) -> list[str]:
+def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral: float | None = None,
+             best_metrics: Mapping[str, Any] | None = None) -> list[str]:
     """The lines to print after a run (see the module docstring). ``neutral`` is the neutral
-    posture's score when already known (else it is evaluated: one rollout)."""
+    posture's score when already known (else it is evaluated: one rollout). ``best_metrics``, the
+    metrics of the best's record, add each attachment's lines about it beside the best (the
+    trolley's: how much of the distance is its lead)."""
     unit = oracle.fitness_unit
     best = summary.get("best_fitness")
     best = math.nan if best is None else float(best)
@@ -69,6 +74,11 @@ def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral:
     counts: dict[str, int] = summary.get("status_counts", {})
     total = sum(counts.values())
     lines = [f"best {format_value(best, unit)}; the neutral posture scores {format_value(ref, unit)}"]
+    if best_metrics:
+        from .registry import attachments
+
+        for entry in attachments.entries():
+            lines += entry.obj.outcome_lines(best_metrics)
     frozen_text = "every joint released" if not frozen else (
         f"{len(frozen)} of {len(motor_space.layout.joints)} joints still frozen")
     share = f"{lo:.0%}" if round(lo, 2) == round(hi, 2) else f"{lo:.0%}-{hi:.0%}"

@@ -4,7 +4,9 @@ its lead, withdrawn, at a fall, and the sign of the pull."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -12,6 +14,7 @@ import pytest
 
 from devlearn import registry
 from devlearn.attachments.trolley.hooks import TOW_METRICS
+from devlearn.cli import main
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.seeding import evaluation_seeds
 
@@ -119,3 +122,11 @@ def test_the_grip_sensor_reads_the_handles_force_on_the_hand():
     grip = data.sensordata[rig.grips[0]:rig.grips[0] + 3]
     assert on_hand[0] > 0.1  # the handle pulls the left hand forward
     assert grip[0] == pytest.approx(on_hand[0], abs=0.01)  # the rest: the 10 g grip body's own inertia
+
+
+def test_devlearn_evaluate_prints_the_tow_measures(capsys):
+    walk = Path(__file__).resolve().parent.parent / "models" / "acroban" / "gaits" / "walk.json"
+    assert main(["evaluate", "--params", str(walk), "--oracle-opt", "t_end=0.5", "--oracle-opt", "threads=1"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert set(TOW_METRICS) <= set(rec["metrics"])
+    assert rec["metrics"]["beyond_lead"] == pytest.approx(rec["fitness"] - V * 0.5, abs=1e-12)

@@ -4,7 +4,8 @@ A joint table section named after a registered attachment (``[trolley]``) gives 
 helper. The attachment owns everything about it: the section's keys (checked, an unknown or a
 missing one is one line), its options (a frozen dataclass composed into the oracle's, so they stay
 ``key=value`` options of the run), the sensors it adds, what it finds in the compiled model (its
-*rig*), the stepping hooks each block of rollouts gets, and the metrics those hooks add. Generic
+*rig*), the stepping hooks each block of rollouts gets, the metrics those hooks add, and how a
+report and a run's outcome lines show them. Generic
 code holds a tuple of rigs and asks each for hooks; it never names a helper.
 
 Attachments are found by section name in :data:`devlearn.registry.attachments` (entry-point group
@@ -66,6 +67,13 @@ class Attachment(ABC):
         :class:`~devlearn.report.document.Document` of :class:`~devlearn.report.data.CampaignData`)
         when the dataset holds its metrics; the files written. None by default."""
         return {}
+
+    @classmethod
+    def outcome_lines(cls, metrics: Mapping[str, Any]) -> list[str]:
+        """Lines ``devlearn run`` prints after its outcome about this attachment, from the metrics of
+        the run's best record (the helper's share of the best, in words); none by default or when
+        the record holds none of this attachment's metrics."""
+        return []
 
     @abstractmethod
     def add_sensors(self, build: ModelBuild) -> None:

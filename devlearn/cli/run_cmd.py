@@ -73,6 +73,15 @@ def objective_args(args) -> dict:
     return out
 
 
+def best_metrics(rd) -> dict:
+    """The metrics of the run's best record (``best.json``), {} when nothing stood."""
+    try:
+        _, best = rd.best()
+    except ConfigError:  # no best.json: nothing ended with a finite loss
+        return {}
+    return {} if best.get("fallen") else dict(best.get("metrics") or {})
+
+
 def main(args) -> int:
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
@@ -102,6 +111,6 @@ def main(args) -> int:
     summary = rd.summary()
     print(json.dumps({"out": str(rd.path), **summary}, indent=2))
     comps = build(config)
-    for line in describe(summary, comps.oracle, comps.motor_space):
+    for line in describe(summary, comps.oracle, comps.motor_space, best_metrics=best_metrics(rd)):
         print(f"{OUTCOME_PREFIX}{line}", file=sys.stderr)
     return 0

@@ -8,6 +8,7 @@ equality constraint attaching a hand there, and gets a force sensor).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,12 @@ class TrolleyAttachment(Attachment):
         from .report import section
 
         return section(doc, data, figdir)
+
+    @classmethod
+    def outcome_lines(cls, metrics: Mapping[str, Any]) -> list[str]:
+        from .report import outcome_lines
+
+        return outcome_lines(metrics)
 
     def add_sensors(self, build: ModelBuild) -> None:
         from mujoco import mjtObj as _O
