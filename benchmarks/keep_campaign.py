@@ -13,6 +13,13 @@ regenerated campaign against:
 * ``dataset/evaluations.sha256``: the SHA-256 of every per-rollout file, for ``sha256sum -c``
   from ``dataset/`` after that rerun (records are deterministic).
 
+Records gain metrics (the trolley's tow measures, :data:`ADDED_METRICS`): a copy kept before
+regenerates files with more columns, whose bytes differ. ``--check`` compares each regenerated file
+with its checksum as it is, and else once more without the added columns, which gives the kept
+bytes exactly when every older column is unchanged:
+
+    python benchmarks/keep_campaign.py --check benchmarks/results/trolley_stage/campaign
+
 An unfinished run (no ``summary.json``) is refused: a page states finished runs.
 
     python benchmarks/keep_campaign.py out/ooc-paper benchmarks/results/fig7_clocks/campaigns/linear-paper
@@ -21,8 +28,10 @@ An unfinished run (no ``summary.json``) is refused: a page states finished runs.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
@@ -32,6 +41,9 @@ from devlearn.rundir import sha256_file  # noqa: E402
 from devlearn.storage import atomic_write_bytes  # noqa: E402
 
 RUN_FILES = ("manifest.json", "summary.json", "best.json")
+# the metric columns records gained after studies were kept (devlearn/attachments/trolley/hooks.py)
+ADDED_METRICS = ("metric.trolley_travel", "metric.beyond_lead", "metric.hand_pull")
+SAME, SAME_WITHOUT_ADDED, DIFFERENT, MISSING = "same", "same without the added columns", "different", "missing"
 
 
 def keep(src: Path, dest: Path) -> list[Path]:
@@ -64,6 +76,30 @@ def keep(src: Path, dest: Path) -> list[Path]:
     return written
 
 
+def check(kept: Path, added: Sequence[str] = ADDED_METRICS) -> dict[str, str]:
+    """Each per-rollout file of a regenerated copy ``kept`` against its ``evaluations.sha256``:
+    :data:`SAME`, :data:`SAME_WITHOUT_ADDED` (its table written again without the ``added``
+    columns has the kept bytes: every older column is unchanged), :data:`DIFFERENT` or :data:`MISSING`."""
+    import pandas as pd
+
+    from devlearn.results import parquet_bytes
+
+    out = {}
+    for line in (kept / "dataset" / "evaluations.sha256").read_text().splitlines():
+        digest, name = line.split("  ", 1)
+        f = kept / "dataset" / name
+        if not f.is_file():
+            out[name] = MISSING
+        elif sha256_file(f) == digest:
+            out[name] = SAME
+        else:
+            df = pd.read_parquet(f)
+            old = df.drop(columns=[c for c in added if c in df.columns])
+            same = len(old.columns) < len(df.columns) and hashlib.sha256(parquet_bytes(old)).hexdigest() == digest
+            out[name] = SAME_WITHOUT_ADDED if same else DIFFERENT
+    return out
+
+
 def _copy(a: Path, b: Path) -> Path:
     b.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(b, a.read_bytes())
@@ -73,9 +109,20 @@ def _copy(a: Path, b: Path) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("campaign", type=Path, help="a finished campaign directory")
-    ap.add_argument("dest", type=Path, help="the study's copy (new or empty)")
+    ap.add_argument("campaign", type=Path, help="a finished campaign directory (with --check: a regenerated copy)")
+    ap.add_argument("dest", type=Path, nargs="?", help="the study's copy (new or empty)")
+    ap.add_argument("--check", action="store_true",
+                    help="check the regenerated copy CAMPAIGN against its evaluations.sha256 (exit 1 on a difference)")
     args = ap.parse_args()
+    if args.check:
+        found = check(args.campaign)
+        for word in (SAME, SAME_WITHOUT_ADDED, DIFFERENT, MISSING):
+            names = [n for n, w in found.items() if w == word]
+            print(f"keep_campaign.py: {len(names)} files {word}" + (f": {', '.join(names[:3])}" if names and word
+                                                                     in (DIFFERENT, MISSING) else ""))
+        sys.exit(1 if any(w in (DIFFERENT, MISSING) for w in found.values()) else 0)
+    if args.dest is None:
+        ap.error("the study's copy (dest) is required")
     written = keep(args.campaign, args.dest)
     size = sum(f.stat().st_size for f in written)
     print(f"keep_campaign.py: {len(written)} files, {size / 1e6:.2f} MB into {args.dest}")
