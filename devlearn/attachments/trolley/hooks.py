@@ -51,7 +51,7 @@ or the task's monitor does not say where it reads.
   robot forward, negative when the robot pushes or holds it back. It is the x of each grip's force
   sensor, whose frame is the grip site's: the trolley's forward axis, which turns with the
   trolley's free yaw (0.17 rad at most for the example gait; its mean differs from the world x by
-  1e-4 N there). Why a mean force and not the impulse: it compares across rollouts of any length
+  0.004 N there, under 1 %). Why a mean force and not the impulse: it compares across rollouts of any length
   (a fall shortens the impulse, not the pull) and sits beside ``hand_force`` and ``hand_support``,
   also means; the impulse is ``hand_pull`` times the scored time.
 
