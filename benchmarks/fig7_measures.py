@@ -13,7 +13,10 @@ tests of the order are declared in ``order_power.toml`` before its runs. Familie
 
 * ``order/M``: paper order against tip-first, cases 1, 3 and 4, under the linear clock (3 tests);
 * ``clock/M``: the gradient against the linear clock, paper order, cases 1, 3 and 4 (3 tests);
-* ``vs-none/M``: each gated case against ``none`` under the same clock and order.
+* ``vs-none/M``: each gated case against ``none`` under the same clock and order;
+* ``above/M``: with a campaign labelled ``gradient-above/paper`` (``case1_above_threshold.toml``:
+  case 1 opened above the amplitude threshold), its runs against case 1 under the linear clock and
+  under the gradient clock as the paper opens it (2 tests).
 
     python benchmarks/fig7_measures.py \\
         --campaign gradient/paper=benchmarks/results/fig7_paper_acroban/campaign@out/reeval/fig7 \\
@@ -42,9 +45,10 @@ from devlearn.campaign.reevaluations import load_reevaluation  # noqa: E402
 from devlearn.report.inference import Comparison, declared_tests  # noqa: E402
 from devlearn.report.stats import median_band  # noqa: E402
 
-CASES = ("case1", "case2", "case3", "case4", "none")
+CASES = ("case1", "case2", "case3", "case4", "none", "case1-above")  # case1-above: a case given by its formula
 GATED = ("case1", "case3", "case4")
-MEASURES = ("final_best", "reeval:noise", "reeval:no-lead", "reeval:no-lead:stood", "reeval:half-lead",
+MEASURES = ("final_best", "reeval:jitter", "reeval:jitter:stood", "reeval:noise", "reeval:noise:stood", "reeval:no-lead",
+            "reeval:no-lead:stood", "reeval:half-lead",
             "reeval:alone:stood", "fall_share", "fall_share_last:100", "iterations_to:0.1", "auc")
 METRICS = ("metric.hand_pull", "metric.beyond_lead", "metric.trolley_travel", "metric.hand_support")
 
@@ -58,7 +62,8 @@ def load(label: str, spec: str) -> pd.DataFrame:
     reeval = load_reevaluation(directory, reeval_dir) if reeval_dir else pd.DataFrame()
     measures = [parse_measure(m) for m in MEASURES]
     table = measure_table(measures, its, reeval if len(reeval) else None)
-    cells = pd.DataFrame([{"run_id": r.run_id, "clock": clock, "order": order or "paper", "case": r.config["case"],
+    cells = pd.DataFrame([{"run_id": r.run_id, "clock": clock, "order": order or "paper",
+                           "case": r.config["case"] if r.config["case"] in CASES else "case1-above",
                            "seed": r.config["seed"]} for r in runs])
     out = cells.merge(table, on="run_id")
     if len(reeval):  # the tow of the best gait under noise with the full lead: medians over its rollouts
@@ -102,6 +107,10 @@ def comparisons(runs: pd.DataFrame) -> list[Comparison]:
             for case in GATED:
                 out.append(Comparison(f"vs-none/{clock}/{name}", name, f"{case} {clock}", f"none {clock}",
                                       sample(clock, order, case, name), sample(clock, order, "none", name), m.better))
+        above = sample("gradient-above", "paper", "case1-above", name)
+        for clock in ("linear", "gradient"):
+            out.append(Comparison(f"above/{name}", name, "case1 above, gradient", f"case1 {clock}", above,
+                                  sample(clock, "paper", "case1", name), m.better))
     return [c for c in out if len(c.sample_a) and len(c.sample_b)]
 
 
