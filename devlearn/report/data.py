@@ -11,6 +11,7 @@ import pandas as pd
 
 from ..campaign.dataset import load_table
 from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
+from ..campaign.naming import REPAIR_RUNS, algorithm_labels, curriculum_order, runs_line, score_of
 from ..errors import ConfigError, DamagedError
 from ..objectives import ObjectiveOptions
 from ..options import build_options
@@ -32,16 +33,9 @@ class CampaignData:
 
     @property
     def score(self) -> dict[str, str]:
-        """What the runs' fitness is (``name``, ``unit``, ``failure``), from their manifests; a run
-        recorded before manifests said it was a walk's (MuJoCo oracles) or an unnamed fitness."""
-        for m in self.manifests.values():
-            score = m.get("resolved_options", {}).get("score")
-            if score:
-                return {"name": str(score.get("name", "fitness")), "unit": str(score.get("unit", "")),
-                        "failure": str(score.get("failure", "failed"))}
-        walk = any(m.get("config", {}).get("oracle") in ("acroban", "mjcf") for m in self.manifests.values())
-        return ({"name": "distance", "unit": "m", "failure": "fell"} if walk or not self.manifests
-                else {"name": "fitness", "unit": "", "failure": "failed"})
+        """What the runs' fitness is (``name``, ``unit``, ``failure``), from their manifests
+        (:func:`~devlearn.campaign.naming.score_of`)."""
+        return score_of(self.manifests.values())
 
     @property
     def words(self) -> Words:
@@ -81,7 +75,7 @@ class CampaignData:
         if "curriculum" not in self.runs.columns:
             return []
         present = list(dict.fromkeys(self.runs["curriculum"].astype(str)))
-        order = _curriculum_order(self.record)
+        order = curriculum_order(self.record)
         return [c for c in order if c in present] + [c for c in present if c not in order]
 
     @property
@@ -91,42 +85,6 @@ class CampaignData:
         if len(spec.get("names") or ()) < 2:
             return None
         return build_options(ObjectiveOptions, spec, owner="the campaign record's objectives")
-
-
-def _curriculum_order(record: dict) -> list[str]:
-    """The curriculum labels in the campaign file's order (campaign.json's objects have sorted keys:
-    its ``order``, or else its run list, which is in grid order)."""
-    order = record.get("order", {}).get("curricula")
-    if order is None:
-        labels = list(record["grid"].get("curricula") or {})
-        order = []
-        for run_id in record.get("runs", []):
-            order += [c for c in labels if f"__{c}__" in run_id and c not in order]
-    return list(order)
-
-
-def _algorithm_labels(df: pd.DataFrame, one_schedule: bool, curricula: bool, variants: bool = False) -> pd.Series:
-    """What the report compares: the optimizer, with the schedule when the grid has several, the
-    curriculum when it has a curriculum axis (its runs are different tasks, never pooled) and the
-    variant when it has a variant axis (other oracle options: other records, never pooled)."""
-    label = df["optimizer"].astype(str)
-    if not one_schedule:
-        label = label + "/" + df["schedule"].astype(str)
-    if curricula and "curriculum" in df.columns:
-        label = label + "/" + df["curriculum"].astype(str)
-    if variants and "variant" in df.columns:
-        label = label + "/" + df["variant"].astype(str)
-    return label
-
-
-REPAIR_RUNS = "rerun the same devlearn campaign command to repair them"
-SHOWN = 3  # runs named in the one line of a refusal or warning (the report lists them all)
-
-
-def runs_line(runs: dict[str, str]) -> str:
-    """``a (why), b (why), c (why) and 4 more``: the runs a refusal or warning names."""
-    shown = ", ".join(f"{r} ({why})" for r, why in list(runs.items())[:SHOWN])
-    return shown + (f" and {len(runs) - SHOWN} more" if len(runs) > SHOWN else "")
 
 
 def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> CampaignData:
@@ -155,19 +113,16 @@ def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> C
         raise ConfigError("campaign directory", f"{p} holds no complete run yet", "run devlearn campaign first")
     its = load_table(p / "dataset", "iterations", keep)
     evs = load_table(p / "dataset", "evaluations", keep)
-    one_schedule = len(record["grid"]["schedules"]) == 1
     order = record.get("order", {})
     opt_order = order.get("optimizers", list(record["grid"]["optimizers"]))
     sch_order = order.get("schedules", list(record["grid"]["schedules"]))
     case_order = record["grid"]["cases"]
-    curricula = "curricula" in record["grid"]
-    variants = "variants" in record["grid"]
     for df in (runs, its, evs):
-        df["algorithm"] = _algorithm_labels(df, one_schedule, curricula, variants)
+        df["algorithm"] = algorithm_labels(df, record)
     key = {
         "optimizer": {k: i for i, k in enumerate(opt_order)},
         "schedule": {k: i for i, k in enumerate(sch_order)},
-        "curriculum": {k: i for i, k in enumerate(_curriculum_order(record))},
+        "curriculum": {k: i for i, k in enumerate(curriculum_order(record))},
         "variant": {k: i for i, k in enumerate(order.get("variants", list(record["grid"].get("variants") or {})))},
         "case": {k: i for i, k in enumerate(case_order)},
     }
