@@ -109,10 +109,12 @@ def _check_keys(table: Any, accepted: tuple[str, ...], where: str) -> dict:
     return table
 
 
-def _merge(base: dict, over: dict) -> dict:
+def merge_options(base: dict, over: dict) -> dict:
+    """``over`` merged into a copy of ``base``, tables key by key: a profile's or a variant's options
+    over the grid's (what a run of that cell is given, also for a reader of its record)."""
     out = copy.deepcopy(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+        out[k] = merge_options(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
     return out
 
 
@@ -279,7 +281,7 @@ class Campaign:
         curricula = self.curricula if self.curricula is not None else (None,)
         variants = self.variants if self.variants is not None else (None,)
         for opt, sch, cur, var in itertools.product(self.optimizers, self.schedules, curricula, variants):
-            oracle_options = (self.oracle_options if var is None else _merge(self.oracle_options, var.oracle_options))
+            oracle_options = (self.oracle_options if var is None else merge_options(self.oracle_options, var.oracle_options))
             middle = "__".join([sch.label, *([cur.label] if cur is not None else []),
                                 *([var.label] if var is not None else [])])
             for case in self.cases:
@@ -449,21 +451,21 @@ def parse_campaign(
                 if c["label"] in per:
                     if not isinstance(per[c["label"]], dict):
                         raise ConfigError(f"{source}: [profiles.{profile}.{key}] {c['label']}", "must be a table")
-                    c[field_] = _merge(c[field_], per[c["label"]])
+                    c[field_] = merge_options(c[field_], per[c["label"]])
         if "execution" in over:
-            execution = _merge(execution, _check_keys(over.pop("execution"), _EXECUTION_KEYS,
+            execution = merge_options(execution, _check_keys(over.pop("execution"), _EXECUTION_KEYS,
                                                       f"{source}: [profiles.{profile}.execution]"))
         if "oracle_options" in over:
             extra = over.pop("oracle_options")
             if not isinstance(extra, dict) or not isinstance(grid.get("oracle_options", {}), dict):
                 raise ConfigError(f"{source}: [profiles.{profile}] oracle_options", "must be a table")
-            grid["oracle_options"] = _merge(grid.get("oracle_options", {}), extra)
+            grid["oracle_options"] = merge_options(grid.get("oracle_options", {}), extra)
         grid.update(over)
     if oracle is not None and oracle != grid.get("oracle"):
         grid["oracle"], grid["oracle_options"] = oracle, {}
         _drop_variant_options(variants)
     if oracle_options:
-        grid["oracle_options"] = _merge(grid.get("oracle_options", {}), oracle_options)
+        grid["oracle_options"] = merge_options(grid.get("oracle_options", {}), oracle_options)
 
     where = f"{source}: [grid]"
     oracle = grid.get("oracle")
@@ -535,5 +537,5 @@ def load_campaign(
     return parse_campaign(data, profile=profile, source=str(p), oracle=oracle, oracle_options=oracle_options)
 
 
-__all__ = ["AXES", "Campaign", "Component", "Execution", "RunSpec", "Variant", "load_campaign", "parse_campaign",
+__all__ = ["AXES", "Campaign", "Component", "Execution", "RunSpec", "Variant", "load_campaign", "merge_options", "parse_campaign",
            "DEFAULT_PROFILE", "MAX_RUNS"]
