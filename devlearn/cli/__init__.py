@@ -17,7 +17,7 @@ import warnings
 from ..errors import ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, one_line, os_error_line
 
 # Sub-command modules, in the order ``devlearn --help`` lists them.
-COMMANDS = ("list", "run", "evaluate", "campaign", "report", "plan", "render")
+COMMANDS = ("list", "run", "evaluate", "campaign", "report", "export", "plan", "render")
 DEBUG_ENV = "DEVLEARN_DEBUG"
 
 
