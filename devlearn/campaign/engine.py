@@ -46,6 +46,7 @@ from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
+from ..track import Tracker
 from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
 from .lockstep import GatheringExecutor
@@ -112,13 +113,15 @@ def run_campaign(
     source_text: str | None = None,
     on_run: Callable[[RunSpec, str], None] | None = None,
     max_runs: int | None = MAX_RUNS,
+    track: Tracker | None = None,
 ) -> CampaignResult:
     """Run (or resume) every run of ``campaign`` into directory ``out``.
 
     ``execution`` replaces the campaign's own; ``on_run(spec, outcome)`` is called from the
     driving threads with outcome ``"skipped"``, ``"completed"`` or ``"failed"``. A grid of more
     than ``max_runs`` runs is refused before anything is built or written
-    (:meth:`~.spec.Campaign.check_size`; None: no limit).
+    (:meth:`~.spec.Campaign.check_size`; None: no limit). ``track`` follows each run it drives in a
+    tracker (:mod:`devlearn.track`; a run found complete is not followed again).
     """
     execution = execution or campaign.execution
     campaign.check_size(max_runs)
@@ -130,10 +133,10 @@ def run_campaign(
             with campaign_lock(cd.path):
                 cd.prepare(campaign, source_text)
                 _say_added(cd)
-                return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+                return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks, track)
         cd.prepare(campaign, source_text)
         with campaign_lock(cd.path):
-            return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+            return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks, track)
 
 
 def _say_added(cd: CampaignDirectory) -> None:
@@ -182,7 +185,8 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
 
 
 def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
-                on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
+                on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int,
+                track: Tracker | None = None) -> CampaignResult:
     specs = campaign.runs()
     result = CampaignResult(cd.path, len(specs))
     t0 = time.perf_counter()
@@ -231,10 +235,17 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
             return
         rd = cd.run_dir(spec)
         slot = slots.get()
+        sink = None if track is None else track.sink(spec.run_id, spec.config.to_json(), rd,
+                                                     {"devlearn.campaign": campaign.name})
+
+        def on_iteration(rec) -> None:
+            if sink is not None:  # logged first: the iteration is checkpointed, a stop keeps it
+                sink.on_iteration(rec)
+            check_stop(rec)
 
         def go() -> None:
             run(spec.config, rd, workers=chunks, resume=True, executor=executor, progress=progress,
-                on_iteration=check_stop, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
+                on_iteration=on_iteration, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
                 progress_position=slot, progress_leave=False)
 
         member = executor.taking_part() if isinstance(executor, GatheringExecutor) else nullcontext()
@@ -251,8 +262,12 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
                 consolidate(cd.dataset, spec, rd)
                 cd.seal(spec)
         except _Stop:
+            if sink is not None:
+                sink.finish("KILLED")
             return
         except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
+            if sink is not None:
+                sink.finish("FAILED")
             with lock:
                 result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
             _write_status(cd, result, lock)
@@ -261,6 +276,8 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
             return
         finally:
             slots.put(slot)
+        if sink is not None:
+            sink.finish("FINISHED")
         with lock:
             result.completed.append(spec.run_id)
             if bar is not None:

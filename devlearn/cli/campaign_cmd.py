@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..campaign.spec import EXECUTORS, MAX_RUNS
 from ..errors import ConfigError
+from ..track import TRACKERS
 from .common import add_backend_arg, backend_options, opts
 
 EXAMPLE = """example:
@@ -50,6 +51,9 @@ def add_parser(sub) -> None:
     p.add_argument("--chunks", type=int, default=None, help="chunks per batch (default: one per worker)")
     p.add_argument("--max-runs", type=int, default=MAX_RUNS,
                    help="refuse a grid of more runs than this (a typo such as seeds = 100000 would start a day of work)")
+    p.add_argument("--track", choices=TRACKERS, default=None,
+                   help="follow each run in a tracker: mlflow, one MLflow run per run in an experiment named after "
+                        "the campaign (MLFLOW_TRACKING_URI, default ./mlruns); the records do not change")
     bars = p.add_mutually_exclusive_group()
     bars.add_argument("--progress", dest="progress", action="store_true", default=None, help="progress bars")
     bars.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
@@ -82,9 +86,15 @@ def main(args) -> int:
           f"{campaign.size_text()}", file=sys.stderr, flush=True)
     execution = execution_from_args(campaign.execution, args)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
+    track = None
+    if args.track:
+        from ..track import make_tracker
+
+        campaign.validate()  # bad input is refused before a tracker opens its store
+        track = make_tracker(args.track, experiment=campaign.name)
     try:
         result = run_campaign(campaign, args.out, execution=execution, progress=progress,
-                              source_text=text, max_runs=args.max_runs)
+                              source_text=text, max_runs=args.max_runs, track=track)
     except CampaignInterrupted as exc:
         print(f"devlearn: {exc}", file=sys.stderr)
         return 130

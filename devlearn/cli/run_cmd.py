@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 from ..errors import ConfigError
 from ..executors import default_workers
 from ..narrative import OUTCOME_PREFIX, describe
 from ..objectives import OBJECTIVES
 from ..run import RunConfig, build, run
+from ..track import TRACKERS, RunSink
 from .common import add_backend_arg, add_component_args, backend_options, opts
 
 EXAMPLE = """example:
@@ -59,7 +63,31 @@ def add_parser(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress (default: a bar on a terminal, a plain line every 30 s otherwise)")
+    add_track_arg(p)
     p.set_defaults(func=main)
+
+
+def add_track_arg(p) -> None:
+    p.add_argument("--track", choices=TRACKERS, default=None,
+                   help="follow the run in a tracker: mlflow logs its config, each iteration's figures and its "
+                        "summary (MLFLOW_TRACKING_URI, default ./mlruns); the records do not change")
+
+
+@contextmanager
+def tracked(sink: RunSink | None) -> Iterator[None]:
+    """End the tracker's run with the run: finished, killed (Ctrl-C) or failed."""
+    if sink is None:
+        yield
+        return
+    try:
+        yield
+    except KeyboardInterrupt:
+        sink.finish("KILLED")
+        raise
+    except BaseException:
+        sink.finish("FAILED")
+        raise
+    sink.finish("FINISHED")
 
 
 def objective_args(args) -> dict:
@@ -90,7 +118,15 @@ def main(args) -> int:
         objectives=objective_args(args), curriculum=args.curriculum,
         curriculum_options=opts(args.curriculum_opt, "--curriculum-opt"),
     )
-    rd = run(config, args.out, workers=workers, resume=args.resume, progress=not args.no_progress)
+    sink = None
+    if args.track:
+        from ..track import make_tracker
+
+        build(config)  # bad input is refused before a tracker opens its store
+        sink = make_tracker(args.track).sink(Path(args.out).name, config.to_json(), Path(args.out))
+    with tracked(sink):
+        rd = run(config, args.out, workers=workers, resume=args.resume, progress=not args.no_progress,
+                 on_iteration=None if sink is None else sink.on_iteration)
     unsealed = ("; it has no seal.json (finished before runs were sealed): its checkpoint, log and results "
                 "were checked instead") if rd.unsealed else ""
     if rd.rewritten:
