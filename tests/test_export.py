@@ -187,3 +187,12 @@ def test_the_cli_exports_in_one_json_line_and_refuses_in_one_line(campaign, tmp_
     assert cli_main(["export", str(campaign), "--format", "coco", "--out", str(tmp_path / "c"), "--targets", "a"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--targets" in err
+
+
+def test_coco_refuses_more_functions_than_its_suites_number_before_writing(campaign, tmp_path, monkeypatch):
+    import devlearn.export.coco as coco
+
+    monkeypatch.setattr(coco, "MAX_FUNCTIONS", 4)  # the campaign's `none` is function 5
+    with pytest.raises(ConfigError, match="synthetic-fitness-none has id 5; COCO's suites number at most 4"):
+        export_campaign(campaign, "coco", tmp_path / "coco")
+    assert not (tmp_path / "coco").exists()

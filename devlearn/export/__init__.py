@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from . import outdir
+from .coco import check as check_coco
 from .coco import targets_for, write_coco
 from .ioh import write_ioh
 from .source import CampaignTraces, read_campaign
@@ -55,8 +56,9 @@ def export_campaign(campaign_dir: str | Path, format: str, out: str | Path, *, t
         raise ConfigError("--targets", "only the coco format has targets", "--format coco, or no --targets")
     out = Path(out)
     src: CampaignTraces = read_campaign(campaign_dir, allow_incomplete=allow_incomplete)
-    if format == "coco":  # its targets are checked before anything is written
+    if format == "coco":  # its targets and function ids are checked before anything is written
         targets = targets_for(src.score, targets)
+        check_coco(src)
     outdir.prepare(out)
     files = write_ioh(src, out) if format == "ioh" else write_coco(src, out, targets)
     files.append(outdir.finish(out, files, f"{format} of {Path(campaign_dir).resolve()}"))

@@ -94,12 +94,17 @@ def traces(run: RunTrace, fopt: float) -> tuple[list[str], list[str], float]:
     return dat, tdat, df
 
 
+def check(src: CampaignTraces) -> None:
+    """Refuse a campaign COCO cannot hold (more functions than its suites number), before anything is written."""
+    for fn in src.functions:
+        if fn.id > MAX_FUNCTIONS:
+            raise ConfigError("--format coco", f"function {fn.name} has id {fn.id}; COCO's suites number at most "
+                              f"{MAX_FUNCTIONS} functions", "a campaign of fewer cases, or --format ioh")
+
+
 def write_group(out: Path, src: CampaignTraces, group: Group, targets: tuple[float, ...]) -> list[Path]:
     """One (algorithm, function): its ``.info`` file and its traces per dimension."""
     fn = group.function
-    if fn.id > MAX_FUNCTIONS:
-        raise ConfigError("--format coco", f"function {fn.name} has id {fn.id}; COCO's suites number at most "
-                          f"{MAX_FUNCTIONS} functions", "a campaign of fewer cases, or --format ioh")
     fopt = -max(targets)
     base = slug(group.algorithm)
     unit = src.score["unit"]
@@ -133,10 +138,11 @@ def write_group(out: Path, src: CampaignTraces, group: Group, targets: tuple[flo
 def write_coco(src: CampaignTraces, out: Path, targets: tuple[float, ...] | None = None) -> list[Path]:
     """Every (algorithm, function) of ``src`` into ``out`` (prepared by :func:`outdir.prepare`)."""
     chosen = targets_for(src.score, targets)
+    check(src)
     files: list[Path] = []
     for group in src.groups:
         files += write_group(out, src, group, chosen)
     return files
 
 
-__all__ = ["DEFAULT_TARGETS", "SUITE", "targets_for", "traces", "write_coco"]
+__all__ = ["DEFAULT_TARGETS", "SUITE", "check", "targets_for", "traces", "write_coco"]
