@@ -11,7 +11,7 @@ from ..errors import ConfigError
 
 EXAMPLE = """example:
   devlearn export out/fig7-smoke --format ioh --out out/fig7-ioh     # IOHanalyzer (zip it), iohinspector
-  devlearn export out/fig7-smoke --format coco --out out/fig7-coco   # then: python -m cocopp out/fig7-coco/*
+  devlearn export out/fig7-smoke --format coco --out out/fig7-coco   # then: python -m cocopp out/fig7-coco/*/
 
 One function per (robot and task, case), one algorithm per optimizer (with the schedule, curriculum
 and variant when the grid has those axes), one run per seed; see docs/campaigns.md."""

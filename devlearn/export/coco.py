@@ -4,7 +4,8 @@
     OUT/<algorithm>/data_f<id>/bbobexp_f<id>_DIM<d>.dat   the target-triggered trace, one file per dimension
     OUT/<algorithm>/data_f<id>/bbobexp_f<id>_DIM<d>.tdat  the evaluation-triggered trace
 
-``python -m cocopp OUT/*`` then compares the algorithms. The rules, each for the reason after it:
+``python -m cocopp OUT/*/`` (a folder per algorithm) then compares the algorithms. The rules, each
+for the reason after it:
 
 * **suite** ``bbob-largescale`` and function ids 1..24: cocopp processes only COCO's own suites and
   names functions by their numbers there; this suite has no reference algorithm (``bbob``'s
@@ -36,7 +37,7 @@ from .. import __version__
 from ..errors import ConfigError
 from . import outdir
 from .ioh import num
-from .source import CampaignTraces, Group, RunTrace, slug
+from .source import CampaignTraces, Group, RunTrace, folder
 
 SUITE = "bbob-largescale"
 MAX_FUNCTIONS = 24  # the suite's function numbers, as cocopp names them
@@ -106,7 +107,7 @@ def write_group(out: Path, src: CampaignTraces, group: Group, targets: tuple[flo
     """One (algorithm, function): its ``.info`` file and its traces per dimension."""
     fn = group.function
     fopt = -max(targets)
-    base = slug(group.algorithm)
+    base = folder(group.algorithm)
     unit = src.score["unit"]
     header = HEADER.format(fopt=fopt)
     blocks, written = [], []

@@ -34,7 +34,7 @@ from pathlib import Path
 from .. import __version__
 from ..storage import dumps
 from . import outdir
-from .source import CampaignTraces, Group, RunTrace, slug
+from .source import CampaignTraces, Group, RunTrace, folder, slug
 
 FORMAT_VERSION = "0.4.2"  # the ioh (IOHexperimenter) release whose Analyzer logger writes this layout
 SUITE = "devlearn"
@@ -89,7 +89,7 @@ def _dat(runs: list[RunTrace]) -> tuple[bytes, list[dict]]:
 def write_group(out: Path, src: CampaignTraces, group: Group) -> list[Path]:
     """One (algorithm, function): its meta-data file and one data file per dimension."""
     fn = group.function
-    base = f"{slug(group.algorithm)}"
+    base = folder(group.algorithm)
     data_dir = f"data_f{fn.id}_{slug(fn.name)}"
     written, scenarios = [], []
     for dim in sorted({r.dimension for r in group.runs}):

@@ -101,6 +101,12 @@ def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "x"
 
 
+def folder(algorithm: str) -> str:
+    """An algorithm's folder: its label with ``__`` between the axes, as in run ids
+    (``hill-climber/linear`` -> ``hill-climber__linear``), so that two labels never share one."""
+    return "__".join(slug(part) for part in algorithm.split("/"))
+
+
 def problem_name(record: dict, manifests: list[dict], score: dict[str, str]) -> str:
     """``<robot>-<task>``: the grid's oracle (for ``mjcf``, its joint table's folder), and the task
     in a word (``walk``, ``reach``; else the score's name)."""
@@ -223,5 +229,5 @@ def _missing(v: object) -> bool:
     return v is None or (isinstance(v, float) and math.isnan(v))
 
 
-__all__ = ["CampaignTraces", "Function", "Group", "NAMED_CASES", "RunTrace", "TRACE_COLUMNS", "function_ids",
+__all__ = ["CampaignTraces", "Function", "Group", "NAMED_CASES", "RunTrace", "TRACE_COLUMNS", "folder", "function_ids",
            "problem_name", "read_campaign", "slug"]
