@@ -180,7 +180,7 @@ def test_an_export_replaces_its_own_files_and_refuses_others(campaign, tmp_path)
     assert (out / "notes.txt").read_text() == "mine"
 
 
-def test_the_cli_exports_in_one_json_line_and_refuses_in_one_line(campaign, tmp_path, capsys):
+def test_the_cli_prints_a_json_summary_and_refuses_in_one_line(campaign, tmp_path, capsys):
     assert cli_main(["export", str(campaign), "--format", "ioh", "--out", str(tmp_path / "ioh")]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["runs"] == 4 and out["functions"] == ["synthetic-fitness-case1", "synthetic-fitness-none"]

@@ -83,7 +83,7 @@ def test_every_command_defaults_to_acroban_and_shows_defaults_and_an_example(cap
     assert p.parse_args(["evaluate", "--neutral"]).oracle == "acroban"
     assert p.parse_args(["render", "--neutral", "--out", "x.png"]).oracle == "acroban"
     assert RunConfig().oracle == "acroban"
-    for command in ("list", "run", "evaluate", "campaign", "report", "render"):
+    for command in ("list", "run", "evaluate", "campaign", "report", "export", "render"):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         text = capsys.readouterr().out
