@@ -137,3 +137,20 @@ def test_a_resumed_run_continues_its_mlflow_run(store, tmp_path):
     assert tracked.info.status == "FINISHED"
     steps = sorted(m.step for m in _client(store).get_metric_history(tracked.info.run_id, "best_fitness"))
     assert steps == [0, 1, 2, 3]
+
+
+def test_a_store_that_stops_answering_is_one_warning_and_the_run_goes_on(store, tmp_path, monkeypatch, capsys):
+    from mlflow.tracking import MlflowClient
+
+    calls = []
+
+    def failing(self, run_id, metrics=(), params=(), tags=()):
+        calls.append(1)
+        raise OSError("the store went away")
+
+    monkeypatch.setattr(MlflowClient, "log_batch", failing)
+    assert cli_main([*RUN, "--out", str(tmp_path / "r"), "--track", "mlflow"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("mlflow: logging the config failed for run r (OSError: the store went away)") == 1
+    assert len(calls) == 1  # tracked no further
+    assert (tmp_path / "r" / "summary.json").is_file()
