@@ -46,6 +46,7 @@ from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
 from ..storage import atomic_write_json
+from ..track import Tracker
 from .analysis import Reevaluation, analysis_from_record
 from .dataset import consolidate
 from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
@@ -117,13 +118,15 @@ def run_campaign(
     source_text: str | None = None,
     on_run: Callable[[RunSpec, str], None] | None = None,
     max_runs: int | None = MAX_RUNS,
+    track: Tracker | None = None,
 ) -> CampaignResult:
     """Run (or resume) every run of ``campaign`` into directory ``out``.
 
     ``execution`` replaces the campaign's own; ``on_run(spec, outcome)`` is called from the
     driving threads with outcome ``"skipped"``, ``"completed"`` or ``"failed"``. A grid of more
     than ``max_runs`` runs is refused before anything is built or written
-    (:meth:`~.spec.Campaign.check_size`; None: no limit).
+    (:meth:`~.spec.Campaign.check_size`; None: no limit). ``track`` follows each run it drives in a
+    tracker (:mod:`devlearn.track`; a run found complete is not followed again).
     """
     execution = execution or campaign.execution
     campaign.check_size(max_runs)
@@ -137,10 +140,10 @@ def run_campaign(
             with campaign_lock(cd.path):
                 cd.prepare(campaign, source_text)
                 _say_added(cd)
-                return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+                return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks, track)
         cd.prepare(campaign, source_text)
         with campaign_lock(cd.path):
-            return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks)
+            return _run_locked(campaign, cd, execution, progress, on_run, executor, chunks, track)
 
 
 def _say_added(cd: CampaignDirectory) -> None:
@@ -189,13 +192,14 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
 
 
 def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
-                on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
+                on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int,
+                track: Tracker | None = None) -> CampaignResult:
     """The grid's runs, then, when the record declares ``[analysis.reevaluation]``, the re-evaluation
     of every finished run (:mod:`.reevaluations`): after the grid rather than as each run
     finishes, so that it never competes with the runs for the workers, and one call that resumes
     covers every run. A run that failed is skipped, named, and re-evaluated by the rerun that
     finishes it."""
-    result = _run_grid(campaign, cd, execution, progress, on_run, executor, chunks)
+    result = _run_grid(campaign, cd, execution, progress, on_run, executor, chunks, track)
     analysis = analysis_from_record(cd.record())
     if analysis is not None and analysis.reevaluation is not None:
         result.reevaluation = _reevaluate(cd, analysis.reevaluation, executor, chunks, progress)
@@ -225,7 +229,8 @@ def _reevaluate(cd: CampaignDirectory, reevaluation: Reevaluation, executor: Exe
 
 
 def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, progress: bool,
-              on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int) -> CampaignResult:
+              on_run: Callable[[RunSpec, str], None] | None, executor: Executor, chunks: int,
+              track: Tracker | None = None) -> CampaignResult:
     specs = campaign.runs()
     result = CampaignResult(cd.path, len(specs))
     t0 = time.perf_counter()
@@ -274,10 +279,17 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
             return
         rd = cd.run_dir(spec)
         slot = slots.get()
+        sink = None if track is None else track.sink(spec.run_id, spec.config.to_json(), rd,
+                                                     {"devlearn.campaign": campaign.name})
+
+        def on_iteration(rec) -> None:
+            if sink is not None:  # logged first: the iteration is checkpointed, a stop keeps it
+                sink.on_iteration(rec)
+            check_stop(rec)
 
         def go() -> None:
             run(spec.config, rd, workers=chunks, resume=True, executor=executor, progress=progress,
-                on_iteration=check_stop, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
+                on_iteration=on_iteration, progress_desc=f"{spec.optimizer}/{spec.case}/s{spec.seed}",
                 progress_position=slot, progress_leave=False)
 
         member = executor.taking_part() if isinstance(executor, GatheringExecutor) else nullcontext()
@@ -294,8 +306,12 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
                 consolidate(cd.dataset, spec, rd)
                 cd.seal(spec)
         except _Stop:
+            if sink is not None:
+                sink.finish("KILLED")
             return
         except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
+            if sink is not None:
+                sink.finish("FAILED")
             with lock:
                 result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
             _write_status(cd, result, lock)
@@ -304,6 +320,8 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
             return
         finally:
             slots.put(slot)
+        if sink is not None:
+            sink.finish("FINISHED")
         with lock:
             result.completed.append(spec.run_id)
             if bar is not None:
