@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-EXAMPLE = """examples:
+EXAMPLE = """example:
   devlearn plan --a benchmarks/results/fig7_clocks/campaigns/linear-paper:case=case1 \\
       --b benchmarks/results/fig7_clocks/campaigns/linear-tip-first:case=case1 \\
       --measure final_best --measure fall_share --family-size 5 --target-a12 0.8
