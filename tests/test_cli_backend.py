@@ -45,6 +45,7 @@ def test_a_gpu_campaign_gathers_every_run_into_one_block(tmp_path, monkeypatch, 
 
     class Result:
         failed: dict = {}
+        reevaluation = None
 
         def to_json(self):
             return {}
