@@ -13,7 +13,11 @@ regenerated campaign against:
 * ``dataset/evaluations.sha256``: the SHA-256 of every per-rollout file, for ``sha256sum -c``
   from ``dataset/`` after that rerun (records are deterministic).
 
-An unfinished run (no ``summary.json``) is refused: a page states finished runs.
+An unfinished run (no ``summary.json``) is refused: a page states finished runs. So is a damaged
+one: every run is checked against its seal as it is copied (a file changed since it was sealed is
+named in one line, and nothing is written). ``kept.json`` records that the copy is kept, what it
+drops, and the seals of what it keeps and drops: the copy reads as kept (``devlearn report``), and
+a rerun into it regenerates each run and checks the regenerated dataset files against that record.
 
     python benchmarks/keep_campaign.py out/ooc-paper benchmarks/results/fig7_clocks/campaigns/linear-paper
 """
@@ -21,22 +25,38 @@ An unfinished run (no ``summary.json``) is refused: a page states finished runs.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import sys
+import time
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-from devlearn.rundir import sha256_file  # noqa: E402
-from devlearn.storage import atomic_write_bytes  # noqa: E402
+from devlearn.campaign.directory import KEPT_FILE, CampaignDirectory  # noqa: E402
+from devlearn.errors import DamagedError  # noqa: E402
+from devlearn.rundir import read_json_object  # noqa: E402
+from devlearn.storage import atomic_write_bytes, atomic_write_json  # noqa: E402
 
 RUN_FILES = ("manifest.json", "summary.json", "best.json")
+DROPS = ["dataset/evaluations/ (one row per rollout; its SHA-256 in dataset/evaluations.sha256)",
+         "runs/<run_id>/ log.jsonl, checkpoint.pkl, evaluations.parquet, iterations.parquet, seal.json",
+         "verified/ (the seals: this file seals what is kept and what was dropped)"]
+
+
+def _refuse(path: Path, problem: str) -> SystemExit:
+    return SystemExit(f"keep_campaign.py: {path}: {problem}")
 
 
 def keep(src: Path, dest: Path) -> list[Path]:
     """Copy the kept part of campaign ``src`` into ``dest`` (created; must be new or empty) and
-    return the files written."""
+    return the files written.
+
+    Every run is checked against its seal (``verified/<run_id>.json``) first, and every file copied
+    is the one sealed, byte for byte: a damaged campaign is refused in one line naming the file,
+    and nothing is written. ``kept.json`` records that the copy is kept, what it drops and the seal
+    of each file, kept or dropped, so that the copy reads as kept, not as damaged."""
     if not (src / "campaign.json").is_file():
         raise SystemExit(f"keep_campaign.py: {src} is not a campaign directory (no campaign.json)")
     unfinished = sorted(r.name for r in (src / "runs").glob("*") if not (r / "summary.json").is_file())
@@ -45,30 +65,59 @@ def keep(src: Path, dest: Path) -> list[Path]:
                          f"{' ...' if len(unfinished) > 3 else ''}); finish the campaign first")
     if dest.exists() and any(dest.iterdir()):
         raise SystemExit(f"keep_campaign.py: {dest} is not empty (a study's copy is made once)")
-    written = []
+    cd = CampaignDirectory(src)
+    copies: dict[Path, bytes] = {}  # everything is checked before anything is written
     for name in ("campaign.json", "status.json"):
         if (src / name).is_file():
-            written.append(_copy(src / name, dest / name))
-    for table in ("iterations", "runs"):
-        for f in sorted((src / "dataset" / table).rglob("*")):
-            if f.is_file():
-                written.append(_copy(f, dest / f.relative_to(src)))
+            try:
+                read_json_object(src / name, "")
+            except DamagedError as exc:
+                raise _refuse(src / name, f"{exc.problem}; restore it before keeping the campaign") from None
+            copies[src / name] = (src / name).read_bytes()
+    kept_runs: dict[str, dict] = {}
+    evaluations: list[tuple[str, str]] = []
     for run in sorted((src / "runs").glob("*")):
-        for name in RUN_FILES:
-            if (run / name).is_file():
-                written.append(_copy(run / name, dest / "runs" / run.name / name))
-    evaluations = sorted(f for f in (src / "dataset" / "evaluations").rglob("*") if f.is_file())
-    sums = "".join(f"{sha256_file(f)}  {f.relative_to(src / 'dataset')}\n" for f in evaluations)
+        seal_file = src / "verified" / f"{run.name}.json"
+        try:
+            sealed = read_json_object(seal_file, "")["files"]
+        except (DamagedError, KeyError, TypeError):
+            raise _refuse(seal_file, "is missing or damaged, so the run cannot be checked; rerun the same devlearn "
+                          "campaign command to check and seal it, then keep it") from None
+        damaged = cd.damaged_files(run.name) or []
+        if damaged:
+            raise _refuse(damaged[0], ("changed since it was sealed" if damaged[0].is_file() else "is missing")
+                          + f" ({seal_file.relative_to(src)}); rerun the same devlearn campaign command to repair it, "
+                          "then keep it")
+        files, dropped = {}, {}
+        for rel, seal in sealed.items():
+            kept = rel.startswith(("dataset/iterations/", "dataset/runs/")) or (
+                rel.startswith("runs/") and Path(rel).name in RUN_FILES)
+            if not kept:
+                dropped[rel] = seal
+                if rel.startswith("dataset/evaluations/"):
+                    evaluations.append((seal["sha256"], rel.removeprefix("dataset/")))
+                continue
+            data = (src / rel).read_bytes()
+            if len(data) != seal["size"] or hashlib.sha256(data).hexdigest() != seal["sha256"]:  # changed meanwhile
+                raise _refuse(src / rel, f"changed since it was sealed ({seal_file.relative_to(src)}); rerun the same "
+                              "devlearn campaign command to repair it, then keep it")
+            copies[src / rel] = data
+            files[rel] = seal
+        kept_runs[run.name] = {"files": files, "dropped": dropped}
+    written = []
+    for a, data in copies.items():
+        b = dest / a.relative_to(src)
+        b.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(b, data)
+        shutil.copystat(a, b)
+        written.append(b)
+    sums = "".join(f"{digest}  {name}\n" for digest, name in sorted(evaluations, key=lambda e: e[1]))
     atomic_write_bytes(dest / "dataset" / "evaluations.sha256", sums.encode())
     written.append(dest / "dataset" / "evaluations.sha256")
+    atomic_write_json(dest / KEPT_FILE, {"kept_from": str(src), "at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                                         "drops": DROPS, "runs": kept_runs})
+    written.append(dest / KEPT_FILE)
     return written
-
-
-def _copy(a: Path, b: Path) -> Path:
-    b.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(b, a.read_bytes())
-    shutil.copystat(a, b)
-    return b
 
 
 def main() -> None:

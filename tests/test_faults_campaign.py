@@ -256,3 +256,64 @@ def test_a_kill_at_the_first_a_middle_and_the_last_campaign_write_resumes_to_ide
 def test_a_kill_at_every_campaign_write_resumes_to_identical_records(spec_file, tmp_path):
     # every other write: the suite stays fast, each kind of write is hit
     _kill_at_writes(spec_file, tmp_path, lambda n: range(1, n + 1, 2))
+
+
+# -- a study's kept copy (benchmarks/keep_campaign.py) ---------------------------------------------
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def keep(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT))  # the benchmarks are scripts of the checkout, not of the package
+    from benchmarks.keep_campaign import keep
+
+    return keep
+
+
+@pytest.mark.parametrize("damage", ["iterations", "summary"])
+def test_keeping_a_damaged_campaign_is_refused_naming_the_file(done, keep, damage, tmp_path):
+    if damage == "iterations":  # the run's table, edited after sealing (another valid file)
+        f = next((done / "runs").iterdir()) / "iterations.parquet"
+        f.write_bytes((next((done / "runs").iterdir()) / "evaluations.parquet").read_bytes())
+    else:
+        f = next((done / "runs").iterdir()) / "summary.json"
+        f.write_bytes(f.read_bytes()[:20])
+    with pytest.raises(SystemExit) as exc:
+        keep(done, tmp_path / "kept")
+    line = str(exc.value)
+    assert "\n" not in line and f.name in line and "changed since it was sealed" in line
+    assert not (tmp_path / "kept").exists()
+
+
+def test_keeping_an_unsealed_campaign_is_refused(done, keep, tmp_path):
+    shutil.rmtree(done / "verified")
+    with pytest.raises(SystemExit, match=r"verified/.*\.json: is missing or damaged"):
+        keep(done, tmp_path / "kept")
+
+
+def test_a_kept_campaign_reads_as_kept_and_a_rerun_regenerates_it(done, keep, spec_file, tmp_path, capsys):
+    before = records(done)
+    kept = tmp_path / "kept"
+    keep(done, kept)
+    assert json.loads((kept / "kept.json").read_text())["drops"]
+    code, _, err = cli(["report", kept, "--format", "md", "--out", tmp_path / "r"], capsys)
+    line = one_line(err)
+    assert code == 2 and "kept copy" in line and "missing or damaged" not in line
+    result = _rerun(spec_file, kept, capsys)
+    assert result["complete"] and result["repaired"] == [] and len(result["regenerated"]) == 2
+    assert not (kept / "damaged").exists() and len(list((kept / "kept").iterdir())) == 2
+    assert records(kept) == before
+    code, _, err = cli(["report", kept, "--format", "md", "--out", tmp_path / "r"], capsys)
+    assert code == 0, err
+
+
+def test_a_kept_run_edited_after_keeping_is_damaged(done, keep, spec_file, tmp_path, capsys):
+    kept = tmp_path / "kept"
+    keep(done, kept)
+    f = next((kept / "dataset" / "runs").rglob("*.parquet"))
+    _damage(f)
+    code, _, err = cli(["report", kept, "--format", "md"], capsys)
+    line = one_line(err)
+    assert code == 1 and f.name in line and "changed since it was kept" in line
+    result = _rerun(spec_file, kept, capsys)
+    assert result["complete"] and len(result["repaired"]) == 1 and len(result["regenerated"]) == 1

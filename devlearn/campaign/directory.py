@@ -3,6 +3,13 @@
 ``campaign.json`` is written first; ``verified/<run_id>.json`` seals a finished, consolidated run
 (size and SHA-256 of each of its files and dataset files), so that a rerun finds damage;
 ``damaged/<run_id>.<k>/`` keeps, as found, a run directory that could not be resumed.
+
+A study's kept copy of a finished campaign (``benchmarks/keep_campaign.py``) drops the per-rollout
+files: ``kept.json`` says that it is kept, what it drops, and seals, run by run, both the files it
+keeps and those it drops (as they were when kept). Its runs read as kept, checked against that
+record, never as damaged; rerunning the campaign into the copy regenerates each kept run (the
+trimmed directory is set aside under ``kept/<run_id>.<k>/``) and checks the regenerated dataset
+files against the record.
 """
 
 from __future__ import annotations
@@ -22,8 +29,8 @@ from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
 from .spec import Campaign, RunSpec
 
-CAMPAIGN_FILE, STATUS_FILE = "campaign.json", "status.json"
-VERIFIED_DIR, DAMAGED_DIR = "verified", "damaged"
+CAMPAIGN_FILE, STATUS_FILE, KEPT_FILE = "campaign.json", "status.json", "kept.json"
+VERIFIED_DIR, DAMAGED_DIR, KEPT_DIR = "verified", "damaged", "kept"
 SEALED_RUN_FILES = SEALED_FILES  # those a run seals for itself; the campaign adds its dataset files
 
 
@@ -68,6 +75,7 @@ class Verification:
     whole: list[str] = field(default_factory=list)  # sealed, every sealed file as sealed
     unsealed: list[str] = field(default_factory=list)  # finished and consolidated, but with no seal to check
     bad: dict[str, str] = field(default_factory=dict)  # run_id -> why it is not whole (missing, damaged, unfinished)
+    kept: list[str] = field(default_factory=list)  # a study's kept copy of the run, whole as kept.json records it
 
 
 class CampaignDirectory:
@@ -104,6 +112,74 @@ class CampaignDirectory:
         except (DamagedError, KeyError, TypeError):
             return None
 
+    # -- a study's kept copy ------------------------------------------------------------------------
+    def kept_record(self) -> dict | None:
+        """``kept.json`` of a study's kept copy (None: not a kept copy); unreadable, a :class:`DamagedError`."""
+        path = self.path / KEPT_FILE
+        if not path.exists():
+            return None
+        record = read_json_object(path, "restore it from the study's copy")
+        if not isinstance(record.get("runs"), dict):
+            raise DamagedError(path, "holds no 'runs' object of a kept campaign", "restore it from the study's copy")
+        return record
+
+    def kept_entry(self, run: RunSpec | str) -> dict | None:
+        """What ``kept.json`` records of a run still in its kept form (its files sealed as kept, and
+        those the copy dropped); None once it was regenerated (sealed in ``verified/``) or when the
+        directory is not a kept copy."""
+        run_id = run if isinstance(run, str) else run.run_id
+        rd = self.runs / run_id
+        if (rd / LOG).exists() or (rd / CHECKPOINT).exists():
+            return None
+        return self.kept_files(run_id)
+
+    def kept_files(self, run_id: str) -> dict | None:
+        """``kept.json``'s entry of a run not yet sealed in ``verified/`` (kept, or being regenerated)."""
+        record = self.kept_record()
+        entry = None if record is None else record["runs"].get(run_id)
+        if entry is None or self._seal_path(run_id).exists():
+            return None
+        if not isinstance(entry, dict) or not isinstance(entry.get("files"), dict) \
+                or not isinstance(entry.get("dropped"), dict):
+            raise DamagedError(self.path / KEPT_FILE, f"holds no files of the kept run {run_id}",
+                               "restore it from the study's copy")
+        return entry
+
+    def kept_damage(self, run: RunSpec | str, entry: dict) -> list[Path]:
+        """The kept files of a kept run that differ from ``kept.json``."""
+        try:
+            return seal_damage(self.path, entry["files"])
+        except (KeyError, TypeError):
+            raise DamagedError(self.path / KEPT_FILE, "is not the record of a kept campaign",
+                               "restore it from the study's copy") from None
+
+    def set_kept_aside(self, spec: RunSpec) -> Path:
+        """Move a kept run's trimmed directory and its dataset files to ``kept/<run_id>.<k>/`` so that
+        the run is regenerated into ``runs/<run_id>`` (the kept files are kept, never overwritten)."""
+        (self.path / KEPT_DIR).mkdir(exist_ok=True)
+        k = 1
+        while (target := self.path / KEPT_DIR / f"{spec.run_id}.{k}").exists():
+            k += 1
+        self.run_dir(spec).rename(target)
+        for table in TABLES:
+            f = partition_file(self.dataset, table, spec)
+            if f.is_file():
+                dest = target / f.relative_to(self.path)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                f.rename(dest)
+        return target
+
+    def check_regenerated(self, spec: RunSpec, entry: dict) -> None:
+        """A regenerated kept run's dataset files against ``kept.json`` (records are deterministic, so
+        they are the kept ones byte for byte); a difference is a :class:`DamagedError` naming the file."""
+        want = {rel: seal for rel, seal in {**entry["files"], **entry["dropped"]}.items()
+                if rel.startswith("dataset/")}
+        bad = seal_damage(self.path, want)
+        if bad:
+            raise DamagedError(bad[0], f"regenerated, differs from the kept copy's record ({KEPT_FILE})",
+                               "the rerun does not reproduce the kept records: check the versions (campaign.json's "
+                               "provenance)")
+
     def archived(self, spec: RunSpec) -> bool:
         """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest
         and the summary (no log, no checkpoint), its records in the dataset, whole. The dataset is
@@ -138,7 +214,15 @@ class CampaignDirectory:
         out = Verification()
         for run_id in run_ids:
             damaged = self.damaged_files(run_id)
-            if damaged:
+            entry = self.kept_entry(run_id) if damaged is None else None
+            if entry is not None:
+                if bad := self.kept_damage(run_id, entry):
+                    out.bad[run_id] = ", ".join(f"{f.relative_to(self.path)} "
+                                                f"{'changed since it was kept' if f.is_file() else 'missing'}"
+                                                for f in bad[:2]) + (f" and {len(bad) - 2} more files" if len(bad) > 2 else "")
+                else:
+                    out.kept.append(run_id)
+            elif damaged:
                 shown = [f"{f.relative_to(self.path)} {'changed since it was sealed' if f.is_file() else 'missing'}"
                          for f in damaged[:2]]
                 out.bad[run_id] = ", ".join(shown) + (f" and {len(damaged) - 2} more files" if len(damaged) > 2 else "")
@@ -260,5 +344,5 @@ def _clear_torn_start(directory: Path, first_file: str) -> None:
                 f.unlink()
 
 
-__all__ = ["CAMPAIGN_FILE", "DAMAGED_DIR", "LOCK_FILE", "STATUS_FILE", "VERIFIED_DIR", "CampaignDirectory",
-           "Verification", "campaign_lock", "diff"]
+__all__ = ["CAMPAIGN_FILE", "DAMAGED_DIR", "KEPT_DIR", "KEPT_FILE", "LOCK_FILE", "STATUS_FILE", "VERIFIED_DIR",
+           "CampaignDirectory", "Verification", "campaign_lock", "diff"]

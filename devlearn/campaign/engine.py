@@ -69,6 +69,7 @@ class CampaignResult:
     skipped: list[str] = field(default_factory=list)  # complete before this invocation
     completed: list[str] = field(default_factory=list)  # finished by this invocation
     repaired: list[str] = field(default_factory=list)  # finished runs whose damaged files were restored
+    regenerated: list[str] = field(default_factory=list)  # runs of a study's kept copy, rerun to their rollouts
     failed: dict[str, str] = field(default_factory=dict)  # run_id -> error
     wall_time_s: float = 0.0
 
@@ -78,7 +79,8 @@ class CampaignResult:
 
     def to_json(self) -> dict[str, Any]:
         return {"out": str(self.path), "total": self.total, "skipped": len(self.skipped),
-                "completed": len(self.completed), "repaired": sorted(self.repaired), "failed": self.failed,
+                "completed": len(self.completed), "repaired": sorted(self.repaired),
+                **({"regenerated": sorted(self.regenerated)} if self.regenerated else {}), "failed": self.failed,
                 "complete": self.complete, "wall_time_s": self.wall_time_s}
 
 
@@ -143,7 +145,8 @@ def _say_added(cd: CampaignDirectory) -> None:
 
 
 def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
-    """``"ok"``, ``"repaired"`` (its dataset files rewritten) or ``"rerun"`` (reopened or set aside: run it).
+    """``"ok"``, ``"repaired"`` (its dataset files rewritten), ``"rerun"`` (reopened or set aside: run it)
+    or ``"regenerate"`` (a study's kept copy of the run, whole: set aside under ``kept/``, run it).
 
     Holds the run's lock: a ``devlearn run --resume`` on the run directory meanwhile is refused."""
     with RunDirectory(cd.run_dir(spec)).lock():
@@ -153,6 +156,13 @@ def _check_finished(cd: CampaignDirectory, spec: RunSpec) -> str:
 def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
     rd = cd.run_dir(spec)
     damaged = cd.damaged_files(spec)
+    entry = cd.kept_entry(spec) if damaged is None else None
+    if entry is not None:  # a study's kept copy: regenerated, unless its kept files changed
+        if cd.kept_damage(spec, entry):
+            cd.set_aside(spec)
+            return "rerun"
+        cd.set_kept_aside(spec)
+        return "regenerate"
     if damaged is None and cd.archived(spec):
         cd.seal(spec)
         return "ok"
@@ -194,8 +204,8 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
             except InUseError as exc:  # another process holds the run: leave it to that one
                 result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
                 continue
-            if outcome == "rerun":
-                result.repaired.append(spec.run_id)
+            if outcome in ("rerun", "regenerate"):
+                (result.repaired if outcome == "rerun" else result.regenerated).append(spec.run_id)
                 todo.append(spec)
                 continue
             if outcome == "repaired":
@@ -249,6 +259,8 @@ def _run_locked(campaign: Campaign, cd: CampaignDirectory, execution: Execution,
                             result.repaired.append(spec.run_id)
                     go()
                 consolidate(cd.dataset, spec, rd)
+                if (entry := cd.kept_files(spec.run_id)) is not None:  # a kept run, regenerated
+                    cd.check_regenerated(spec, entry)
                 cd.seal(spec)
         except _Stop:
             return

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..campaign.dataset import load_table
+from ..campaign.directory import KEPT_FILE
 from ..campaign.engine import CAMPAIGN_FILE, CampaignDirectory
 from ..errors import ConfigError, DamagedError
 from ..objectives import ObjectiveOptions
@@ -145,10 +146,15 @@ def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> C
         raise DamagedError(p / CAMPAIGN_FILE, "has no list of the grid's runs", "restore it from a backup")
     check = cd.verify(record["runs"])
     if check.bad and not allow_incomplete:
-        kept = len(check.whole) + len(check.unsealed)
+        kept = len(check.whole) + len(check.unsealed) + len(check.kept)
         raise DamagedError(p, f"{len(check.bad)} of {len(record['runs'])} runs are missing or damaged: "
                            f"{runs_line(check.bad)}", f"{REPAIR_RUNS}, or pass --allow-incomplete "
                            f"(allow_incomplete=True) to report the {kept} whole runs")
+    if check.kept:
+        raise ConfigError("campaign directory", f"{p} is a study's kept copy ({KEPT_FILE}): {len(check.kept)} of its runs "
+                          "keep their iterations and runs tables but not the per-rollout table a report reads; rerun "
+                          f"the same devlearn campaign command with --out {p} to regenerate it (checked against "
+                          f"{KEPT_FILE}), then report it")
     keep = [r for r in record["runs"] if r not in check.bad]
     runs = load_table(p / "dataset", "runs", keep)
     if runs.empty:
