@@ -60,6 +60,7 @@ _OWN_FILES = (MANIFEST, LOG, CHECKPOINT, SEAL, *RESULT_FILES)
 # 3: finished runs sealed, checkpoints with a hash per log line; 2: checkpoint and robot hashes;
 # older manifests (no "layout") are read without hashes
 LAYOUT = 3
+SEALING_LAYOUT = 3  # the first layout that seals every finished run: a missing seal there is damage
 _DIGEST = 8  # bytes of a log line's SHA-256 that a checkpoint keeps: enough to name the line that changed
 
 _NEW_OUT = "start a new --out (this directory is left as it is)"
@@ -185,6 +186,23 @@ def read_json_object(path: Path, remedy: str) -> dict:
     return data
 
 
+def check_layout(path: Path, manifest: dict) -> None:
+    """Refuse a manifest of a newer layout than this version writes: its files may mean something
+    else, and resuming would mix two layouts in one directory."""
+    layout = manifest.get("layout")
+    if layout is None or (isinstance(layout, int) and not isinstance(layout, bool) and 0 < layout <= LAYOUT):
+        return
+    from . import __version__
+
+    if not isinstance(layout, int) or isinstance(layout, bool) or layout < 1:
+        raise DamagedError(path, f"holds layout {layout!r}, not a run directory layout",
+                           f"restore it from a backup, or {_NEW_OUT}")
+    by = manifest.get("provenance", {}).get("devlearn") if isinstance(manifest.get("provenance"), dict) else None
+    raise DamagedError(path, f"was written by {'devlearn ' + str(by) if by else 'a newer devlearn'} in run directory "
+                       f"layout {layout}, newer than this devlearn {__version__} reads (up to layout {LAYOUT})",
+                       f"open it with that version or a newer one, or {_NEW_OUT}")
+
+
 def robot_files(oracle: Any) -> dict[str, dict[str, str]]:
     """Path and SHA-256 of the oracle's joint table and MJCF file (none for oracles without them).
 
@@ -262,7 +280,10 @@ class RunDirectory:
         return (self.path / SUMMARY).exists()
 
     def manifest(self) -> dict:
-        return read_json_object(self.path / MANIFEST, f"restore it from a backup, or {_NEW_OUT}")
+        """The manifest; one of a newer layout than this version reads is refused (:func:`check_layout`)."""
+        m = read_json_object(self.path / MANIFEST, f"restore it from a backup, or {_NEW_OUT}")
+        check_layout(self.path / MANIFEST, m)
+        return m
 
     def summary(self) -> dict:
         """The summary, in the current fields (:func:`upgrade_summary`)."""
@@ -403,8 +424,13 @@ class RunDirectory:
         (and the log's first damaged line). A run finished before seals (no ``seal.json``) is checked
         as far as it can be -- its checkpoint against the manifest, its log against the checkpoint,
         its result files for reading back -- and :attr:`unsealed` says so."""
+        layout = self.manifest().get("layout")  # first: a newer layout's files are not read as this one's
         files = self._seal_files()
         if files is None:
+            if isinstance(layout, int) and layout >= SEALING_LAYOUT:  # it finished with a seal: it was removed
+                raise DamagedError(self.path / SEAL, f"is missing, but every finished run of layout {layout} has one "
+                                   "(written before its summary), so its files cannot be checked",
+                                   f"restore it from a backup, or {_NEW_OUT}")
             self.unsealed = True
             self.check_log(self.load_checkpoint(), finished=True)
             return self.unreadable_results()

@@ -14,6 +14,7 @@ import pytest
 from devlearn.cli import main
 from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.run import RunConfig, run
+from devlearn.rundir import file_seal
 from devlearn.storage import JsonlLog
 
 CFG = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": "3"}, iterations=3,
@@ -562,6 +563,42 @@ def test_an_unreadable_result_of_an_unsealed_finished_run_is_rewritten(finished,
     code, _, err = resume(finished, capsys)
     assert code == 0 and "best.json did not read back; rewritten from the checkpoint" in one_line(err)
     assert records(finished) == reference and (finished / "seal.json").is_file()  # sealed on the way
+
+
+def test_a_deleted_seal_of_a_sealing_layout_is_damage(finished, capsys):
+    """A layout that seals every finished run: a missing seal is damage, never a run to trust unchecked."""
+    (finished / "seal.json").unlink()
+    best = json.loads((finished / "best.json").read_text())
+    best["params"] = [0.5] * len(best["params"])
+    (finished / "best.json").write_text(json.dumps(best))
+    before = files(finished)
+    for args in (["evaluate", "--oracle", "synthetic", "--params", finished], [*ARGS, "--out", finished, "--resume"]):
+        code, _, err = cli(args, capsys)
+        line = one_line(err)
+        assert code == 1 and "seal.json: is missing, but every finished run of layout 3 has one" in line, line
+        assert files(finished) == before
+
+
+@pytest.mark.parametrize("finish", [True, False])
+def test_a_run_directory_of_a_newer_layout_is_refused(tmp_path, cut, finish, capsys):
+    path = cut
+    if finish:
+        path = tmp_path / "done"
+        assert cli([*ARGS, "--out", path], capsys)[0] == 0
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest["layout"] = 99
+    manifest["provenance"]["devlearn"] = "9.9.0"
+    (path / "manifest.json").write_text(json.dumps(manifest))
+    if finish:  # sealed as that version would have sealed it
+        seal = json.loads((path / "seal.json").read_text())
+        seal["files"]["manifest.json"] = file_seal(path / "manifest.json")
+        (path / "seal.json").write_text(json.dumps(seal))
+    before = files(path)
+    for args in ([*ARGS, "--out", path, "--resume"], ["evaluate", "--oracle", "synthetic", "--params", path]):
+        code, _, err = cli(args, capsys)
+        line = one_line(err)
+        assert code == 1 and "manifest.json: was written by devlearn 9.9.0 in run directory layout 99" in line, line
+        assert files(path) == before
 
 
 # -- sizes checked against memory before anything is written -----------------------------------------
