@@ -19,13 +19,21 @@ code, so a study can bring its own robot without touching devlearn. The file for
 
 Rows are in actuation order; a left/right pair of leg joints shares one group. Each row is checked
 like a campaign file: an unknown key, a value of the wrong type or a non-integer group is one line
-naming the file, the row and the key. The other sections belong to the oracle that reads them.
+naming the file, the row and the key.
+
+Every section belongs to an owner that checks it when the table is read, whichever oracle reads it:
+``[[joint]]``, ``[model]`` and ``[cpg]`` to the table, ``[primitive]`` to the primitive it names,
+``[task]`` to the task it names, and each other section to the registered attachment of that name
+(``[trolley]``; a plugin's attachment owns its own). A section no owner claims (``[trolly]``,
+``[primitve]``) is one line listing the sections accepted: a misspelt section would otherwise be
+dropped silently, and the run would go on without it.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -70,7 +78,7 @@ class JointTable:
         if not self.joints:
             raise ConfigError("joint table", "has no joints")
         names = [j.name for j in self.joints]
-        dup = sorted({n for n in names if names.count(n) > 1})
+        dup = sorted(n for n, count in Counter(names).items() if count > 1)  # linear: tables of 30,000 joints
         if dup:
             raise ConfigError("joint table", f"duplicate joint names {dup}")
         groups = sorted({j.group for j in self.joints})
@@ -121,6 +129,11 @@ class JointTable:
             raise ConfigError("joint table", f"{path} is not valid TOML: {exc}") from None
         except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
             raise ConfigError("joint table", f"{path} cannot be read as a TOML file ({type(exc).__name__})") from None
+        accepted = table_sections()
+        unknown = [k for k in data if k not in accepted]
+        if unknown:
+            raise ConfigError(f"joint table {path}", f"unknown section [{unknown[0]}]",
+                              ", ".join(f"[{k}]" for k in sorted(accepted)))
         rows = data.get("joint")
         if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
             raise ConfigError("joint table", f"{path} has no [[joint]] rows")
@@ -128,11 +141,16 @@ class JointTable:
         model = data.get("model", {})
         if not isinstance(model, dict):
             raise ConfigError(f"{path} model", "must be a table ([model])")
+        unknown = sorted(set(model) - set(MODEL_KEYS))
+        if unknown:
+            raise ConfigError(f"{path} [model]", f"unknown keys {unknown}", sorted(MODEL_KEYS))
         mjcf = model.get("mjcf")
         if mjcf is not None and (not isinstance(mjcf, str) or not mjcf):
             raise ConfigError(f"{path} [model] mjcf", f"must be a file name (a string), got {mjcf!r}")
         lo, hi = _period_range(data.get("cpg", {}), f"{path} [cpg]")
         _primitive_section(data.get("primitive", {}), f"{path} [primitive]")
+        _task_section(data.get("task", {}), f"{path} [task]")
+        _attachment_sections(data, str(path))
         return cls(
             tuple(joints),
             name=str(model.get("name", path.parent.name)),
@@ -144,6 +162,16 @@ class JointTable:
 
 
 JOINT_KEYS = ("name", "group", "neutral", "range")
+MODEL_KEYS = ("name", "mjcf", "root", "torso_site", "head_site", "keyframe")  # the [model] section's keys
+TABLE_SECTIONS = ("joint", "model", "cpg")  # the sections the table itself owns
+
+
+def table_sections() -> set[str]:
+    """The sections a joint table accepts: the table's own, ``[primitive]`` and ``[task]`` (their
+    registries' entries check them), and one per registered attachment (plugins included)."""
+    from .registry import attachments
+
+    return {*TABLE_SECTIONS, "primitive", "task", *attachments.names()}
 
 
 def _number(value: Any, where: str) -> float:
@@ -203,6 +231,36 @@ def _primitive_section(section: object, where: str) -> None:
         raise ConfigError(f"{where} name", f"unknown primitive {name!r}", primitives.names())
     cls = primitives.get(name)
     build_options(cls.Options, options, owner=f"{where} primitive {name!r}")
+
+
+def _task_section(section: object, where: str) -> None:
+    """The ``[task]`` table names a registered task and only its options (as ``[primitive]``)."""
+    from .options import build_options
+    from .registry import tasks
+
+    if not isinstance(section, dict):
+        raise ConfigError(where, "must be a table ([task])", ['name = "walk-forward"'])
+    options = dict(section)
+    name = options.pop("name", None)
+    if name is None:
+        return  # the oracle that runs the table says which task it defaults to
+    if not isinstance(name, str):
+        raise ConfigError(f"{where} name", f"must be a task's name (a string), got {name!r}")
+    try:
+        task = tasks.get(name)
+    except ConfigError as exc:
+        raise ConfigError(f"{where} name", exc.problem, exc.accepted) from None
+    build_options(task.Options, options, owner=where)
+
+
+def _attachment_sections(data: dict, source: str) -> None:
+    """Each attachment's section, checked by its attachment (its keys)."""
+    from .attachments.base import table_attachments
+
+    for k in data:
+        if k not in TABLE_SECTIONS and k not in ("primitive", "task") and not isinstance(data[k], dict):
+            raise ConfigError(f"{source} [{k}]", "must be a table")
+    table_attachments({k: v for k, v in data.items() if k not in (*TABLE_SECTIONS, "primitive", "task")}, source)
 
 
 def models_dir() -> Path:

@@ -39,15 +39,13 @@ from ..options import compose_options
 from ..primitives import build_primitive
 from ..registry import oracles
 from .base import Oracle
-from .robot_parts import attachments_of, options_class, task_class
+from .robot_parts import options_class, task_class
 from .rollout_options import RolloutOptions, TableOption
 
 if TYPE_CHECKING:  # mujoco is imported when a robot is compiled, not when devlearn is
     import mujoco
 
     from .rollout import CompiledRobot
-
-_MODEL_KEYS = {"name", "mjcf", "root", "torso_site", "head_site", "keyframe"}
 
 
 class _DefaultOptions:
@@ -72,11 +70,6 @@ class MujocoOracle(Oracle):
             raise ConfigError(f"oracle {self.name!r} joint table", f"{self.table.source} has no [model] mjcf entry")
         if not self.table.mjcf.exists():
             raise ConfigError(f"oracle {self.name!r} model", f"MJCF file not found: {self.table.mjcf}")
-        model_section = dict(self.table.extra.get("model", {}))
-        unknown = sorted(set(model_section) - _MODEL_KEYS)
-        if unknown:
-            raise ConfigError(f"{self.table.source} [model]", f"unknown keys {unknown}", sorted(_MODEL_KEYS))
-        attachments_of(self.table)  # each checks its section's keys
         name, primitive_options = self.table.primitive_spec  # [primitive]; the paper's CPG by default
         if name == "bezier-cpg":  # the CPG's curve is a rollout option too (campaign files name it there)
             primitive_options = {"curve": self.options.curve, **primitive_options}
