@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..evaluation import Evaluation, Status
 from ..oracles.hooks import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
 from ..registry import tasks
@@ -108,6 +109,15 @@ class WalkForwardTask(Task):
             head_pos=facts.adr(str(names["head_site"])) if "head_site" in names else None,
         )
         height = float(facts.initial.sensordata[probes.com + 2])
+        if not (math.isfinite(height) and height > 0):  # a walk's falls and scale are read in its standing height
+            from ..registry import tasks
+
+            if "task" not in facts.table.extra:
+                raise ConfigError(f"joint table {facts.table.source}", "has no [task], so the robot runs the default "
+                                  f"task 'walk-forward', which needs it standing, but its CoM starts at height {height:g} m",
+                                  f"a [task] section naming its task: name = one of {', '.join(tasks.names())}")
+            need(False, facts.where, f"the walk needs the robot standing, but its CoM starts at height {height:g} m",
+                 "a model whose root body stands above the floor, or another [task]")
         # the cost of transport divides by at least a tenth of the standing height
         return WalkForward(probes, self.options.fall_fraction, facts.end_step, facts.n_steps - facts.end_step,
                            facts.robot_weight, 0.1 * height, height)
