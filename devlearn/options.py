@@ -83,6 +83,8 @@ def _convert(value: Any, tp: Any, field: str) -> Any:
         item_tp = item_args[0] if item_args else str
         converted: list[Any] = [_convert(v.strip() if isinstance(v, str) else v, item_tp, field) for v in items]
         return tuple(converted) if origin is tuple else converted
+    if origin in (dict, Mapping) or tp is dict:
+        return _mapping(value, field)
     if tp is bool:
         if isinstance(value, bool):
             return value
@@ -110,6 +112,25 @@ def _convert(value: Any, tp: Any, field: str) -> Any:
             raise ConfigError(field, f"expected a string, got {value!r}")
         return value
     return value
+
+
+def _mapping(value: Any, field: str) -> dict:
+    """A mapping-valued option: a mapping as it is, or the command line's text of a TOML inline table
+    (``{n_basis = 3, goal = "learned"}``), which is how a campaign file writes it too."""
+    if isinstance(value, Mapping):
+        return dict(value)
+    how = 'a TOML inline table, e.g. {n_basis = 3, goal = "learned"} (quote it in the shell)'
+    if not isinstance(value, str):
+        raise ConfigError(field, f"expected a table, got {value!r}", how)
+    import tomllib
+
+    try:
+        parsed = tomllib.loads(f"value = {value}")["value"]
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(field, f"{value!r} is not a TOML inline table ({exc})", how) from None
+    if not isinstance(parsed, dict):
+        raise ConfigError(field, f"expected a table, got {value!r}", how)
+    return parsed
 
 
 def build_options(options_cls: type[OptionsT], raw: Mapping[str, Any] | OptionsT | None, *, owner: str) -> OptionsT:
