@@ -27,6 +27,7 @@ from .errors import ConfigError
 BYTES_PER_CANDIDATE = 4096  # a rollout's record, its metrics and the per-candidate JSON around them
 BYTES_PER_PARAMETER = 100  # the value in the array, as a Python float, as JSON text, each more than once
 SHARE = 0.5  # of the available memory; the rest is headroom
+BYTES_PER_LAYOUT_PARAMETER = 400  # a coordinate of a layout: its spec, its name and its bounds (measured: 353 B)
 
 
 def available_memory() -> int | None:
@@ -76,25 +77,41 @@ def _size(b: float) -> str:
     raise AssertionError("unreachable")
 
 
-def check_batches(optimizer: Any) -> None:
+def check_arrays(field: str, what: str, need: float, accepted: str | None = None) -> None:
+    """Refuse arrays of about ``need`` bytes that an oracle or a primitive would allocate, when they do
+    not fit in half the available memory: the rule of the batches (module docstring), for what an
+    option other than the batch size makes large (a dimension, a time step, a number of basis
+    functions). ``what`` says what the option asks (``dt=1e-09 asks 600,000,001 samples``); checked
+    before the arrays exist, so a refusal allocates nothing."""
+    avail = available_memory()
+    if avail is None or need <= avail * SHARE:
+        return
+    raise ConfigError(field, f"{what}, about {_size(need)} of memory: more than half of the {_size(avail)} available",
+                      accepted)
+
+
+def check_batches(optimizer: Any, per_candidate: float = 0.0) -> None:
     """Refuse an optimizer whose largest batch (:meth:`~devlearn.optimizers.base.Optimizer.largest_batch`)
-    does not fit in half the available memory (the rule of the module docstring)."""
+    does not fit in half the available memory (the rule of the module docstring); ``per_candidate``:
+    the bytes the oracle's own arrays take per candidate of a batch (:attr:`Oracle.bytes_per_candidate`)."""
     largest = optimizer.largest_batch()
     avail = available_memory()
     if largest is None or avail is None:
         return
     n, option = largest
     dim = optimizer.dim
-    need, limit = batch_bytes(n, dim), int(avail * SHARE)
+    need, limit = batch_bytes(n, dim) + int(n * per_candidate), int(avail * SHARE)
     if need <= limit:
         return
+    oracle = f" + {_size(per_candidate)} of the oracle's arrays" if per_candidate else ""
     field = f"optimizer {optimizer.name!r}" + (f" option {option!r}" if option else "")
     setting = f"{option}={getattr(optimizer.options, option)}" if option and hasattr(optimizer.options, option) else \
         "its batch size"
     raise ConfigError(field, f"{setting} asks batches of {n:,} candidates x {dim} parameters, about {_size(need)} "
-                      f"of memory ({_size(BYTES_PER_CANDIDATE)} + {BYTES_PER_PARAMETER} B per parameter, per "
+                      f"of memory ({_size(BYTES_PER_CANDIDATE)} + {BYTES_PER_PARAMETER} B per parameter{oracle}, per "
                       f"candidate): more than half of the {_size(avail)} available",
                       f"batches of at most {limit // (need // n):,} candidates")
 
 
-__all__ = ["BYTES_PER_CANDIDATE", "BYTES_PER_PARAMETER", "SHARE", "available_memory", "batch_bytes", "check_batches"]
+__all__ = ["BYTES_PER_CANDIDATE", "BYTES_PER_LAYOUT_PARAMETER", "BYTES_PER_PARAMETER", "SHARE", "available_memory",
+           "batch_bytes", "check_arrays", "check_batches"]

@@ -124,7 +124,7 @@ def build(config: RunConfig) -> Components:
     motor_space = MotorSpace(layout, case, config.motor_space_mode)  # type: ignore[arg-type]
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
-    check_batches(optimizer)  # before the first ask below allocates a batch
+    check_batches(optimizer, oracle.bytes_per_candidate)  # before the first ask below allocates a batch
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
     policy = LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale)
     goal = Goal(objective_options(config), policy)

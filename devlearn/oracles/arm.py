@@ -50,6 +50,7 @@ from ..errors import ConfigError
 from ..evaluation import Evaluation, Status
 from ..joints import JointTable, models_dir
 from ..maturation import ParameterLayout
+from ..memory import check_arrays
 from ..primitives import build_primitive
 from ..registry import oracles
 from .base import Oracle
@@ -78,20 +79,30 @@ class ArmOptions:
     joint_limits: Literal["fail", "ignore"] = "fail"
 
     def __post_init__(self) -> None:
-        if not (0 < self.link_ratio and math.isfinite(self.link_ratio)):
+        # each number is checked by name: a NaN left here would surface later as another field's error
+        if not (math.isfinite(self.link_ratio) and self.link_ratio > 0):
             raise ValueError(f"link_ratio must be finite and > 0, got {self.link_ratio}")
-        if len(self.target) != 2:
-            raise ValueError(f"target must be (x, y), got {self.target}")
+        if len(self.target) != 2 or not all(math.isfinite(v) for v in self.target):
+            raise ValueError(f"target must be two finite numbers (x, y), got {self.target}")
         for name in ("horizon", "dt"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v}")
+        if not self.dt < self.horizon:
+            raise ValueError(f"dt must be shorter than the horizon ({self.horizon:g} s), got dt = {self.dt:g} s: a "
+                             "movement needs samples to compare")
         if self.via_time is not None and not (0 <= self.via_time <= self.horizon):
             raise ValueError(f"via_time must lie in [0, horizon = {self.horizon}], got {self.via_time}")
-        if self.distance_weight < 0 or self.acceleration_weight < 0:
-            raise ValueError("distance_weight and acceleration_weight must be >= 0")
-        if self.link_lengths is not None and (not self.link_lengths or min(self.link_lengths) <= 0):
-            raise ValueError(f"link_lengths must be positive numbers, got {self.link_lengths}")
+        for name in ("distance_weight", "acceleration_weight"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if self.link_lengths is not None and (not self.link_lengths or not all(
+                math.isfinite(v) and v > 0 for v in self.link_lengths)):
+            raise ValueError(f"link_lengths must be finite positive numbers, got {self.link_lengths}")
+
+
+BYTES_PER_SAMPLE_JOINT = 80  # a candidate's arrays per sample and joint: angles, kinematics, cost (measured 67 B)
 
 
 def link_lengths(n_joints: int, morphology: str = "human", ratio: float = 0.6) -> np.ndarray:
@@ -135,9 +146,21 @@ class ArmOracle(Oracle):
             if len(o.link_lengths) != J:
                 raise ConfigError("oracle 'arm' option 'link_lengths'", f"has {len(o.link_lengths)} values, "
                                   f"the joint table {J} joints")
-            self.lengths = np.asarray(o.link_lengths, dtype=float) / float(np.sum(o.link_lengths))
+            with np.errstate(over="ignore", invalid="ignore"):
+                self.lengths = np.asarray(o.link_lengths, dtype=float) / float(np.sum(o.link_lengths))
+            where = "oracle 'arm' option 'link_lengths'"
         else:
-            self.lengths = link_lengths(J, o.morphology, o.link_ratio)
+            with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+                self.lengths = link_lengths(J, o.morphology, o.link_ratio)
+            where = "oracle 'arm' option 'link_ratio'"
+        if not np.all(np.isfinite(self.lengths) & (self.lengths > 0)):
+            raise ConfigError(where, f"the link lengths it gives overflow or vanish in floating point ({J} links, "
+                              "normalised to sum 1)", "values whose sum (and, for link_ratio, whose power "
+                              f"link_ratio ** {J}) is a finite, positive number")
+        self.n_samples = int(round(o.horizon / o.dt)) + 1
+        check_arrays("oracle 'arm' options 'horizon' and 'dt'", f"horizon = {o.horizon:g} s at dt = {o.dt:g} s "
+                     f"asks {self.n_samples:,} samples a movement", self.n_samples * (8 + BYTES_PER_SAMPLE_JOINT * J),
+                     "a horizon / dt of fewer samples (the published arm: 0.6 s / 0.02 s)")
         name, table_options = self.table.primitive_spec
         if o.primitive is not None:
             name, table_options = o.primitive, dict(o.primitive_options)
@@ -145,7 +168,7 @@ class ArmOracle(Oracle):
             table_options = {**table_options, **o.primitive_options}
         self.primitive = build_primitive(name, self.table, table_options)
         self._layout = ParameterLayout(self.table, primitive=self.primitive)
-        n = int(round(o.horizon / o.dt))
+        n = self.n_samples - 1
         self.times = o.dt * np.arange(n + 1)
         self.via_index = n if o.via_time is None else int(round(o.via_time / o.dt))
         self._rest_cost = float(self.costs(self._layout.neutral()[None, :]).cost[0])
@@ -162,6 +185,11 @@ class ArmOracle(Oracle):
     @property
     def metric_names(self) -> tuple[str, ...]:
         return ("cost", "distance", "acceleration", "failure_joint")
+
+    @property
+    def bytes_per_candidate(self) -> float:
+        """A movement's arrays: its angles, kinematics and cost terms at every sample."""
+        return float(self.n_samples * BYTES_PER_SAMPLE_JOINT * len(self.table))
 
     def trajectories(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (n, S, J) and end effector (n, S, 2) of a batch."""

@@ -77,6 +77,13 @@ class Oracle(ABC):
         records, which the loop then checks at the first batch."""
         return None
 
+    @property
+    def bytes_per_candidate(self) -> float:
+        """About how many bytes this oracle's own arrays take per candidate of a batch it evaluates
+        (a trajectory per candidate), added to the batch rule of :func:`devlearn.memory.check_batches`;
+        0 (the default) when they are small beside the rule's own per-candidate bytes."""
+        return 0.0
+
     def prepare(self) -> None:
         """Build, in this process, what :meth:`evaluate` builds lazily (a compiled model), so a
         worker can do it while the run is still being set up; it changes no record. The default

@@ -41,6 +41,7 @@ from ..blackbox import as_value, as_values
 from ..coordinates import CoordinateLayout
 from ..errors import ConfigError, one_line
 from ..evaluation import Evaluation, Status
+from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
 from ..registry import oracles
 from ..testfunctions import FUNCTIONS, get_function
 from .base import Oracle
@@ -97,6 +98,8 @@ class FunctionOracle(Oracle):
         if o.function in FUNCTIONS:
             _, flo, fup, _ = FUNCTIONS[o.function]
             low, up = (flo,) if low is None else low, (fup,) if up is None else up
+        check_arrays("oracle 'function' option 'dim'", f"dim = {o.dim:,} asks {o.dim:,} coordinates",
+                     o.dim * BYTES_PER_LAYOUT_PARAMETER)  # before the layout holds one spec per coordinate
         self._layout = CoordinateLayout.of(o.dim, low, up, o.groups, o.neutral)
         self._fun: Callable | None = None
         self.function  # noqa: B018 - resolve once here so that a bad name fails at construction

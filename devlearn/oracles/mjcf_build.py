@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError, one_line
 from ..joints import JointTable
+from ..memory import check_arrays
 from ..tasks.base import ModelBuild, ModelFacts
 from .robot_parts import attachments_of, task_of
 from .rollout import CompiledRobot
@@ -125,6 +126,12 @@ def compile_robot(table: JointTable, options: Any) -> CompiledRobot:
     q_init = np.array([qpos[model.jnt_qposadr[model.joint(n).id]] for n in table.names])
 
     dt = float(model.opt.timestep)
+    _need(dt < rollout.t_end, where if rollout.timestep is None else "option 'timestep'",
+          f"the physics step ({dt:g} s{'' if rollout.timestep is not None else ', the MJCF option timestep'}) is not "
+          f"shorter than the rollout (t_end = {rollout.t_end:g} s)", "a timestep below t_end (MuJoCo's default: 0.002 s)")
+    steps = rollout.t_end / dt
+    check_arrays("options 't_end' and 'timestep'", f"t_end = {rollout.t_end:g} s at timestep {dt:g} s asks "
+                 f"{steps:,.0f} physics steps of targets and ramps", steps * (len(table) + 4) * 8 * 4)
     end_step = max(1, int(round(rollout.t_end / dt)))
     n_steps = end_step + task.extra_steps(dt)
     times, update_of_step = servo_schedule(n_steps, dt, rollout.servo_rate)

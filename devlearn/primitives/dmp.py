@@ -49,6 +49,7 @@ from typing import Literal
 import numpy as np
 from scipy.linalg import expm
 
+from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
 from ..registry import primitives
 from .base import Primitive
 
@@ -130,6 +131,26 @@ class DMP(Primitive):
     Options = DMPOptions
     name = "dmp"
 
+    def __init__(self, joints, options=None):
+        super().__init__(joints, options)
+        n = len(self.joints) * self.params_per_joint
+        check_arrays("primitive 'dmp' option 'n_basis'", f"n_basis = {self.options.n_basis:,} asks {n:,} parameters "
+                     f"({self.params_per_joint:,} per joint x {len(self.joints)} joints)", n * BYTES_PER_LAYOUT_PARAMETER)
+
+    @property
+    def params_per_joint(self) -> int:
+        return self.options.n_basis + (self.options.goal == "learned")  # without building every name
+
+    def check_memory(self, n_samples: int, t_end: float) -> None:
+        """The responses' arrays (module docstring: ``n_basis + 1`` responses on the ``dt`` grid, then
+        at the ``n_samples`` times) fit in memory: refused before they exist."""
+        o = self.options
+        steps = math.ceil(max(t_end, 0.0) / o.dt - 1e-9) + 1
+        need = 8.0 * (o.n_basis + 1) * (4 * steps + 2 * n_samples)
+        check_arrays("primitive 'dmp' options 'dt' and 'n_basis'", f"dt = {o.dt:g} s and n_basis = {o.n_basis:,} ask "
+                     f"{steps:,} integration steps x {o.n_basis + 1:,} responses over {t_end:g} s", need,
+                     "a coarser dt or fewer basis functions (the published arm's: 0.001 s, 5)")
+
     @property
     def parameter_names(self) -> tuple[str, ...]:
         names = tuple(f"w{b}" for b in range(1, self.options.n_basis + 1))
@@ -170,6 +191,8 @@ class DMP(Primitive):
         """``y(t) = g + (y0 - g) h(t) + sum_b w_b r_b(t)`` for every row and joint: (n, S, J)."""
         p = self.batch(params)
         K = self.options.n_basis
+        times = np.asarray(times, dtype=float).reshape(-1)
+        self.check_memory(times.size, float(times.max(initial=0.0)))
         h, r = _responses(self.options, tuple(float(t) for t in np.asarray(times, dtype=float).reshape(-1)))
         y0 = self.joints.neutral[None, :]  # (1, J)
         g = p[:, :, K] if self.options.goal == "learned" else np.broadcast_to(y0, p.shape[:2])

@@ -128,6 +128,10 @@ class ReachTask(Task):
             facts.adr(str(names["ee"])), facts.adr(str(names["target"])),
             _contiguous(adr("angles"), facts, "joint angle"), _contiguous(adr("force"), facts, "servo force"),
             _contiguous(adr("vel"), facts, "servo velocity"), len(facts.table), tuple(adr("limits")))
+        t_end = facts.end_step * facts.timestep
+        need(self.options.sample_time < t_end, facts.where, f"sample_time = {self.options.sample_time:g} s is not "
+             f"shorter than the rollout ({t_end:g} s): the acceleration term would have no samples to compare",
+             f"a sample_time below t_end = {t_end:g} s (the kinematic arm's: 0.02 s)")
         every = max(1, int(round(self.options.sample_time / facts.timestep)))
         return Reach(probes, facts.end_step, self.options, every, arm_length(facts, self.options.end_effector))
 
