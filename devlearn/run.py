@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import pickle
 import sys
 import time
 from dataclasses import dataclass, field
@@ -143,14 +144,30 @@ def build(config: RunConfig) -> Components:
             check_oracle_metrics(stage_oracle, objectives)
         except ConfigError as exc:
             raise ConfigError(f"curriculum {config.curriculum!r} stage {stage.name!r}", str(exc)) from None
+    probe = copy.deepcopy(optimizer)  # its first ask, on a copy: the run's optimizer and generator are untouched
+    first = len(probe.ask(motor_space.box(schedule.psi)))
+    check_checkpointable(probe)
     if config.evaluations is not None:
-        first = len(copy.deepcopy(optimizer).ask(motor_space.box(schedule.psi)))
         if config.evaluations < first:
             raise ConfigError("evaluations", f"{config.evaluations} is below the optimizer's first batch of {first} "
                               "rollouts, which is always evaluated whole", f"an integer >= {first}")
     return Components(
         oracle, optimizer, schedule, motor_space, Budget(config.iterations, config.evaluations), policy, goal, curriculum,
     )
+
+
+def check_checkpointable(optimizer: Optimizer) -> None:
+    """A run checkpoints its optimizer after every iteration, so an optimizer that does not pickle
+    after its first ask (nevergrad's methods that run in a thread of their own: ``Cobyla``, ``SQP``,
+    ``NelderMead``, ``CmaFmin2``, and ``NGOpt`` when it chooses one) is refused before the run
+    directory exists, instead of failing at the first checkpoint after writing the manifest."""
+    try:
+        pickle.dumps(optimizer)
+    except Exception as exc:  # noqa: BLE001 - whatever a third-party __getstate__ raises
+        raise ConfigError(f"optimizer {optimizer.name!r}", f"cannot be checkpointed ({optimizer.unpicklable_reason(exc)}), "
+                          "so a run could not save or resume it", "an optimizer that pickles (cma, ng:CMA, "
+                          "ng:TwoPointsDE, ng:OnePlusOne, ...); devlearn.minimize, which keeps no checkpoint, runs this one"
+                          ) from None
 
 
 def check_oracle_metrics(oracle: Oracle, objectives) -> None:
@@ -216,6 +233,10 @@ def run(
         with rd.lock():
             return _run_locked(config, comps, rd, resume, executor, workers, progress, on_iteration,
                                progress_desc, progress_position, progress_leave)
+    except KeyboardInterrupt:
+        if own_executor:  # end the workers now: one busy with a long evaluation would outlive the run
+            executor.shutdown(wait=False, cancel_futures=True)
+        raise
     finally:
         if own_executor and workers <= 1:
             executor.shutdown()

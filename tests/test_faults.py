@@ -728,3 +728,16 @@ def test_a_forged_checkpoint_lacking_a_key_is_one_line_naming_it(cut, key, capsy
     assert "internal error" not in line and files(cut) == before
     code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
     assert code == 1 and one_line(err) == line
+
+
+# -- an optimizer that cannot be checkpointed --------------------------------------------------------
+@pytest.mark.parametrize("method", ["ng:NGOpt", "ng:Cobyla", "ng:NelderMead"])
+def test_an_optimizer_that_does_not_pickle_is_refused_before_anything_is_written(method, tmp_path, capsys):
+    pytest.importorskip("nevergrad")
+    out = tmp_path / "r"
+    code, _, err = cli(["run", "--oracle", "synthetic", "--optimizer", method, "--optimizer-opt", "batch_size=1",
+                        "--optimizer-opt", "budget=40", "--iterations", "3", "--no-progress", "--out", out], capsys)
+    line = one_line(err)
+    assert code == 2 and f"optimizer '{method}': cannot be checkpointed" in line and "internal error" not in line, line
+    assert "NGOpt, which chose" in line or method != "ng:NGOpt"
+    assert not out.exists()

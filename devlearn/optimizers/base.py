@@ -187,6 +187,12 @@ class Optimizer(ABC):
         n = self.next_batch_size()
         return None if n is None else (n, "batch_size" if hasattr(self.options, "batch_size") else None)
 
+    def unpicklable_reason(self, exc: BaseException) -> str:
+        """Why this optimizer did not pickle (``exc``, what pickling raised), in a few words for a
+        run's refusal (:func:`devlearn.run.check_checkpointable`); a wrapper of a library may name
+        what the library chose."""
+        return f"{type(exc).__name__}: {exc}"
+
     def exploration_variances(self) -> np.ndarray | None:
         """(dim,) the variance of the search distribution along each parameter (its covariance's
         diagonal, step size included), or None: an optimizer without a Gaussian search distribution,

@@ -255,6 +255,14 @@ class NevergradOptimizer(Optimizer):
     def next_batch_size(self) -> int | None:
         return self.options.batch_size
 
+    def unpicklable_reason(self, exc: BaseException) -> str:
+        """nevergrad's methods that run in a thread of their own pickle only by replaying their
+        history, which nevergrad 1.0 does not reproduce exactly (a resumed run would ask other
+        candidates): say which method it is, and what NGOpt chose."""
+        chain = _chain(self.ng_optimizer) if self.ng_optimizer is not None else [self.method]
+        chose = f", which chose {' > '.join(chain[1:])}," if len(chain) > 1 else ""
+        return f"nevergrad's {self.method}{chose} runs in a thread of its own and does not pickle: {exc}"
+
     def _metamodel_failure(self, exc: TypeError) -> str:
         """One line for nevergrad's metamodel failing under this numpy: the versions, what nevergrad
         chose, and what works (a batch size for which NGOpt chooses no metamodel, when one does)."""
