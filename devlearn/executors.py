@@ -80,20 +80,28 @@ class ReusablePoolExecutor(Executor):
     def __init__(self, workers: int, timeout: float = 300):
         self.workers = int(workers)
         self.timeout = timeout
+        self._last: Any = None  # the pool of the last submit
 
     def _pool(self):
         import os
 
         from loky import get_reusable_executor
 
-        return get_reusable_executor(max_workers=self.workers, timeout=self.timeout,
-                                     initializer=exit_with_parent, initargs=(os.getpid(),))
+        self._last = get_reusable_executor(max_workers=self.workers, timeout=self.timeout,
+                                           initializer=exit_with_parent, initargs=(os.getpid(),))
+        return self._last
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
         return self._pool().submit(fn, *args, **kwargs)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        """Leave the shared pool to loky (it idles out after ``timeout`` s); nothing to release here."""
+        """Leave the shared pool to loky (it idles out after ``timeout`` s); nothing to release here.
+        ``cancel_futures=True`` (an interrupted run) kills its workers instead: a worker busy with a
+        long evaluation would otherwise keep the process alive until it finished (loky joins its
+        pool at exit), minutes after Ctrl-C."""
+        if cancel_futures and self._last is not None:
+            self._last.shutdown(wait=wait, kill_workers=True)
+            self._last = None
 
 
 def default_workers() -> int:

@@ -21,6 +21,13 @@ returning a number each; ``low``, ``up``, ``neutral`` (default: the centre) and 
 group per coordinate, default all 1) take one value or one per coordinate. The function is resolved
 lazily in each process, so the oracle pickles as its options.
 
+``timeout`` (s, default none): a point whose function call takes longer is an ``error`` record,
+``metrics["error"]`` saying ``timed out after T s (option timeout)``, and the batch goes on. In the
+main thread of a process (a run, a worker of its pool) the call is interrupted by ``SIGALRM`` at
+the next Python instruction; elsewhere (a campaign's run threads) it runs in a thread of its own that
+is abandoned, still running, once the time is up. A timed-out record depends on the machine's speed,
+so a timeout belongs well above the function's usual time: it is a guard against a point that hangs.
+
 ``fitness_scale`` (default 1.0) is the oracle's unit of fitness (:attr:`Oracle.fitness_scale`): the
 gradient clock reads progress in it, and a fall penalty left unset is a multiple of it. A function has
 no body size to borrow, so the default is one unit of its value; set it to the size of a meaningful
@@ -32,6 +39,8 @@ from __future__ import annotations
 
 import importlib
 import math
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -59,8 +68,11 @@ class FunctionOptions:
     groups: tuple[int, ...] | None = None
     vectorized: bool = False
     fitness_scale: float = 1.0  # one unit of the function's value (see the module docstring)
+    timeout: float | None = None  # s per call of the function (see the module docstring); None: no limit
 
     def __post_init__(self) -> None:
+        if self.timeout is not None and not (math.isfinite(self.timeout) and self.timeout > 0):
+            raise ValueError(f"timeout must be finite and > 0 s (or none), got {self.timeout}")
         if not (math.isfinite(self.fitness_scale) and self.fitness_scale > 0):
             raise ValueError(f"fitness_scale must be finite and > 0, got {self.fitness_scale}")
         if self.dim < 1:
@@ -69,6 +81,46 @@ class FunctionOptions:
             raise ValueError(f"function must be one of {sorted(FUNCTIONS)} or module:attribute, got {self.function!r}")
         if self.function not in FUNCTIONS and (self.low is None or self.up is None):
             raise ValueError("a module:attribute function needs low and up")
+
+
+class EvaluationTimeout(BaseException):
+    """A call of the function ran past the ``timeout`` option. A BaseException, so that a function's
+    own ``except Exception`` cannot swallow it."""
+
+
+def call_with_timeout(fun: Callable, x: np.ndarray, timeout: float | None) -> object:
+    """``fun(x)``, or :class:`EvaluationTimeout` after ``timeout`` s (module docstring: ``SIGALRM`` in
+    a main thread, a thread of its own elsewhere)."""
+    if timeout is None:
+        return fun(x)
+    message = f"timed out after {timeout:g} s (option timeout)"
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+        def alarm(signum, frame):
+            raise EvaluationTimeout(message)
+
+        previous = signal.signal(signal.SIGALRM, alarm)
+        signal.setitimer(signal.ITIMER_REAL, timeout)
+        try:
+            return fun(x)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    out: dict[str, object] = {}
+
+    def call() -> None:
+        try:
+            out["value"] = fun(x)
+        except BaseException as exc:  # noqa: BLE001 - handed back to the caller's thread
+            out["error"] = exc
+
+    worker = threading.Thread(target=call, name="devlearn-function-call", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if worker.is_alive():
+        raise EvaluationTimeout(message)
+    if "error" in out:
+        raise out["error"]  # type: ignore[misc]
+    return out["value"]
 
 
 def _resolve(spec: str) -> Callable:
@@ -143,8 +195,8 @@ class FunctionOracle(Oracle):
         if not self.vectorized:
             return [self._point(row) for row in x]
         try:
-            values = as_values(self.function(x.copy()), len(x))
-        except Exception as exc:  # noqa: BLE001 - the batch failed: each point alone, so only bad points fail
+            values = as_values(call_with_timeout(self.function, x.copy(), self.options.timeout), len(x))
+        except (Exception, EvaluationTimeout) as exc:  # noqa: BLE001 - the batch failed: each point alone
             if len(x) == 1:
                 return [_failed(exc)]
             return [self.evaluate(row[None, :], [seed])[0] for row, seed in zip(x, seeds)]
@@ -153,8 +205,8 @@ class FunctionOracle(Oracle):
     def _point(self, x: np.ndarray) -> Evaluation:
         """The record of one point under a function of one point: its value, or why it has none."""
         try:
-            v = self.function(x.copy())  # a copy: the function may change its argument
-        except Exception as exc:  # noqa: BLE001 - the user's function failed for this point only
+            v = call_with_timeout(self.function, x.copy(), self.options.timeout)  # a copy: it may change it
+        except (Exception, EvaluationTimeout) as exc:  # noqa: BLE001 - the user's function failed for this point only
             return _failed(exc)
         try:
             return _record(as_value(v))
@@ -170,6 +222,9 @@ def _record(v: float) -> Evaluation:
 
 
 def _failed(exc: BaseException) -> Evaluation:
-    """The ``error`` record of a point whose function raised: the exception's type and message."""
+    """The ``error`` record of a point whose function raised: the exception's type and message (a
+    timeout: what it was)."""
     text = one_line(str(exc))
+    if isinstance(exc, EvaluationTimeout):
+        return Evaluation(math.nan, Status.ERROR, 0.0, {"error": text})
     return Evaluation(math.nan, Status.ERROR, 0.0, {"error": f"{type(exc).__name__}: {text}" if text else type(exc).__name__})
