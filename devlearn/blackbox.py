@@ -80,13 +80,17 @@ def as_value(v: Any) -> float:
     """What a function returned for one point, as a float; anything but one real number raises one line.
 
     Accepted: a real number (Python's or numpy's), or an array holding exactly one (as scipy accepts).
-    Refused: a string, even ``"1.0"``; a bool; a complex number; None; an array of several values.
+    Refused: a string, even ``"1.0"``; a bool; a complex number; None; an array of several values; an
+    integer too large for a float (``10**400``).
     Each is a bug in the function that a silent ``float()`` would hide or numpy would report
     obscurely. The value may still be NaN or infinite: the caller decides what that means."""
     if isinstance(v, (bool, np.bool_)):
         raise TypeError(f"the function returned a bool ({v!r}), expected a number")
     if isinstance(v, numbers.Real):
-        return float(v)
+        try:
+            return float(v)
+        except OverflowError:  # an integer beyond a float's range (10**400): this point's error, not the run's
+            raise ValueError(f"the function returned an integer too large for a float ({reprlib.repr(v)})") from None
     if isinstance(v, (np.ndarray, list, tuple)) or hasattr(v, "__array__"):
         arr = np.asarray(v)
         what = "an array" if isinstance(v, np.ndarray) else f"a {type(v).__name__}"

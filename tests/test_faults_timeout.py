@@ -112,3 +112,29 @@ def test_ctrl_c_ends_the_workers_of_a_run(slow_module, tmp_path):
     finally:
         if p.poll() is None:
             p.kill()
+
+
+# -- a value too large for a float -------------------------------------------------------------------
+HUGE = '''
+def huge(x):
+    return 10**400 if x[0] > 0.3 else float(x[0] ** 2 + x[1] ** 2)
+'''
+
+
+def test_a_point_returning_a_huge_integer_is_an_error_and_the_others_are_evaluated(tmp_path, monkeypatch):
+    (tmp_path / "huge_points.py").write_text(HUGE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cfg = RunConfig(oracle="function", case="none", oracle_options=options("huge_points:huge"),
+                    optimizer_options={"initial_samples": "6", "batch_size": "3"}, iterations=1, seed=0)
+    run(cfg, tmp_path / "r")
+    ev = pd.read_parquet(tmp_path / "r" / "evaluations.parquet")
+    big = np.array([p[0] > 0.3 for p in ev["params"]])
+    assert big.any() and (~big).any() and (ev.loc[~big, "status"] == "ok").all()
+    assert ev.loc[big, "metric.error"].str.contains("an integer too large for a float").all()
+
+
+def test_minimize_names_the_point_of_a_huge_integer():
+    import devlearn
+
+    with pytest.raises(ValueError, match=r"an integer too large for a float \(1000.*\) \(at x = \[-?[0-9]"):
+        devlearn.minimize(lambda x: 10**400, bounds=[(-1, 1)], x0=[0.5], optimizer="hill-climber", budget=10)
