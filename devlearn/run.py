@@ -32,7 +32,7 @@ from .outcome import LossPolicy
 from .progress import Mode, Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
-from .seeding import optimizer_rng
+from .seeding import check_seed, optimizer_rng
 
 
 @dataclass(frozen=True)
@@ -94,8 +94,7 @@ class Components:
 
 def check_config(config: RunConfig) -> None:
     """The checks of a config that build no component (a campaign runs them on every cell)."""
-    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
-        raise ConfigError("seed", f"must be an integer >= 0, got {config.seed!r}")
+    check_seed(config.seed, "seed")
     Budget(config.iterations, config.evaluations)
     get_case(config.case)
     check_mode(config.motor_space_mode)

@@ -14,6 +14,17 @@ import numpy as np
 
 OPTIMIZER_STREAM = 0
 EVALUATION_STREAM = 1
+MAX_SEED = 2**64 - 1  # a campaign's dataset stores the seed in a 64-bit column
+
+
+def check_seed(seed: object, field: str) -> int:
+    """``seed`` if it is an integer from 0 to :data:`MAX_SEED`, else a ConfigError naming ``field``:
+    the one rule of a run's, a campaign's and an evaluation's seeds."""
+    from .errors import ConfigError
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(field, f"must be an integer from 0 to 2**64 - 1, got {seed!r}")
+    return int(seed)
 
 
 def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generator:

@@ -317,3 +317,16 @@ def test_a_kept_run_edited_after_keeping_is_damaged(done, keep, spec_file, tmp_p
     assert code == 1 and f.name in line and "changed since it was kept" in line
     result = _rerun(spec_file, kept, capsys)
     assert result["complete"] and len(result["repaired"]) == 1 and len(result["regenerated"]) == 1
+
+
+@pytest.mark.parametrize("seed", [2**64, 2**70])
+def test_a_seed_beyond_64_bits_is_refused_before_any_run(tmp_path, seed, capsys):
+    f = tmp_path / "big.toml"
+    f.write_text(CAMPAIGN.replace("seeds = 1", f"seeds = [{seed}]"))
+    code, _, err = cli(["campaign", f, "--out", tmp_path / "c", "--no-progress"], capsys)
+    line = one_line(err)
+    assert code == 2 and str(f) in line and "seeds: must be an integer from 0 to 2**64 - 1" in line, line
+    assert not (tmp_path / "c").exists()
+    code, _, err = cli(["run", "--oracle", "synthetic", "--seed", seed, "--out", tmp_path / "r"], capsys)
+    assert code == 2 and "seed: must be an integer from 0 to 2**64 - 1" in one_line(err)
+    assert not (tmp_path / "r").exists()

@@ -83,6 +83,7 @@ from ..errors import ConfigError
 from ..executors import default_workers
 from ..maturation import CASES
 from ..run import RunConfig, build, check_config
+from ..seeding import check_seed
 
 DEFAULT_PROFILE = "paper"
 MAX_RUNS = 10_000  # the largest grid run without --max-runs (Campaign.check_size)
@@ -396,7 +397,9 @@ def _seeds(raw: Any, where: str) -> tuple[int, ...]:
         if raw < 1:
             raise ConfigError(where, f"must be >= 1 (a count) or a list of seeds, got {raw}")
         return tuple(range(raw))
-    if isinstance(raw, list) and raw and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw):
+    if isinstance(raw, list) and raw and all(isinstance(s, int) and not isinstance(s, bool) for s in raw):
+        for s in raw:
+            check_seed(s, where)  # the rule of a run's seed, before any run is written
         if len(set(raw)) != len(raw):
             raise ConfigError(where, f"duplicate seeds in {raw}")
         return tuple(raw)

@@ -11,7 +11,7 @@ from .. import registry
 from ..errors import ConfigError
 from ..maturation import MotorSpace, get_case
 from ..rundir import RunDirectory
-from ..seeding import evaluation_seeds
+from ..seeding import check_seed, evaluation_seeds
 from ..storage import dumps
 from .common import add_component_args, opts
 
@@ -73,8 +73,7 @@ def checked_params(layout, source: str) -> np.ndarray:
 
 
 def main(args) -> int:
-    if args.seed < 0:
-        raise ConfigError("--seed", f"must be an integer >= 0, got {args.seed}")
+    check_seed(args.seed, "--seed")
     oracle = registry.oracles.get(args.oracle)(opts(args.oracle_opt, "--oracle-opt"))
     layout = oracle.layout
     x = layout.neutral() if args.neutral else checked_params(layout, args.params)
