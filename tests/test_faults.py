@@ -730,6 +730,28 @@ def test_a_forged_checkpoint_lacking_a_key_is_one_line_naming_it(cut, key, capsy
     assert code == 1 and one_line(err) == line
 
 
+@pytest.mark.parametrize("key, value, expect", [
+    ("optimizer", None, "holds a NoneType under 'optimizer', not an optimizer"),
+    ("schedule", 3, "holds an int under 'schedule', not a schedule"),
+    ("curriculum", "fixed", "holds a str under 'curriculum', not a curriculum"),
+])
+def test_a_forged_checkpoint_with_a_value_of_another_kind_is_one_line(cut, key, value, expect, capsys):
+    import hashlib
+
+    ck = pickle.loads((cut / "checkpoint.pkl").read_bytes())
+    ck[key] = value
+    data = pickle.dumps(ck)
+    (cut / "checkpoint.pkl").write_bytes(data)
+    manifest = json.loads((cut / "manifest.json").read_text())
+    manifest["checkpoint"] = {"sha256": hashlib.sha256(data).hexdigest(), "pending": None}
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and f"checkpoint.pkl: {expect}" in line and "internal error" not in line, line
+    assert files(cut) == before
+
+
 # -- an optimizer that cannot be checkpointed --------------------------------------------------------
 @pytest.mark.parametrize("method", ["ng:NGOpt", "ng:Cobyla", "ng:NelderMead"])
 def test_an_optimizer_that_does_not_pickle_is_refused_before_anything_is_written(method, tmp_path, capsys):
