@@ -28,7 +28,7 @@ from .objectives import Goal, ObjectiveOptions, check_metrics
 from .optimizers.base import Optimizer
 from .options import build_options, options_as_dict
 from .oracles.base import Oracle
-from .outcome import LossPolicy
+from .outcome import FALL_PENALTY_SCALES, LossPolicy
 from .progress import Mode, Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
@@ -103,10 +103,7 @@ def check_config(config: RunConfig) -> None:
     registry.schedules.get(config.schedule)
     if config.fall_penalty is not None:
         LossPolicy(config.fall_penalty)
-    objectives = objective_options(config)
-    if not objectives.objectives[0].is_distance and config.fall_penalty is None:
-        raise ConfigError("fall_penalty", f"is needed when the primary objective is {objectives.names[0]!r}: the "
-                          "default penalty is in metres, for a distance", "a number in the primary objective's units")
+    objective_options(config)
     registry.curricula.get(config.curriculum)
 
 
@@ -132,7 +129,8 @@ def build(config: RunConfig) -> Components:
         multi = [e.name for e in registry.optimizers.entries() if getattr(e.obj, "multi_objective", False)]
         raise ConfigError("objectives combine", f"'pareto' needs a multi-objective optimizer, not {config.optimizer!r}",
                           multi or "weighted or lexicographic, which every optimizer can use")
-    check_oracle_metrics(oracle, goal.objectives)
+    check_oracle_metrics(oracle, goal.objectives)  # first: an objective the oracle cannot score says so
+    check_penalty_units(config, oracle)
     curriculum = registry.curricula.get(config.curriculum)(config.curriculum_options)
     for stage in curriculum.stages():  # every stage's oracle options and objectives, before the run
         try:
@@ -153,6 +151,22 @@ def build(config: RunConfig) -> Components:
     return Components(
         oracle, optimizer, schedule, motor_space, Budget(config.iterations, config.evaluations), policy, goal, curriculum,
     )
+
+
+def check_penalty_units(config: RunConfig, oracle: Oracle) -> None:
+    """A primary objective other than the oracle's own score needs a ``fall_penalty`` in its units:
+    the default is :data:`~devlearn.outcome.FALL_PENALTY_SCALES` of the oracle's fitness scale, in
+    the unit of its score, and a record that failed or ended in error is told that penalty on top
+    of the objective (an error the worst of all: the penalty + 10)."""
+    objectives = objective_options(config)
+    if objectives.objectives[0].is_distance or config.fall_penalty is not None:
+        return
+    unit = f"in {oracle.fitness_unit}" if oracle.fitness_unit else "in its units"
+    raise ConfigError("fall_penalty", f"is needed when the primary objective is {objectives.names[0]!r}: the default "
+                      f"penalty is {FALL_PENALTY_SCALES:g} x oracle {oracle.name!r}'s fitness scale ({unit}, for "
+                      f"{oracle.score_name}), and a record that {oracle.failure} or ended in error is told it on top "
+                      "of the objective", "--fall-penalty: a number in the primary objective's units, larger than "
+                      "its worst value")
 
 
 def check_checkpointable(optimizer: Optimizer) -> None:

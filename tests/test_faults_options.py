@@ -109,3 +109,16 @@ def test_a_table_without_its_task_is_refused_before_anything_is_written(tmp_path
     table.write_text((text[:start] + "\n" + text[end:]).replace('mjcf = "arm.xml"', f'mjcf = "{arm.parent / "arm.xml"}"'))
     line = refused(capsys, "mjcf", f"joints={table}", "t_end=0.6", tmp_path=tmp_path)
     assert f"joint table {table}: has no [task]" in line and "name = one of reach, walk-forward" in line
+
+
+# -- an objective: its metric first, then the penalty in the oracle's words ---------------------------
+def test_an_objective_the_oracle_does_not_report_is_named_before_any_penalty(capsys, tmp_path):
+    code = main(["run", "--oracle", "arm", "--objective", "min:value", "--out", str(tmp_path / "r"), "--iterations", "1"])
+    line = one_line(capsys.readouterr().err)
+    assert code == 2 and "reads the metric 'value', which oracle 'arm' does not report" in line
+    assert "fall_penalty" not in line and "metres" not in line
+    code = main(["run", "--oracle", "function", "--objective", "min:value", "--out", str(tmp_path / "r"),
+                 "--iterations", "1"])
+    line = one_line(capsys.readouterr().err)
+    assert code == 2 and "fall_penalty: is needed" in line and "oracle 'function'" in line and "metres" not in line
+    assert not (tmp_path / "r").exists()
