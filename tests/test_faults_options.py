@@ -122,3 +122,28 @@ def test_an_objective_the_oracle_does_not_report_is_named_before_any_penalty(cap
     line = one_line(capsys.readouterr().err)
     assert code == 2 and "fall_penalty: is needed" in line and "oracle 'function'" in line and "metres" not in line
     assert not (tmp_path / "r").exists()
+
+
+# -- --backend on an oracle without MuJoCo rollouts ---------------------------------------------------
+@pytest.mark.parametrize("oracle", ["synthetic", "arm", "function"])
+def test_backend_cpu_is_the_default_and_gpu_is_refused_for_what_it_is(oracle, tmp_path, capsys):
+    code = main(["run", "--oracle", oracle, "--backend", "cpu", "--iterations", "1", "--no-progress",
+                 "--optimizer-opt", "initial_samples=3", "--optimizer-opt", "batch_size=2",
+                 "--out", str(tmp_path / "cpu")])
+    assert code == 0, capsys.readouterr().err
+    capsys.readouterr()
+    for backend in ("gpu", "mjx"):
+        code = main(["run", "--oracle", oracle, "--backend", backend, "--iterations", "1", "--no-progress",
+                     "--out", str(tmp_path / backend)])
+        line = one_line(capsys.readouterr().err)
+        assert code == 2 and f"oracle '{oracle}' computes in numpy on the CPU" in line, line
+        assert "JAX" not in line and "install" not in line and not (tmp_path / backend).exists()
+
+
+def test_a_campaign_s_backend_reads_the_file_s_oracle(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text('[campaign]\nname = "c"\n[grid]\noracle = "function"\ncases = ["none"]\nseeds = 1\niterations = 1\n'
+                 '[[grid.optimizers]]\nname = "hill-climber"\n[[grid.schedules]]\nname = "gradient"\n')
+    code = main(["campaign", str(f), "--out", str(tmp_path / "c"), "--backend", "gpu", "--no-progress"])
+    line = one_line(capsys.readouterr().err)
+    assert code == 2 and "oracle 'function' computes in numpy on the CPU" in line and not (tmp_path / "c").exists()

@@ -71,7 +71,10 @@ def main(args) -> int:
     if args.max_runs < 1:
         raise ConfigError("--max-runs", f"must be an integer >= 1, got {args.max_runs}")
     text = read_campaign_text(args.file)
-    oracle_options = backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt"))
+    oracle = args.oracle
+    if args.backend is not None and oracle is None:  # the file's oracle decides what --backend means
+        oracle = load_campaign(args.file, profile=args.profile).oracle
+    oracle_options = backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt"), oracle)
     campaign = load_campaign(args.file, profile=args.profile, oracle=args.oracle, oracle_options=oracle_options or None)
     campaign.check_size(args.max_runs)  # from the axes: a refusal comes before any run is built
     if args.backend == "gpu" and args.executor is None:  # one block per iteration for every run: fill the device

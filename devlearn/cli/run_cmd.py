@@ -83,7 +83,7 @@ def main(args) -> int:
     config = RunConfig(
         oracle=args.oracle, optimizer=args.optimizer, schedule=args.schedule, case=args.case,
         iterations=iterations, evaluations=args.evaluations, seed=args.seed,
-        oracle_options=backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt")),
+        oracle_options=backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt"), args.oracle),
         optimizer_options=opts(args.optimizer_opt, "--optimizer-opt"),
         schedule_options=opts(args.schedule_opt, "--schedule-opt"),
         fall_penalty=args.fall_penalty,
