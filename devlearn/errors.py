@@ -93,8 +93,8 @@ class DevlearnWarning(UserWarning):
 
 
 _OS_REMEDY = {
-    errno.ENOSPC: "free some space, then rerun the same command with --resume",
-    errno.EDQUOT: "free some space, then rerun the same command with --resume",
+    errno.ENOSPC: "free some space, then rerun {rerun}",
+    errno.EDQUOT: "free some space, then rerun {rerun}",
     errno.EACCES: "choose a writable location or fix its permissions",
     errno.EPERM: "choose a writable location or fix its permissions",
     errno.EROFS: "choose a location on a writable filesystem",
@@ -115,9 +115,14 @@ def one_line(text: str) -> str:
     return out
 
 
-def os_error_line(exc: OSError) -> str:
-    """One line for an operating-system error: the file, what the OS said, what to do."""
+RERUN_RUN = "the same command with --resume"  # what resumes a devlearn run; any other command: the same command
+
+
+def os_error_line(exc: OSError, rerun: str = RERUN_RUN) -> str:
+    """One line for an operating-system error: the file, what the OS said, what to do. ``rerun``:
+    what continues the command (``devlearn run``: with ``--resume``; ``devlearn campaign`` resumes
+    by itself, and takes no ``--resume``)."""
     where = exc.filename if exc.filename is not None else "(no file)"
     what = exc.strerror or str(exc) or type(exc).__name__
     remedy = _OS_REMEDY.get(exc.errno or -1, "check the file and the disk, then rerun the same command")
-    return f"{where}: {what}; {remedy}"
+    return f"{where}: {what}; {remedy.format(rerun=rerun)}"

@@ -330,3 +330,16 @@ def test_a_seed_beyond_64_bits_is_refused_before_any_run(tmp_path, seed, capsys)
     code, _, err = cli(["run", "--oracle", "synthetic", "--seed", seed, "--out", tmp_path / "r"], capsys)
     assert code == 2 and "seed: must be an integer from 0 to 2**64 - 1" in one_line(err)
     assert not (tmp_path / "r").exists()
+
+
+def test_a_full_disk_under_a_campaign_says_to_rerun_the_same_command(spec_file, tmp_path, capsys, monkeypatch):
+    import errno
+
+    def full(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", full)
+    code, _, err = cli(["campaign", spec_file, "--out", tmp_path / "c", "--no-progress"], capsys)
+    line = campaign_error(err)
+    assert code == 1 and "No space left on device; free some space, then rerun the same command" in line, line
+    assert "--resume" not in line  # devlearn campaign takes none: it resumes by itself

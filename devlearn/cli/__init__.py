@@ -14,7 +14,7 @@ import os
 import sys
 import warnings
 
-from ..errors import ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, one_line, os_error_line
+from ..errors import RERUN_RUN, ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, one_line, os_error_line
 
 # Sub-command modules, in the order ``devlearn --help`` lists them.
 COMMANDS = ("list", "run", "evaluate", "campaign", "report", "render")
@@ -79,19 +79,24 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
-        print("devlearn: interrupted; rerun with --resume to continue", file=sys.stderr)
+        print(f"devlearn: interrupted; rerun {_rerun(args)} to continue", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - every error becomes one line; --debug lets it through
         if debug:
             raise
-        code, line = _one_line(exc)
+        code, line = _one_line(exc, _rerun(args))
         print(f"devlearn: error: {line}", file=sys.stderr)
         return code
     finally:
         warnings.showwarning = previous
 
 
-def _one_line(exc: Exception) -> tuple[int, str]:
+def _rerun(args: argparse.Namespace) -> str:
+    """What continues the command: ``devlearn run`` with ``--resume``; the others as they were."""
+    return RERUN_RUN if getattr(args, "command", None) == "run" else "the same command"
+
+
+def _one_line(exc: Exception, rerun: str = RERUN_RUN) -> tuple[int, str]:
     """(exit status, message) for an exception: 2 for bad input, 1 for a fault. The message is one
     line whatever the exception carries (a library's message quoted over several lines is joined)."""
     if isinstance(exc, (ConfigError, PluginError)):
@@ -99,7 +104,7 @@ def _one_line(exc: Exception) -> tuple[int, str]:
     if isinstance(exc, DamagedError):
         return 1, one_line(str(exc))
     if isinstance(exc, OSError):
-        return 1, os_error_line(exc)
+        return 1, os_error_line(exc, rerun)
     text = " ".join(str(exc).split()) or "(no message)"
     if isinstance(exc, DevlearnError):
         return 1, text
