@@ -417,6 +417,14 @@ class RunDirectory:
             raise DamagedError(path, "is not a seal of this run's files", remedy)
         return files
 
+    def _check_sealed_manifest(self) -> None:
+        """A finished run's manifest against its seal (no seal: nothing to check here): an edited
+        manifest is damage to ``--resume`` as to ``evaluate``, not another config."""
+        files = self._seal_files()
+        if files and MANIFEST in files and seal_damage(self.path, {MANIFEST: files[MANIFEST]}):
+            raise DamagedError(self.path / MANIFEST, f"is not the file the run finished with (its size or SHA-256 "
+                               f"differs from {SEAL})", f"restore it from a backup, or {_NEW_OUT}")
+
     def check_finished(self) -> list[str]:
         """Check a finished run's files against its seal before anything reads or resumes it, and
         return the result files that differ (resuming rewrites them from the checkpoint). Damage to
@@ -471,6 +479,8 @@ class RunDirectory:
         if p.is_dir() and (resume or not self._holds_files()):
             self._clear_temp_files()
         if self._holds_files():  # and resume, as check_openable says
+            if self.complete:  # a sealed manifest that changed is damage, whatever config it now holds
+                self._check_sealed_manifest()
             self.check_same_config(config)
             if not self.complete:  # a finished run mixes nothing
                 self.check_same_robot(robot or {})

@@ -752,6 +752,19 @@ def test_a_forged_checkpoint_with_a_value_of_another_kind_is_one_line(cut, key, 
     assert files(cut) == before
 
 
+def test_an_edited_config_in_a_sealed_manifest_is_damage_to_resume_as_to_evaluate(finished, capsys):
+    manifest = json.loads((finished / "manifest.json").read_text())
+    manifest["config"]["iterations"] = 5  # another config: it used to be "another config", exit 2
+    (finished / "manifest.json").write_text(json.dumps(manifest))
+    before = files(finished)
+    code, _, err = resume(finished, capsys)
+    line = one_line(err)
+    assert code == 1 and "manifest.json: is not the file the run finished with" in line and "another config" not in line
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", finished], capsys)
+    assert code == 1 and one_line(err) == line
+    assert files(finished) == before
+
+
 # -- an optimizer that cannot be checkpointed --------------------------------------------------------
 @pytest.mark.parametrize("method", ["ng:NGOpt", "ng:Cobyla", "ng:NelderMead"])
 def test_an_optimizer_that_does_not_pickle_is_refused_before_anything_is_written(method, tmp_path, capsys):

@@ -343,3 +343,12 @@ def test_a_full_disk_under_a_campaign_says_to_rerun_the_same_command(spec_file, 
     line = campaign_error(err)
     assert code == 1 and "No space left on device; free some space, then rerun the same command" in line, line
     assert "--resume" not in line  # devlearn campaign takes none: it resumes by itself
+
+
+def test_report_allow_incomplete_with_no_whole_run_names_the_damage(done, capsys):
+    for f in (done / "dataset" / "runs").rglob("*.parquet"):
+        _damage(f)
+    code, _, err = cli(["report", done, "--allow-incomplete", "--format", "md"], capsys)
+    line = one_line(err)
+    assert code == 1 and "none of its 2 runs is whole" in line and "changed since it was sealed" in line, line
+    assert "run devlearn campaign first" not in line

@@ -158,6 +158,9 @@ def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> C
     keep = [r for r in record["runs"] if r not in check.bad]
     runs = load_table(p / "dataset", "runs", keep)
     if runs.empty:
+        if check.bad:  # --allow-incomplete, and nothing whole to report: the runs it has are damage
+            raise DamagedError(p, f"none of its {len(record['runs'])} runs is whole: {runs_line(check.bad)}",
+                               REPAIR_RUNS)
         raise ConfigError("campaign directory", f"{p} holds no complete run yet", "run devlearn campaign first")
     its = load_table(p / "dataset", "iterations", keep)
     evs = load_table(p / "dataset", "evaluations", keep)
