@@ -36,7 +36,7 @@ import numpy as np
 from scipy.optimize import OptimizeResult
 
 from .box import Box
-from .errors import ConfigError
+from .errors import ConfigError, with_article
 from .optimizers.base import Feedback, Optimizer
 
 BoxSchedule = Callable[[float], Box]
@@ -93,13 +93,13 @@ def as_value(v: Any) -> float:
             raise ValueError(f"the function returned an integer too large for a float ({reprlib.repr(v)})") from None
     if isinstance(v, (np.ndarray, list, tuple)) or hasattr(v, "__array__"):
         arr = np.asarray(v)
-        what = "an array" if isinstance(v, np.ndarray) else f"a {type(v).__name__}"
+        what = "an array" if isinstance(v, np.ndarray) else with_article(type(v).__name__)
         if arr.dtype.kind in "iuf":
             if arr.size == 1:
                 return float(arr.reshape(-1)[0])
             raise ValueError(f"the function returned {what} of shape {arr.shape}, expected a scalar")
         raise TypeError(f"the function returned {what} of {arr.dtype} {reprlib.repr(v)}, expected a number")
-    raise TypeError(f"the function returned a {type(v).__name__} ({reprlib.repr(v)}), expected a number")
+    raise TypeError(f"the function returned {with_article(type(v).__name__)} ({reprlib.repr(v)}), expected a number")
 
 
 def as_values(v: Any, n: int) -> np.ndarray:

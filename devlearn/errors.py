@@ -64,7 +64,8 @@ class InUseError(DevlearnError):
     """
 
     def __init__(self, path: str | Path, what: str, holder: str):
-        super().__init__(f"{path}: in use by another devlearn {what} (pid {holder}); "
+        who = f"pid {holder}" if holder else "its pid not yet written: it is starting"
+        super().__init__(f"{path}: in use by another devlearn {what} ({who}); "
                          "wait for it to finish, or choose another --out")
         self.path = Path(path)
         self.holder = holder
@@ -103,6 +104,11 @@ _OS_REMEDY = {
     errno.EISDIR: "give a file, not a directory",
     errno.EEXIST: "a file is in the way: choose another path",
 }
+
+
+def with_article(word: str) -> str:
+    """``a dict``, ``an object``: a word (a type's name) with its indefinite article."""
+    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"
 
 
 def one_line(text: str) -> str:

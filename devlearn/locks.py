@@ -53,7 +53,7 @@ def directory_lock(directory: str | Path, name: str, what: str, *, reentrant: bo
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 except BlockingIOError:
-                    holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
+                    holder = os.pread(fd, 64, 0).decode(errors="replace").strip()
                     raise InUseError(directory, what, holder) from None
                 _held[key] = [me, 1]
                 try:

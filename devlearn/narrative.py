@@ -29,8 +29,13 @@ def format_value(value: float, unit: str) -> str:
     if not math.isfinite(value):
         return "none"
     if unit == "m" and abs(value) < 1.0:
-        return f"{value * 100:.1f} cm"
-    return f"{value:.3g}" + (f" {unit}" if unit else "")
+        return f"{_unsigned_zero(f'{value * 100:.1f}')} cm"
+    return _unsigned_zero(f"{value:.3g}") + (f" {unit}" if unit else "")
+
+
+def _unsigned_zero(text: str) -> str:
+    """``-0.0`` -> ``0.0``: a value that rounds to zero has no sign worth printing."""
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
 
 
 def neutral_score(oracle: Oracle) -> float:

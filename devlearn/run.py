@@ -25,7 +25,7 @@ from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare
 from .maturation import MotorSpace, check_mode, get_case
 from .memory import check_batches
 from .objectives import Goal, ObjectiveOptions, check_metrics
-from .optimizers.base import Optimizer
+from .optimizers.base import BudgetNeeded, Optimizer
 from .options import build_options, options_as_dict
 from .oracles.base import Oracle
 from .outcome import FALL_PENALTY_SCALES, LossPolicy
@@ -142,7 +142,15 @@ def build(config: RunConfig) -> Components:
         except ConfigError as exc:
             raise ConfigError(f"curriculum {config.curriculum!r} stage {stage.name!r}", str(exc)) from None
     probe = copy.deepcopy(optimizer)  # its first ask, on a copy: the run's optimizer and generator are untouched
-    first = len(probe.ask(motor_space.box(schedule.psi)))
+    try:
+        first = len(probe.ask(motor_space.box(schedule.psi)))
+    except BudgetNeeded:  # it chooses by its budget: the run's is known, announce it (as devlearn.minimize does)
+        if config.evaluations is None:
+            raise
+        optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key),
+                            {**config.optimizer_options, "budget": config.evaluations})
+        probe = copy.deepcopy(optimizer)
+        first = len(probe.ask(motor_space.box(schedule.psi)))
     check_checkpointable(probe)
     if config.evaluations is not None:
         if config.evaluations < first:

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, DamagedError
+from .errors import ConfigError, DamagedError, with_article
 from .locks import directory_lock
 from .provenance import config_hash, provenance
 from .storage import JsonlLog, atomic_write_bytes, atomic_write_json
@@ -643,11 +643,6 @@ class RunDirectory:
 _CHECKPOINT_KEYS = ("optimizer", "schedule", "state", "log_lines")  # what resuming reads from a checkpoint
 
 
-def _article(word: str) -> str:
-    """``a dict``, ``an int``: a type's name with its article."""
-    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"
-
-
 def _check_checkpoint(path: Path, ck: Any) -> None:
     """Refuse, by name, a checkpoint that lacks a key resuming reads or holds a value of another kind
     (a forged or foreign pickle whose hash the manifest records): a :class:`DamagedError`, not a
@@ -656,13 +651,13 @@ def _check_checkpoint(path: Path, ck: Any) -> None:
 
     remedy = f"restore it from a backup, or {_NEW_OUT}"
     if not isinstance(ck, dict):
-        raise DamagedError(path, f"is not a devlearn checkpoint (it holds {_article(type(ck).__name__)}, not a dict)",
+        raise DamagedError(path, f"is not a devlearn checkpoint (it holds {with_article(type(ck).__name__)}, not a dict)",
                            remedy)
     for key in _CHECKPOINT_KEYS:
         if key not in ck:
             raise DamagedError(path, f"lacks the key {key!r} of a devlearn checkpoint", remedy)
     if not isinstance(ck["state"], LoopState):
-        raise DamagedError(path, f"holds {_article(type(ck['state']).__name__)} under 'state', not the loop's state",
+        raise DamagedError(path, f"holds {with_article(type(ck['state']).__name__)} under 'state', not the loop's state",
                            remedy)
     from .curricula.base import Curriculum
     from .optimizers.base import Optimizer
@@ -671,7 +666,7 @@ def _check_checkpoint(path: Path, ck: Any) -> None:
     for key, kind, what in (("optimizer", Optimizer, "an optimizer"), ("schedule", Schedule, "a schedule"),
                             ("curriculum", Curriculum, "a curriculum")):
         if (key in ck or key != "curriculum") and not isinstance(ck.get(key), kind):
-            raise DamagedError(path, f"holds {_article(type(ck.get(key)).__name__)} under {key!r}, not {what}", remedy)
+            raise DamagedError(path, f"holds {with_article(type(ck.get(key)).__name__)} under {key!r}, not {what}", remedy)
     for key in ("log_lines", "log_size"):
         v = ck.get(key, 0)
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):

@@ -331,6 +331,15 @@ def _plural(kind: str) -> str:
     return "curricula" if kind == "curriculum" else f"{kind}s"
 
 
+def _registered(reg: registry.Registry, name: str, where: str) -> None:
+    """An unknown name is the registry's ConfigError (listing the registered names), naming the file
+    and the table it is in."""
+    try:
+        reg.get(name)
+    except ConfigError as exc:
+        raise ConfigError(where, exc.problem, exc.accepted) from None
+
+
 def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, default: list | None) -> list[dict]:
     if raw is None:
         if default is None:
@@ -345,7 +354,7 @@ def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, def
         name = item.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{w} name", f"a {kind} registry name is required", reg.names(with_prefixes=True))
-        reg.get(name)  # unknown name: ConfigError listing the registered ones
+        _registered(reg, name, f"{w} name")
         label = item.get("label", re.sub(r"[^A-Za-z0-9._-]", "-", name))
         if not isinstance(label, str) or not _LABEL.match(label):
             raise ConfigError(f"{w} label", f"invalid label {label!r}", "letters, digits, '.', '_', '-'")
@@ -472,7 +481,7 @@ def parse_campaign(
     oracle = grid.get("oracle")
     if not isinstance(oracle, str):
         raise ConfigError(f"{where} oracle", "an oracle registry name is required", registry.oracles.names())
-    registry.oracles.get(oracle)
+    _registered(registry.oracles, oracle, f"{where} oracle")
     oracle_options = grid.get("oracle_options", {})
     if not isinstance(oracle_options, dict):
         raise ConfigError(f"{where} oracle_options", "must be a table")

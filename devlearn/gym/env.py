@@ -258,6 +258,9 @@ class RobotEnv(gym.Env):
         not simulate it but zero every control, warn, and let the step report ``ok`` with a reward.
         """
         shape = self.action_space.shape
+        if np.iscomplexobj(action):  # float() would drop the imaginary part with only a ComplexWarning
+            raise ConfigError("action", f"must be real numbers, got complex values {action!r:.60}",
+                              f"an array of shape {shape} of real numbers")
         try:
             a = np.asarray(action, dtype=float)
         except (TypeError, ValueError):

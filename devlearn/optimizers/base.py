@@ -47,6 +47,11 @@ class OutOfBox(RuntimeError):
     """An optimizer returned a candidate outside the box by more than round-off."""
 
 
+class BudgetNeeded(ConfigError):
+    """An optimizer that chooses its method by its budget (nevergrad's ``NGOpt``) was given none: a
+    run that knows its budget (``evaluations``) announces it instead (:func:`devlearn.run.build`)."""
+
+
 @dataclass(frozen=True)
 class NoOptions:
     """This component takes no options."""

@@ -87,7 +87,7 @@ from ..pareto import nondominated
 from ..registry import optimizers
 from ._bounds import FixedScaleProjection, from_unit, unit_point
 from ._rng import random_state
-from .base import Feedback, Optimizer
+from .base import BudgetNeeded, Feedback, Optimizer
 
 
 @dataclass(frozen=True)
@@ -239,8 +239,9 @@ class NevergradOptimizer(Optimizer):
             self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
         except AssertionError:
             if self.options.budget is None:  # NGOpt and its kin choose by the budget, and assert it
-                raise ConfigError(f"optimizer {self.name!r} option 'budget'",
-                                  f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
+                raise BudgetNeeded(f"optimizer {self.name!r} option 'budget'",
+                                   f"nevergrad's {self.method} needs a budget", "budget=N (rollouts), or a run's "
+                                   "--evaluations N, which is announced as its budget") from None
             raise
         except TypeError as exc:
             if _in_metamodel(exc):

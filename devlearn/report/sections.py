@@ -196,10 +196,12 @@ def methods(doc: Document, smooth: int, n_resamples: int, seed: int, alpha: floa
         "Tests: two-sided Mann-Whitney U (scipy.stats.mannwhitneyu) on one value per run; p-values adjusted by "
         f"Holm's method within each table; significant means adjusted p < {alpha}. Effect size: Vargha-Delaney "
         "A12 = P(A > B) + P(A = B)/2 (0.5: no effect; |A12 - 0.5| >= 0.06 small, 0.14 medium, 0.21 large).",
-        "Rollouts to a target: up to and including the first rollout that stayed up and reached the target. "
+        f"Rollouts to a target: up to and including the first rollout that "
+        f"{'stayed up' if words.failure == 'fell' else 'ended ok'} and reached the target. "
         "ERT (COCO's average running time) = rollouts spent by all runs until success or end of budget, divided "
         "by the number of runs that succeeded (∞ if none did).",
-        f"Fall rate per iteration: each run's moving average over {smooth} iterations, then median over runs.",
+        f"{words.rate.capitalize()} per iteration: each run's moving average over {smooth} iterations, then median "
+        "over runs.",
         "Figures: each PNG (at least 1,200 px wide) has beside it the same figure as SVG (vector) and a CSV of "
         "the numbers drawn; lines that coincide are told apart by dash pattern, marker and width.",
     ]))
