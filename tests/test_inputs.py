@@ -97,7 +97,7 @@ def test_every_command_defaults_to_acroban_and_shows_defaults_and_an_example(cap
 
 
 def test_evaluate_rejects_a_negative_seed(capsys):
-    bad(["evaluate", "--oracle", "synthetic", "--neutral", "--seed", "-1"], capsys, "--seed", ">= 0")
+    bad(["evaluate", "--oracle", "synthetic", "--neutral", "--seed", "-1"], capsys, "--seed", "from 0 to 2**64 - 1")
 
 
 @pytest.mark.parametrize("oracle", ["synthetic", "acroban"])
