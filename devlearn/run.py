@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import pickle
 import sys
 import time
 from dataclasses import dataclass, field
@@ -24,14 +25,14 @@ from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare
 from .maturation import MotorSpace, check_mode, get_case
 from .memory import check_batches
 from .objectives import Goal, ObjectiveOptions, check_metrics
-from .optimizers.base import Optimizer
+from .optimizers.base import BudgetNeeded, Optimizer
 from .options import build_options, options_as_dict
 from .oracles.base import Oracle
-from .outcome import LossPolicy
+from .outcome import FALL_PENALTY_SCALES, LossPolicy
 from .progress import Mode, Progress, auto_mode
 from .rundir import RunDirectory, robot_files
 from .schedules.base import Schedule
-from .seeding import optimizer_rng
+from .seeding import check_seed, optimizer_rng
 
 
 @dataclass(frozen=True)
@@ -93,8 +94,7 @@ class Components:
 
 def check_config(config: RunConfig) -> None:
     """The checks of a config that build no component (a campaign runs them on every cell)."""
-    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
-        raise ConfigError("seed", f"must be an integer >= 0, got {config.seed!r}")
+    check_seed(config.seed, "seed")
     Budget(config.iterations, config.evaluations)
     get_case(config.case)
     check_mode(config.motor_space_mode)
@@ -103,10 +103,7 @@ def check_config(config: RunConfig) -> None:
     registry.schedules.get(config.schedule)
     if config.fall_penalty is not None:
         LossPolicy(config.fall_penalty)
-    objectives = objective_options(config)
-    if not objectives.objectives[0].is_distance and config.fall_penalty is None:
-        raise ConfigError("fall_penalty", f"is needed when the primary objective is {objectives.names[0]!r}: the "
-                          "default penalty is in metres, for a distance", "a number in the primary objective's units")
+    objective_options(config)
     registry.curricula.get(config.curriculum)
 
 
@@ -124,7 +121,7 @@ def build(config: RunConfig) -> Components:
     motor_space = MotorSpace(layout, case, config.motor_space_mode)  # type: ignore[arg-type]
     opt_cls = registry.optimizers.get(config.optimizer)
     optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key), config.optimizer_options)
-    check_batches(optimizer)  # before the first ask below allocates a batch
+    check_batches(optimizer, oracle.bytes_per_candidate)  # before the first ask below allocates a batch
     schedule = registry.schedules.get(config.schedule)(config.schedule_options)
     policy = LossPolicy.for_scale(config.fall_penalty, oracle.fitness_scale)
     goal = Goal(objective_options(config), policy)
@@ -132,7 +129,8 @@ def build(config: RunConfig) -> Components:
         multi = [e.name for e in registry.optimizers.entries() if getattr(e.obj, "multi_objective", False)]
         raise ConfigError("objectives combine", f"'pareto' needs a multi-objective optimizer, not {config.optimizer!r}",
                           multi or "weighted or lexicographic, which every optimizer can use")
-    check_oracle_metrics(oracle, goal.objectives)
+    check_oracle_metrics(oracle, goal.objectives)  # first: an objective the oracle cannot score says so
+    check_penalty_units(config, oracle)
     curriculum = registry.curricula.get(config.curriculum)(config.curriculum_options)
     for stage in curriculum.stages():  # every stage's oracle options and objectives, before the run
         try:
@@ -143,14 +141,54 @@ def build(config: RunConfig) -> Components:
             check_oracle_metrics(stage_oracle, objectives)
         except ConfigError as exc:
             raise ConfigError(f"curriculum {config.curriculum!r} stage {stage.name!r}", str(exc)) from None
+    probe = copy.deepcopy(optimizer)  # its first ask, on a copy: the run's optimizer and generator are untouched
+    try:
+        first = len(probe.ask(motor_space.box(schedule.psi)))
+    except BudgetNeeded:  # it chooses by its budget: the run's is known, announce it (as devlearn.minimize does)
+        if config.evaluations is None:
+            raise
+        optimizer = opt_cls(layout.dim, optimizer_rng(config.seed, config.run_key),
+                            {**config.optimizer_options, "budget": config.evaluations})
+        probe = copy.deepcopy(optimizer)
+        first = len(probe.ask(motor_space.box(schedule.psi)))
+    check_checkpointable(probe)
     if config.evaluations is not None:
-        first = len(copy.deepcopy(optimizer).ask(motor_space.box(schedule.psi)))
         if config.evaluations < first:
             raise ConfigError("evaluations", f"{config.evaluations} is below the optimizer's first batch of {first} "
                               "rollouts, which is always evaluated whole", f"an integer >= {first}")
     return Components(
         oracle, optimizer, schedule, motor_space, Budget(config.iterations, config.evaluations), policy, goal, curriculum,
     )
+
+
+def check_penalty_units(config: RunConfig, oracle: Oracle) -> None:
+    """A primary objective other than the oracle's own score needs a ``fall_penalty`` in its units:
+    the default is :data:`~devlearn.outcome.FALL_PENALTY_SCALES` of the oracle's fitness scale, in
+    the unit of its score, and a record that failed or ended in error is told that penalty on top
+    of the objective (an error the worst of all: the penalty + 10)."""
+    objectives = objective_options(config)
+    if objectives.objectives[0].is_distance or config.fall_penalty is not None:
+        return
+    unit = f"in {oracle.fitness_unit}" if oracle.fitness_unit else "in its units"
+    raise ConfigError("fall_penalty", f"is needed when the primary objective is {objectives.names[0]!r}: the default "
+                      f"penalty is {FALL_PENALTY_SCALES:g} x oracle {oracle.name!r}'s fitness scale ({unit}, for "
+                      f"{oracle.score_name}), and a record that {oracle.failure} or ended in error is told it on top "
+                      "of the objective", "--fall-penalty: a number in the primary objective's units, larger than "
+                      "its worst value")
+
+
+def check_checkpointable(optimizer: Optimizer) -> None:
+    """A run checkpoints its optimizer after every iteration, so an optimizer that does not pickle
+    after its first ask (nevergrad's methods that run in a thread of their own: ``Cobyla``, ``SQP``,
+    ``NelderMead``, ``CmaFmin2``, and ``NGOpt`` when it chooses one) is refused before the run
+    directory exists, instead of failing at the first checkpoint after writing the manifest."""
+    try:
+        pickle.dumps(optimizer)
+    except Exception as exc:  # noqa: BLE001 - whatever a third-party __getstate__ raises
+        raise ConfigError(f"optimizer {optimizer.name!r}", f"cannot be checkpointed ({optimizer.unpicklable_reason(exc)}), "
+                          "so a run could not save or resume it", "an optimizer that pickles (cma, ng:CMA, "
+                          "ng:TwoPointsDE, ng:OnePlusOne, ...); devlearn.minimize, which keeps no checkpoint, runs this one"
+                          ) from None
 
 
 def check_oracle_metrics(oracle: Oracle, objectives) -> None:
@@ -216,6 +254,10 @@ def run(
         with rd.lock():
             return _run_locked(config, comps, rd, resume, executor, workers, progress, on_iteration,
                                progress_desc, progress_position, progress_leave)
+    except KeyboardInterrupt:
+        if own_executor:  # end the workers now: one busy with a long evaluation would outlive the run
+            executor.shutdown(wait=False, cancel_futures=True)
+        raise
     finally:
         if own_executor and workers <= 1:
             executor.shutdown()

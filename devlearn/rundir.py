@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, DamagedError
+from .errors import ConfigError, DamagedError, with_article
 from .locks import directory_lock
 from .provenance import config_hash, provenance
 from .storage import JsonlLog, atomic_write_bytes, atomic_write_json
@@ -60,6 +60,7 @@ _OWN_FILES = (MANIFEST, LOG, CHECKPOINT, SEAL, *RESULT_FILES)
 # 3: finished runs sealed, checkpoints with a hash per log line; 2: checkpoint and robot hashes;
 # older manifests (no "layout") are read without hashes
 LAYOUT = 3
+SEALING_LAYOUT = 3  # the first layout that seals every finished run: a missing seal there is damage
 _DIGEST = 8  # bytes of a log line's SHA-256 that a checkpoint keeps: enough to name the line that changed
 
 _NEW_OUT = "start a new --out (this directory is left as it is)"
@@ -185,6 +186,23 @@ def read_json_object(path: Path, remedy: str) -> dict:
     return data
 
 
+def check_layout(path: Path, manifest: dict) -> None:
+    """Refuse a manifest of a newer layout than this version writes: its files may mean something
+    else, and resuming would mix two layouts in one directory."""
+    layout = manifest.get("layout")
+    if layout is None or (isinstance(layout, int) and not isinstance(layout, bool) and 0 < layout <= LAYOUT):
+        return
+    from . import __version__
+
+    if not isinstance(layout, int) or isinstance(layout, bool) or layout < 1:
+        raise DamagedError(path, f"holds layout {layout!r}, not a run directory layout",
+                           f"restore it from a backup, or {_NEW_OUT}")
+    by = manifest.get("provenance", {}).get("devlearn") if isinstance(manifest.get("provenance"), dict) else None
+    raise DamagedError(path, f"was written by {'devlearn ' + str(by) if by else 'a newer devlearn'} in run directory "
+                       f"layout {layout}, newer than this devlearn {__version__} reads (up to layout {LAYOUT})",
+                       f"open it with that version or a newer one, or {_NEW_OUT}")
+
+
 def robot_files(oracle: Any) -> dict[str, dict[str, str]]:
     """Path and SHA-256 of the oracle's joint table and MJCF file (none for oracles without them).
 
@@ -262,7 +280,10 @@ class RunDirectory:
         return (self.path / SUMMARY).exists()
 
     def manifest(self) -> dict:
-        return read_json_object(self.path / MANIFEST, f"restore it from a backup, or {_NEW_OUT}")
+        """The manifest; one of a newer layout than this version reads is refused (:func:`check_layout`)."""
+        m = read_json_object(self.path / MANIFEST, f"restore it from a backup, or {_NEW_OUT}")
+        check_layout(self.path / MANIFEST, m)
+        return m
 
     def summary(self) -> dict:
         """The summary, in the current fields (:func:`upgrade_summary`)."""
@@ -396,6 +417,14 @@ class RunDirectory:
             raise DamagedError(path, "is not a seal of this run's files", remedy)
         return files
 
+    def _check_sealed_manifest(self) -> None:
+        """A finished run's manifest against its seal (no seal: nothing to check here): an edited
+        manifest is damage to ``--resume`` as to ``evaluate``, not another config."""
+        files = self._seal_files()
+        if files and MANIFEST in files and seal_damage(self.path, {MANIFEST: files[MANIFEST]}):
+            raise DamagedError(self.path / MANIFEST, f"is not the file the run finished with (its size or SHA-256 "
+                               f"differs from {SEAL})", f"restore it from a backup, or {_NEW_OUT}")
+
     def check_finished(self) -> list[str]:
         """Check a finished run's files against its seal before anything reads or resumes it, and
         return the result files that differ (resuming rewrites them from the checkpoint). Damage to
@@ -403,8 +432,13 @@ class RunDirectory:
         (and the log's first damaged line). A run finished before seals (no ``seal.json``) is checked
         as far as it can be -- its checkpoint against the manifest, its log against the checkpoint,
         its result files for reading back -- and :attr:`unsealed` says so."""
+        layout = self.manifest().get("layout")  # first: a newer layout's files are not read as this one's
         files = self._seal_files()
         if files is None:
+            if isinstance(layout, int) and layout >= SEALING_LAYOUT:  # it finished with a seal: it was removed
+                raise DamagedError(self.path / SEAL, f"is missing, but every finished run of layout {layout} has one "
+                                   "(written before its summary), so its files cannot be checked",
+                                   f"restore it from a backup, or {_NEW_OUT}")
             self.unsealed = True
             self.check_log(self.load_checkpoint(), finished=True)
             return self.unreadable_results()
@@ -445,6 +479,8 @@ class RunDirectory:
         if p.is_dir() and (resume or not self._holds_files()):
             self._clear_temp_files()
         if self._holds_files():  # and resume, as check_openable says
+            if self.complete:  # a sealed manifest that changed is damage, whatever config it now holds
+                self._check_sealed_manifest()
             self.check_same_config(config)
             if not self.complete:  # a finished run mixes nothing
                 self.check_same_robot(robot or {})
@@ -615,12 +651,22 @@ def _check_checkpoint(path: Path, ck: Any) -> None:
 
     remedy = f"restore it from a backup, or {_NEW_OUT}"
     if not isinstance(ck, dict):
-        raise DamagedError(path, f"is not a devlearn checkpoint (it holds a {type(ck).__name__}, not a dict)", remedy)
+        raise DamagedError(path, f"is not a devlearn checkpoint (it holds {with_article(type(ck).__name__)}, not a dict)",
+                           remedy)
     for key in _CHECKPOINT_KEYS:
         if key not in ck:
             raise DamagedError(path, f"lacks the key {key!r} of a devlearn checkpoint", remedy)
     if not isinstance(ck["state"], LoopState):
-        raise DamagedError(path, f"holds a {type(ck['state']).__name__} under 'state', not the loop's state", remedy)
+        raise DamagedError(path, f"holds {with_article(type(ck['state']).__name__)} under 'state', not the loop's state",
+                           remedy)
+    from .curricula.base import Curriculum
+    from .optimizers.base import Optimizer
+    from .schedules.base import Schedule
+
+    for key, kind, what in (("optimizer", Optimizer, "an optimizer"), ("schedule", Schedule, "a schedule"),
+                            ("curriculum", Curriculum, "a curriculum")):
+        if (key in ck or key != "curriculum") and not isinstance(ck.get(key), kind):
+            raise DamagedError(path, f"holds {with_article(type(ck.get(key)).__name__)} under {key!r}, not {what}", remedy)
     for key in ("log_lines", "log_size"):
         v = ck.get(key, 0)
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):

@@ -35,6 +35,17 @@ def stable_hash(text: str) -> int:
     """A 32-bit hash of ``text`` that is the same in every process and version (Python's ``hash``
     of a string is salted per process): the first 4 bytes of its SHA-256, big-endian."""
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "big")
+MAX_SEED = 2**64 - 1  # a campaign's dataset stores the seed in a 64-bit column
+
+
+def check_seed(seed: object, field: str) -> int:
+    """``seed`` if it is an integer from 0 to :data:`MAX_SEED`, else a ConfigError naming ``field``:
+    the one rule of a run's, a campaign's and an evaluation's seeds."""
+    from .errors import ConfigError
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(field, f"must be an integer from 0 to 2**64 - 1, got {seed!r}")
+    return int(seed)
 
 
 def optimizer_rng(seed: int, run_key: tuple[int, ...] = ()) -> np.random.Generator:

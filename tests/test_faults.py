@@ -14,6 +14,7 @@ import pytest
 from devlearn.cli import main
 from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.run import RunConfig, run
+from devlearn.rundir import file_seal
 from devlearn.storage import JsonlLog
 
 CFG = RunConfig(oracle="synthetic", optimizer_options={"initial_samples": "6", "batch_size": "3"}, iterations=3,
@@ -564,6 +565,42 @@ def test_an_unreadable_result_of_an_unsealed_finished_run_is_rewritten(finished,
     assert records(finished) == reference and (finished / "seal.json").is_file()  # sealed on the way
 
 
+def test_a_deleted_seal_of_a_sealing_layout_is_damage(finished, capsys):
+    """A layout that seals every finished run: a missing seal is damage, never a run to trust unchecked."""
+    (finished / "seal.json").unlink()
+    best = json.loads((finished / "best.json").read_text())
+    best["params"] = [0.5] * len(best["params"])
+    (finished / "best.json").write_text(json.dumps(best))
+    before = files(finished)
+    for args in (["evaluate", "--oracle", "synthetic", "--params", finished], [*ARGS, "--out", finished, "--resume"]):
+        code, _, err = cli(args, capsys)
+        line = one_line(err)
+        assert code == 1 and "seal.json: is missing, but every finished run of layout 3 has one" in line, line
+        assert files(finished) == before
+
+
+@pytest.mark.parametrize("finish", [True, False])
+def test_a_run_directory_of_a_newer_layout_is_refused(tmp_path, cut, finish, capsys):
+    path = cut
+    if finish:
+        path = tmp_path / "done"
+        assert cli([*ARGS, "--out", path], capsys)[0] == 0
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest["layout"] = 99
+    manifest["provenance"]["devlearn"] = "9.9.0"
+    (path / "manifest.json").write_text(json.dumps(manifest))
+    if finish:  # sealed as that version would have sealed it
+        seal = json.loads((path / "seal.json").read_text())
+        seal["files"]["manifest.json"] = file_seal(path / "manifest.json")
+        (path / "seal.json").write_text(json.dumps(seal))
+    before = files(path)
+    for args in ([*ARGS, "--out", path, "--resume"], ["evaluate", "--oracle", "synthetic", "--params", path]):
+        code, _, err = cli(args, capsys)
+        line = one_line(err)
+        assert code == 1 and "manifest.json: was written by devlearn 9.9.0 in run directory layout 99" in line, line
+        assert files(path) == before
+
+
 # -- sizes checked against memory before anything is written -----------------------------------------
 def test_a_batch_too_large_for_memory_is_refused_before_anything_is_written(tmp_path, capsys):
     out = tmp_path / "r"
@@ -691,3 +728,51 @@ def test_a_forged_checkpoint_lacking_a_key_is_one_line_naming_it(cut, key, capsy
     assert "internal error" not in line and files(cut) == before
     code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", cut], capsys)
     assert code == 1 and one_line(err) == line
+
+
+@pytest.mark.parametrize("key, value, expect", [
+    ("optimizer", None, "holds a NoneType under 'optimizer', not an optimizer"),
+    ("schedule", 3, "holds an int under 'schedule', not a schedule"),
+    ("curriculum", "fixed", "holds a str under 'curriculum', not a curriculum"),
+])
+def test_a_forged_checkpoint_with_a_value_of_another_kind_is_one_line(cut, key, value, expect, capsys):
+    import hashlib
+
+    ck = pickle.loads((cut / "checkpoint.pkl").read_bytes())
+    ck[key] = value
+    data = pickle.dumps(ck)
+    (cut / "checkpoint.pkl").write_bytes(data)
+    manifest = json.loads((cut / "manifest.json").read_text())
+    manifest["checkpoint"] = {"sha256": hashlib.sha256(data).hexdigest(), "pending": None}
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    before = files(cut)
+    code, _, err = resume(cut, capsys)
+    line = one_line(err)
+    assert code == 1 and f"checkpoint.pkl: {expect}" in line and "internal error" not in line, line
+    assert files(cut) == before
+
+
+def test_an_edited_config_in_a_sealed_manifest_is_damage_to_resume_as_to_evaluate(finished, capsys):
+    manifest = json.loads((finished / "manifest.json").read_text())
+    manifest["config"]["iterations"] = 5  # another config: it used to be "another config", exit 2
+    (finished / "manifest.json").write_text(json.dumps(manifest))
+    before = files(finished)
+    code, _, err = resume(finished, capsys)
+    line = one_line(err)
+    assert code == 1 and "manifest.json: is not the file the run finished with" in line and "another config" not in line
+    code, _, err = cli(["evaluate", "--oracle", "synthetic", "--params", finished], capsys)
+    assert code == 1 and one_line(err) == line
+    assert files(finished) == before
+
+
+# -- an optimizer that cannot be checkpointed --------------------------------------------------------
+@pytest.mark.parametrize("method", ["ng:NGOpt", "ng:Cobyla", "ng:NelderMead"])
+def test_an_optimizer_that_does_not_pickle_is_refused_before_anything_is_written(method, tmp_path, capsys):
+    pytest.importorskip("nevergrad")
+    out = tmp_path / "r"
+    code, _, err = cli(["run", "--oracle", "synthetic", "--optimizer", method, "--optimizer-opt", "batch_size=1",
+                        "--optimizer-opt", "budget=40", "--iterations", "3", "--no-progress", "--out", out], capsys)
+    line = one_line(err)
+    assert code == 2 and f"optimizer '{method}': cannot be checkpointed" in line and "internal error" not in line, line
+    assert "NGOpt, which chose" in line or method != "ng:NGOpt"
+    assert not out.exists()

@@ -83,6 +83,7 @@ from ..errors import ConfigError
 from ..executors import default_workers
 from ..maturation import CASES
 from ..run import RunConfig, build, check_config
+from ..seeding import check_seed
 
 DEFAULT_PROFILE = "paper"
 MAX_RUNS = 10_000  # the largest grid run without --max-runs (Campaign.check_size)
@@ -332,6 +333,15 @@ def _plural(kind: str) -> str:
     return "curricula" if kind == "curriculum" else f"{kind}s"
 
 
+def _registered(reg: registry.Registry, name: str, where: str) -> None:
+    """An unknown name is the registry's ConfigError (listing the registered names), naming the file
+    and the table it is in."""
+    try:
+        reg.get(name)
+    except ConfigError as exc:
+        raise ConfigError(where, exc.problem, exc.accepted) from None
+
+
 def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, default: list | None) -> list[dict]:
     if raw is None:
         if default is None:
@@ -346,7 +356,7 @@ def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, def
         name = item.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{w} name", f"a {kind} registry name is required", reg.names(with_prefixes=True))
-        reg.get(name)  # unknown name: ConfigError listing the registered ones
+        _registered(reg, name, f"{w} name")
         label = item.get("label", re.sub(r"[^A-Za-z0-9._-]", "-", name))
         if not isinstance(label, str) or not _LABEL.match(label):
             raise ConfigError(f"{w} label", f"invalid label {label!r}", "letters, digits, '.', '_', '-'")
@@ -398,7 +408,9 @@ def _seeds(raw: Any, where: str) -> tuple[int, ...]:
         if raw < 1:
             raise ConfigError(where, f"must be >= 1 (a count) or a list of seeds, got {raw}")
         return tuple(range(raw))
-    if isinstance(raw, list) and raw and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw):
+    if isinstance(raw, list) and raw and all(isinstance(s, int) and not isinstance(s, bool) for s in raw):
+        for s in raw:
+            check_seed(s, where)  # the rule of a run's seed, before any run is written
         if len(set(raw)) != len(raw):
             raise ConfigError(where, f"duplicate seeds in {raw}")
         return tuple(raw)
@@ -471,7 +483,7 @@ def parse_campaign(
     oracle = grid.get("oracle")
     if not isinstance(oracle, str):
         raise ConfigError(f"{where} oracle", "an oracle registry name is required", registry.oracles.names())
-    registry.oracles.get(oracle)
+    _registered(registry.oracles, oracle, f"{where} oracle")
     oracle_options = grid.get("oracle_options", {})
     if not isinstance(oracle_options, dict):
         raise ConfigError(f"{where} oracle_options", "must be a table")

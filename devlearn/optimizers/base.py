@@ -47,6 +47,11 @@ class OutOfBox(RuntimeError):
     """An optimizer returned a candidate outside the box by more than round-off."""
 
 
+class BudgetNeeded(ConfigError):
+    """An optimizer that chooses its method by its budget (nevergrad's ``NGOpt``) was given none: a
+    run that knows its budget (``evaluations``) announces it instead (:func:`devlearn.run.build`)."""
+
+
 @dataclass(frozen=True)
 class NoOptions:
     """This component takes no options."""
@@ -186,6 +191,12 @@ class Optimizer(ABC):
         ``batch_size`` when there is one, is right for an optimizer whose batches are all alike."""
         n = self.next_batch_size()
         return None if n is None else (n, "batch_size" if hasattr(self.options, "batch_size") else None)
+
+    def unpicklable_reason(self, exc: BaseException) -> str:
+        """Why this optimizer did not pickle (``exc``, what pickling raised), in a few words for a
+        run's refusal (:func:`devlearn.run.check_checkpointable`); a wrapper of a library may name
+        what the library chose."""
+        return f"{type(exc).__name__}: {exc}"
 
     def exploration_variances(self) -> np.ndarray | None:
         """(dim,) the variance of the search distribution along each parameter (its covariance's

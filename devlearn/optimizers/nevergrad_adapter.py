@@ -87,7 +87,7 @@ from ..pareto import nondominated
 from ..registry import optimizers
 from ._bounds import FixedScaleProjection, from_unit, unit_point
 from ._rng import random_state
-from .base import Feedback, Optimizer
+from .base import BudgetNeeded, Feedback, Optimizer
 
 
 @dataclass(frozen=True)
@@ -240,8 +240,9 @@ class NevergradOptimizer(Optimizer):
             self._asked = [self.ng_optimizer.ask() for _ in range(self.options.batch_size if n is None else n)]
         except AssertionError:
             if self.options.budget is None:  # NGOpt and its kin choose by the budget, and assert it
-                raise ConfigError(f"optimizer {self.name!r} option 'budget'",
-                                  f"nevergrad's {self.method} needs a budget", "budget=N (rollouts)") from None
+                raise BudgetNeeded(f"optimizer {self.name!r} option 'budget'",
+                                   f"nevergrad's {self.method} needs a budget", "budget=N (rollouts), or a run's "
+                                   "--evaluations N, which is announced as its budget") from None
             raise
         except TypeError as exc:
             if _in_metamodel(exc):
@@ -275,6 +276,14 @@ class NevergradOptimizer(Optimizer):
 
     def next_batch_size(self) -> int | None:
         return self.options.batch_size
+
+    def unpicklable_reason(self, exc: BaseException) -> str:
+        """nevergrad's methods that run in a thread of their own pickle only by replaying their
+        history, which nevergrad 1.0 does not reproduce exactly (a resumed run would ask other
+        candidates): say which method it is, and what NGOpt chose."""
+        chain = _chain(self.ng_optimizer) if self.ng_optimizer is not None else [self.method]
+        chose = f", which chose {' > '.join(chain[1:])}," if len(chain) > 1 else ""
+        return f"nevergrad's {self.method}{chose} runs in a thread of its own and does not pickle: {exc}"
 
     def _metamodel_failure(self, exc: TypeError) -> str:
         """One line for nevergrad's metamodel failing under this numpy: the versions, what nevergrad
