@@ -316,7 +316,7 @@ def test_a_kept_study_is_reevaluated_elsewhere_with_conditions_from_a_file(campa
     (kept / "campaign.json").write_text(json.dumps(record))
     assert not list(kept.rglob("checkpoint.pkl")) and not (kept / "dataset" / "evaluations").exists()
     check = CampaignDirectory(kept).verify(record["runs"])
-    assert len(check.bad) == 3 and "lacks its evaluations file" in next(iter(check.bad.values()))  # why it needs its own check
+    assert not check.bad and len(check.kept) == 3  # a kept copy (kept.json) reads as kept, not damaged
     conditions = tmp_path / "conditions.toml"
     conditions.write_text("[analysis.reevaluation]\n" + "rollouts = 3\npoints = [\"best\", \"recommendation\"]\n"
                           "[[analysis.reevaluation.conditions]]\nlabel = \"noise\"\noracle_options = { noise = 0.01 }\n"
