@@ -69,7 +69,7 @@ def test_variant_options_merge_over_the_grid_and_a_profile_can_change_them():
 
 @pytest.mark.parametrize("variants, message", [
     ([{"label": "a"}, {"label": "a"}], "duplicate label"),
-    ([{"oracle_options": {}}], "a label is required"),
+    ([{"oracle_options": {}}], "invalid label None"),
     ([{"label": "a", "oracle_optoins": {}}], "unknown key"),
     ([], "non-empty array"),
 ])

@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError
 from .measures import Measure, parse_measure
+from .spec import check_keys, unique_label
 
 if TYPE_CHECKING:
     from .spec import Campaign
@@ -71,13 +72,7 @@ POINTS = ("best", "recommendation")
 MAX_ROLLOUTS = 1000  # per condition and point: a re-evaluation of more is a typo more often than a plan
 
 
-def _table(raw: Any, keys: tuple[str, ...], where: str) -> dict:
-    if not isinstance(raw, dict):
-        raise ConfigError(where, f"must be a table, got {type(raw).__name__}")
-    for k in raw:
-        if k not in keys:
-            raise ConfigError(f"{where} key {k!r}", "unknown key", keys)
-    return raw
+_table = check_keys
 
 
 def _tables(raw: Any, where: str) -> list:
@@ -287,14 +282,12 @@ def _reevaluation(raw: Any, where: str) -> Reevaluation:
     points = table.get("points", ["best"])
     if not isinstance(points, list) or not points or any(p not in POINTS for p in points) or len(set(points)) != len(points):
         raise ConfigError(f"{where} points", f"must be a list of distinct points, got {points!r}", POINTS)
-    conditions, labels = [], set()
+    conditions: list[Condition] = []
+    labels: set[str] = set()
     for i, c in enumerate(_tables(table.get("conditions", []), f"{where} conditions")):
         w = f"{where} conditions[{i}]"
         _table(c, _CONDITION_KEYS, w)
-        label = _label(c.get("label"), f"{w} label")
-        if label in labels:
-            raise ConfigError(f"{w} label", f"duplicate label {label!r}", "a distinct label per condition")
-        labels.add(label)
+        label = unique_label(c.get("label"), labels, f"{w} label", "condition")
         options = c.get("oracle_options", {})
         if not isinstance(options, dict):
             raise ConfigError(f"{w} oracle_options", "must be a table of oracle options")
@@ -346,14 +339,12 @@ def parse_analysis(raw: Any, campaign: Campaign, where: str = "[analysis]",
             raise ConfigError(w, f"a measure is listed twice in {ms!r}")
         return out
 
-    comparisons, names = [], set()
+    comparisons: list[Comparison] = []
+    names: set[str] = set()
     for i, c in enumerate(_tables(table.get("comparisons", []), f"{where} comparisons")):
         w = f"{where} comparisons[{i}]"
         _table(c, _COMPARISON_KEYS, w)
-        name = _label(c.get("name"), f"{w} name")
-        if name in names:
-            raise ConfigError(f"{w} name", f"duplicate comparison {name!r}", "a distinct name per comparison")
-        names.add(name)
+        name = unique_label(c.get("name"), names, f"{w} name", "comparison")
         family = _label(c.get("family", name), f"{w} family")
         metrics = measures(c.get("metrics"), f"{w} metrics")
         pairwise = c.get("pairwise")

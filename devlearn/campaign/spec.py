@@ -101,13 +101,28 @@ _PROFILE_KEYS = tuple(k for k in _GRID_KEYS if k not in ("optimizers", "schedule
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
-def _check_keys(table: Any, accepted: tuple[str, ...], where: str) -> dict:
+def check_keys(table: Any, accepted: tuple[str, ...], where: str) -> dict:
+    """``table`` if it is a table whose every key is ``accepted``, else one ConfigError naming it."""
     if not isinstance(table, dict):
         raise ConfigError(where, f"must be a table, got {type(table).__name__}")
     for key in table:
         if key not in accepted:
             raise ConfigError(f"{where} key {key!r}", "unknown key", accepted)
     return table
+
+
+_check_keys = check_keys
+
+
+def unique_label(label: Any, seen: set[str], where: str, what: str = "entry") -> str:
+    """``label`` if it is a file-safe label not in ``seen`` (then added), else one ConfigError: a
+    label names a directory, a dataset partition and a cell of the declared tests."""
+    if not isinstance(label, str) or not _LABEL.match(label):
+        raise ConfigError(where, f"invalid label {label!r}", "letters, digits, '.', '_', '-'")
+    if label in seen:
+        raise ConfigError(where, f"duplicate label {label!r}", f"a distinct label per {what}")
+    seen.add(label)
+    return label
 
 
 def merge_options(base: dict, over: dict) -> dict:
@@ -349,7 +364,8 @@ def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, def
         raw = default
     if not isinstance(raw, list) or not raw:
         raise ConfigError(where, f"must be a non-empty array of tables [[grid.{_plural(kind)}]]")
-    out, labels = [], set()
+    out: list[dict] = []
+    labels: set[str] = set()
     for i, item in enumerate(raw):
         w = f"{where}[{i}]"
         _check_keys(item, _COMPONENT_KEYS, w)
@@ -357,12 +373,7 @@ def _component_list(raw: Any, kind: str, reg: registry.Registry, where: str, def
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{w} name", f"a {kind} registry name is required", reg.names(with_prefixes=True))
         _registered(reg, name, f"{w} name")
-        label = item.get("label", re.sub(r"[^A-Za-z0-9._-]", "-", name))
-        if not isinstance(label, str) or not _LABEL.match(label):
-            raise ConfigError(f"{w} label", f"invalid label {label!r}", "letters, digits, '.', '_', '-'")
-        if label in labels:
-            raise ConfigError(f"{w} label", f"duplicate label {label!r}", "a distinct label per entry")
-        labels.add(label)
+        label = unique_label(item.get("label", re.sub(r"[^A-Za-z0-9._-]", "-", name)), labels, f"{w} label")
         options = item.get("options", {})
         if not isinstance(options, dict):
             raise ConfigError(f"{w} options", "must be a table")
@@ -376,16 +387,12 @@ def _variant_list(raw: Any, where: str) -> list[dict]:
         return []
     if not isinstance(raw, list) or not raw:
         raise ConfigError(where, "must be a non-empty array of tables [[grid.variants]]")
-    out, labels = [], set()
+    out: list[dict] = []
+    labels: set[str] = set()
     for i, item in enumerate(raw):
         w = f"{where}[{i}]"
         _check_keys(item, _VARIANT_KEYS, w)
-        label = item.get("label")
-        if not isinstance(label, str) or not _LABEL.match(label):
-            raise ConfigError(f"{w} label", f"a label is required, got {label!r}", "letters, digits, '.', '_', '-'")
-        if label in labels:
-            raise ConfigError(f"{w} label", f"duplicate label {label!r}", "a distinct label per variant")
-        labels.add(label)
+        label = unique_label(item.get("label"), labels, f"{w} label", "variant")
         options = item.get("oracle_options", {})
         if not isinstance(options, dict):
             raise ConfigError(f"{w} oracle_options", "must be a table")
