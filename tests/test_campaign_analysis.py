@@ -178,6 +178,14 @@ def test_the_record_keeps_the_first_declaration_and_an_amendment_apart(tmp_path)
     old_style = copy.deepcopy(record)
     old_style["analysis"]["comparisons"][0]["margin"] = [0.36, 0.64]  # as the first records wrote it
     assert analysis_from_record(old_style).comparisons[0].margin == pytest.approx(0.14)
+    fresh = tmp_path / "fresh"
+    d["analysis"] = ANALYSIS | {"comparisons": ANALYSIS["comparisons"][:1]}
+    run_campaign(parse_campaign(d), fresh, progress=False)
+    rec = json.loads((fresh / "campaign.json").read_text())
+    rec["analysis"]["comparisons"][0]["margin"] = [0.36, 0.64]
+    (fresh / "campaign.json").write_text(json.dumps(rec))
+    run_campaign(parse_campaign(d), fresh, progress=False)  # resumed by this version: the same declaration
+    assert "amendments" not in json.loads((fresh / "campaign.json").read_text())
     (amendment,) = record["amendments"]
     assert amendment["analysis"]["alpha"] == 0.01 and amendment["runs_finished"] == 2
 

@@ -296,6 +296,11 @@ class CampaignDirectory:
         amendments = list(old.get("amendments", []))
         new = campaign.analysis.to_json() if campaign.analysis is not None else None
         last = amendments[-1]["analysis"] if amendments else old.get("analysis")
+        if last is not None:  # read as this version reads it: an older record's form is the same declaration
+            from .analysis import analysis_from_record
+
+            parsed = analysis_from_record({"analysis": last})
+            last = parsed.to_json() if parsed is not None else None
         if new is None or new == last:
             return amendments
         finished = len(list((self.path / VERIFIED_DIR).glob("*.json"))) if (self.path / VERIFIED_DIR).is_dir() else 0
