@@ -36,6 +36,17 @@ Batches
     current population, ``ask(box, n)`` exactly ``n`` candidates of the current distribution, and
     pycma is told once ``popsize`` candidates (or more) have been told back. So a budget can be met
     exactly without discarding a generation.
+The published code's rules (Stulp's ``dmp_bbo_matlab``, the proximo-distal studies' PI-BB; off by
+default, so that earlier runs are unchanged), where they mean something for pycma:
+    * ``min_std`` (a fraction of the width; pycma's ``minstd``) and ``max_std`` (``maxstd``) are
+      the code's absolute floor and cap (``boundcovar.m`` at bb8357c, lines 81-99), on each
+      parameter's standard deviation: for the separable variant these are its covariance's
+      eigenvalues, as in the code; for full CMA-ES the coordinates' deviations, not eigenvalues.
+      The code's relative floor has no pycma counterpart and is not applied: pycma's step size
+      rescales every eigenvalue at once, so the ratios the floor would hold are CMA's own.
+    * ``first_is_mean``: the first candidate of each generation is the mean
+      (``generate_samples.m``, lines 64-67), through pycma's ``inject(..., force=True)``, which
+      pycma keeps out of its active update.
 Stopping and restarts
     With ``restarts="none"`` (default) pycma's termination criteria are not consulted: the loop's
     rollout budget is the only stop. ``"ipop"`` and ``"bipop"`` restart when ``es.stop()`` (pycma's
@@ -79,6 +90,7 @@ class CMAOptions:
     ``widen``: how the standard deviations follow a widening box (:mod:`devlearn.optimizers._bounds`).
     ``x0``: the initial mean (None: the box's neutral point). ``restarts``: ``none``, ``ipop`` or
     ``bipop`` (module docstring), with ``incpopsize`` and ``max_restarts`` as in ``cma.fmin``.
+    ``min_std``, ``first_is_mean``: the published code's rules (module docstring), off by default.
     """
 
     popsize: int | None = None
@@ -91,8 +103,12 @@ class CMAOptions:
     restarts: Literal["none", "ipop", "bipop"] = "none"
     incpopsize: float = 2.0
     max_restarts: int = 9
+    min_std: float = 0.0  # the per-parameter floor, a fraction of the width (pycma's minstd); 0: none
+    first_is_mean: bool = False  # the first candidate of each generation is the mean (module docstring)
 
     def __post_init__(self) -> None:
+        if not (0 <= self.min_std <= self.max_std):
+            raise ValueError(f"need 0 <= min_std <= max_std, got {self.min_std}, {self.max_std}")
         if not (self.incpopsize >= 1 and math.isfinite(self.incpopsize)):
             raise ValueError(f"incpopsize must be finite and >= 1, got {self.incpopsize}")
         if self.max_restarts < 0:
@@ -154,6 +170,8 @@ class CMAES(Optimizer):
             "verb_disp": 0,
             "verb_log": 0,
         }
+        if o.min_std > 0:  # only when set: pycma's default path otherwise, for earlier runs' records
+            opts["minstd"] = np.where(free, o.min_std * box.width, 0.0)
         if popsize is not None:
             opts["popsize"] = popsize
         if maxiter is not None:
@@ -195,7 +213,7 @@ class CMAES(Optimizer):
         self.es.opts["minstd"] = np.where(pinned, target, 0.0)
         self.es.opts["maxstd"] = np.where(pinned, target, maxstd)
         self.es._stds_into_limits()  # pycma's own rescaling of sigma_vec (and pc2) into [minstd, maxstd]
-        self.es.opts["minstd"] = 0.0
+        self.es.opts["minstd"] = np.where(free, o.min_std * box.width, 0.0) if o.min_std > 0 else 0.0
         self.es.opts["maxstd"] = maxstd
         self.box = box
 
@@ -234,6 +252,8 @@ class CMAES(Optimizer):
         if told == 0 and (stop := self._stop()):
             self._restart(box, stop)
         k = self.es.popsize - told if n is None else n
+        if told == 0 and self.options.first_is_mean:
+            self.es.inject([np.array(self.es.mean, dtype=float)], force=True)  # ask's first candidate
         self._asked = self.es.ask() if k == self.es.popsize else self.es.ask(number=k)
         x = np.array(self._asked, dtype=float)
         return np.where(searchable(box), x, box.low)

@@ -33,6 +33,31 @@ Choices (options):
   points. The new mean, a convex combination of points in the box, stays in the box.
 * Costs are the loop's losses (``feedback.loss``, :mod:`devlearn.outcome`): falls and divergences
   rank last by the single loss policy; no penalty of PI-BB's own.
+
+The published code's rules, as options (``dmp_bbo_matlab`` at bb8357c, the code of Stulp &
+Oudeyer's proximo-distal studies; off by default, so that earlier runs are unchanged):
+
+* ``covar_bounds = (relative, floor, cap)`` bounds the eigenvalues of each distribution's
+  covariance, in the parameters' own (squared) units: cap them at ``cap``, then raise them to
+  ``max(floor, relative * largest)`` (``evolutionaryoptimization/boundcovar.m``, lines 81-99, the
+  largest taken after the cap). The code's set-up is ``(0.05, 0.05, 10)``
+  (``proximodistalmaturation/maturationoptimization.m``, line 53). It replaces the width rule
+  (``min_std``, ``max_std``): the code bounds the covariance, not the box. The relative floor keeps
+  every parameter of a distribution exploring at least a twentieth of its most explored one.
+* ``covar_block = n``: the distributions are consecutive blocks of ``n`` parameters, bounded each
+  on its own, with no covariance between blocks: the code keeps one distribution per joint
+  (``update_distributions.m``, lines 131-181), ``n`` = the primitive's parameters per joint (5).
+  None: one distribution over every parameter.
+* ``covar_init``: the initial variance of every parameter (and of a released one), in its own
+  units, instead of ``(sigma0 * width)^2``: the code's ``covar_init = 0.05 * eye`` (line 45).
+* ``first_is_mean``: the first sample of each batch is the mean itself, so that every update
+  evaluates the current mean (``generate_samples.m``, lines 64-67; on by default in
+  ``evolutionaryoptimization.m``, line 64). Its deviation from the mean is 0, so it pulls the
+  covariance estimate towards 0 in proportion to its weight.
+
+With the bounds on, a parameter of zero width (frozen by the schedule) keeps variance 0 and is left
+out of its block: the code has no box, and a variance on a frozen parameter would never reach a
+rollout but would count as exploration.
 """
 
 from __future__ import annotations
@@ -113,6 +138,8 @@ class PIBBOptions:
     box width. ``min_std``/``max_std``: floor and cap as fractions of the current width.
     ``widen``: how the covariance follows a widening box (:mod:`devlearn.optimizers._bounds`, rule 3).
     ``x0``: the initial mean (None: the box's neutral point, :meth:`Optimizer.start_point`).
+    ``covar_bounds``, ``covar_block``, ``covar_init``, ``first_is_mean``: the published code's
+    rules, off by default (module docstring).
     """
 
     batch_size: int = 30
@@ -126,8 +153,23 @@ class PIBBOptions:
     max_std: float = 1.0 / 3.0
     widen: Literal["keep", "scale"] = "keep"
     x0: tuple[float, ...] | None = None
+    covar_bounds: tuple[float, float, float] | None = None  # the code's (0.05, 0.05, 10); None: min_std/max_std
+    covar_block: int | None = None  # parameters per distribution (the code's: per joint, 5); None: one
+    covar_init: float | None = None  # initial variance in parameter units (the code's 0.05); None: sigma0
+    first_is_mean: bool = False  # the code's default is on
 
     def __post_init__(self) -> None:
+        if self.covar_bounds is not None:
+            if len(self.covar_bounds) != 3:
+                raise ValueError(f"covar_bounds must be (relative, floor, cap), got {self.covar_bounds}")
+            rel, floor, cap = (float(v) for v in self.covar_bounds)
+            if not (0 <= rel <= 1 and 0 <= floor <= cap and np.isfinite(cap)):
+                raise ValueError(f"covar_bounds must be (relative in [0, 1], floor, cap) with 0 <= floor <= cap, "
+                                 f"got {self.covar_bounds}")
+        if self.covar_block is not None and self.covar_block < 1:
+            raise ValueError(f"covar_block must be >= 1, got {self.covar_block}")
+        if self.covar_init is not None and not (self.covar_init > 0 and np.isfinite(self.covar_init)):
+            raise ValueError(f"covar_init must be finite and > 0, got {self.covar_init}")
         if self.batch_size < 2:
             raise ValueError(f"batch_size must be >= 2, got {self.batch_size}")
         if not (self.eliteness > 0 and np.isfinite(self.eliteness)):
@@ -156,6 +198,29 @@ def _limit_covar(covar: np.ndarray, box: Box, min_std: float, max_std: float) ->
     return out
 
 
+def bound_covar(covar: np.ndarray, bounds: tuple[float, float, float], block: int | None,
+                free: np.ndarray) -> np.ndarray:
+    """The code's eigenvalue bounds (module docstring) on each block of ``block`` consecutive free
+    parameters: cap, then ``max(floor, relative * largest)``; no covariance between blocks, and 0
+    for a parameter not ``free``. A diagonal block is bounded on its diagonal, exactly."""
+    rel, floor, cap = (float(v) for v in bounds)
+    d = len(covar)
+    size = d if block is None else block
+    out = np.zeros_like(covar)
+    for start in range(0, d, size):
+        idx = np.arange(start, min(start + size, d))
+        idx = idx[free[idx]]
+        if not idx.size:
+            continue
+        sub = covar[np.ix_(idx, idx)]
+        diagonal = not np.any(sub - np.diag(np.diag(sub)))
+        vals, vecs = (np.diag(sub).copy(), None) if diagonal else np.linalg.eigh(sub)
+        vals = np.minimum(vals, cap)  # boundcovar.m, lines 81-84: the cap first
+        vals = np.maximum(vals, max(floor, rel * float(vals.max())))  # lines 87-99: then both floors
+        out[np.ix_(idx, idx)] = np.diag(vals) if vecs is None else (vecs * vals) @ vecs.T
+    return out
+
+
 @optimizers.register("pi2")
 class PIBB(Optimizer):
     """PI-BB (Stulp & Sigaud 2012), PI^2's black-box form: reward-weighted averaging, diagonal covariance."""
@@ -176,11 +241,23 @@ class PIBB(Optimizer):
             raise RuntimeError("pi2 has no search distribution before its first ask")
         return self.mean, self.covar, self.box
 
+    def _initial_variance(self, width: np.ndarray) -> np.ndarray:
+        """A new parameter's variance: ``covar_init`` where set, else ``(sigma0 * width)^2``."""
+        o = self.options
+        return (o.sigma0 * width) ** 2 if o.covar_init is None else np.full(width.shape, float(o.covar_init))
+
+    def _limit(self, covar: np.ndarray, box: Box) -> np.ndarray:
+        """The covariance within its bounds: the code's (``covar_bounds``) or the width rule."""
+        o = self.options
+        if o.covar_bounds is None:
+            return _limit_covar(covar, box, o.min_std, o.max_std)
+        return bound_covar(covar, o.covar_bounds, o.covar_block, box.width > 0)
+
     def _follow(self, box: Box) -> None:
         o = self.options
         if self.mean is None:
             mean = self.start_point(box)
-            covar = np.diag((o.sigma0 * box.width) ** 2)
+            covar = np.diag(self._initial_variance(box.width))
         else:
             mean, covar, previous = self._state()
             if o.widen == "scale":  # stretch the distribution with the box: D C D
@@ -190,10 +267,10 @@ class PIBB(Optimizer):
             if newly.any():  # a released parameter starts afresh, uncorrelated
                 covar[newly, :] = 0.0
                 covar[:, newly] = 0.0
-                covar[newly, newly] = (o.sigma0 * box.width[newly]) ** 2
+                covar[newly, newly] = self._initial_variance(box.width[newly])
             mean = box.clip(mean)
         self.mean = mean
-        self.covar = _limit_covar(covar, box, o.min_std, o.max_std)
+        self.covar = self._limit(covar, box)
         self.box = box
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
@@ -207,6 +284,8 @@ class PIBB(Optimizer):
         else:
             vals, vecs = np.linalg.eigh(covar)
             noise = z @ (vecs * np.sqrt(np.maximum(vals, 0.0))).T
+        if self.options.first_is_mean and K:
+            noise[0] = 0.0  # generate_samples.m, lines 64-67: drawn, then replaced by the mean
         return box.clip(mean + noise)  # theta_k ~ N(theta, Sigma), clipped into the box
 
     def next_batch_size(self) -> int | None:
@@ -227,5 +306,5 @@ class PIBB(Optimizer):
             covariance=o.covariance, learning_rate=o.learning_rate, decay=o.decay, diagonal=o.diagonal,
         )
         self.mean = box.clip(upd.mean)  # already inside (convex combination); absorbs round-off
-        self.covar = _limit_covar(upd.covar, box, o.min_std, o.max_std)
+        self.covar = self._limit(upd.covar, box)
         self.last_weights = upd.weights

@@ -21,7 +21,19 @@ unit of distance:
 * ``reversed``: ``human`` read hand to shoulder.
 
 ``link_lengths`` sets them explicitly (normalised to sum 1), e.g. the 2017 study's six-link human
-proportions ``[1.5, 1.25, 0.4, 0.15, 0.15, 0.1]``.
+proportions ``[1.5, 1.25, 0.4, 0.15, 0.15, 0.1]`` (:data:`HUMAN6`).
+
+Joint count (option ``n_joints``): None keeps the joint table's (10 for ``models/arm/joints.toml``);
+``n`` keeps its first ``n`` joints, shoulder first, and adds copies of its last joint beyond it
+(``jointNN``, one release group each), so that any arm can be run on one table. The 2017 study's
+arms have 6 links (``maturationoptimization.m`` at bb8357c, line 26; ``main_maturation.m``, line 31).
+
+The 2017 code's three arms (``tasks/multidofviapoint/arm/getlinklengths.m`` at bb8357c, lines 24-50,
+called with arm length 1 by ``main_maturation.m``, lines 32-39): :data:`HUMAN6`, equidistant, and
+the human arm inverted; :func:`arm_of` names them ``human6``, ``uniform6`` and ``inverted6``.
+
+The limit term (option ``limit_weight``, default 0: devlearn's earlier cost, unchanged to the bit)
+is the code's ``costs_lim``: see :mod:`devlearn.oracles.reach_cost`; the code's weight is 1.
 
 Failure rule (the papers have none; devlearn needs one so that a search cannot win by an
 impossible posture): with ``joint_limits="fail"`` (default) a movement whose angle leaves the joint
@@ -38,6 +50,7 @@ longer so that a reach must be held, not swept through).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -57,6 +70,8 @@ from .reach_cost import reach_cost
 
 Morphology = Literal["human", "uniform", "reversed"]
 LEFT_RANGE = "left its range"  # the arm's failure: a joint's angle beyond the joint table's range
+HUMAN6 = (1.5, 1.25, 0.4, 0.15, 0.15, 0.1)  # getlinklengths.m at bb8357c, line 39: relative human link lengths
+ARMS_2017 = {"human6": HUMAN6, "uniform6": (1.0,) * 6, "inverted6": HUMAN6[::-1]}  # getlinklengths.m, lines 24-50
 
 
 @dataclass(frozen=True)
@@ -76,6 +91,8 @@ class ArmOptions:
     distance_weight: float = 100.0
     acceleration_weight: float = 1e-5
     joint_limits: Literal["fail", "ignore"] = "fail"
+    limit_weight: float = 0.0  # the code's costs_lim weight is 1 (reach_cost's docstring); 0: not computed
+    n_joints: int | None = None  # None: the joint table's; else its first n joints, extended by its last
 
     def __post_init__(self) -> None:
         if not (0 < self.link_ratio and math.isfinite(self.link_ratio)):
@@ -88,8 +105,10 @@ class ArmOptions:
                 raise ValueError(f"{name} must be finite and > 0, got {v}")
         if self.via_time is not None and not (0 <= self.via_time <= self.horizon):
             raise ValueError(f"via_time must lie in [0, horizon = {self.horizon}], got {self.via_time}")
-        if self.distance_weight < 0 or self.acceleration_weight < 0:
-            raise ValueError("distance_weight and acceleration_weight must be >= 0")
+        if self.distance_weight < 0 or self.acceleration_weight < 0 or self.limit_weight < 0:
+            raise ValueError("distance_weight, acceleration_weight and limit_weight must be >= 0")
+        if self.n_joints is not None and self.n_joints < 1:
+            raise ValueError(f"n_joints must be >= 1, got {self.n_joints}")
         if self.link_lengths is not None and (not self.link_lengths or min(self.link_lengths) <= 0):
             raise ValueError(f"link_lengths must be positive numbers, got {self.link_lengths}")
 
@@ -105,6 +124,32 @@ def link_lengths(n_joints: int, morphology: str = "human", ratio: float = 0.6) -
     else:
         raise ConfigError("arm morphology", f"unknown morphology {morphology!r}", ["human", "uniform", "reversed"])
     return raw / raw.sum()
+
+
+def arm_of(name: str) -> tuple[float, ...]:
+    """The relative link lengths of a named 2017 arm (``human6``, ``uniform6``, ``inverted6``)."""
+    if name not in ARMS_2017:
+        raise ConfigError("arm", f"unknown arm {name!r}", sorted(ARMS_2017))
+    return ARMS_2017[name]
+
+
+def target_grid(reach: float = 1.0) -> np.ndarray:
+    """(20, 2) the 2017 code's targets: x in 0:0.2:1, y in 0.2:0.2:1, those within ``reach`` of the
+    shoulder, x-major (``main_maturation.m`` at bb8357c, lines 43-56). The test is on integer
+    multiples of 0.2, so that the points on the circle, (0, 1), (0.6, 0.8) and (0.8, 0.6), do not
+    hang on round-off; in doubles the code's test keeps them too (checked): 20 targets."""
+    pts = [(0.2 * i, 0.2 * j) for i in range(6) for j in range(1, 6) if (i * i + j * j) * 0.04 <= reach**2 + 1e-12]
+    return np.array(pts)
+
+
+def _table_of(table: JointTable, n: int) -> JointTable:
+    """The first ``n`` joints of ``table``, extended by copies of its last joint (module docstring)."""
+    if n <= len(table):
+        return dataclasses.replace(table, joints=table.joints[:n])
+    last = table.joints[-1]
+    extra = tuple(dataclasses.replace(last, name=f"joint{k:02d}", group=last.group + k - len(table))
+                  for k in range(len(table) + 1, n + 1))
+    return dataclasses.replace(table, joints=table.joints + extra)
 
 
 def forward_kinematics(q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -130,6 +175,8 @@ class ArmOracle(Oracle):
         o = self.options
         path = Path(o.joints) if o.joints else models_dir() / "arm" / "joints.toml"
         self.table = JointTable.from_toml(path)
+        if o.n_joints is not None:
+            self.table = _table_of(self.table, o.n_joints)
         J = len(self.table)
         if o.link_lengths is not None:
             if len(o.link_lengths) != J:
@@ -161,7 +208,8 @@ class ArmOracle(Oracle):
 
     @property
     def metric_names(self) -> tuple[str, ...]:
-        return ("cost", "distance", "acceleration", "failure_joint")
+        limit = ("limit",) if self.options.limit_weight else ()  # only when charged: earlier records keep their columns
+        return ("cost", "distance", "acceleration", *limit, "failure_joint")
 
     def trajectories(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (n, S, J) and end effector (n, S, 2) of a batch."""
@@ -192,7 +240,8 @@ class ArmOracle(Oracle):
         q, ee = self.trajectories(params)
         o = self.options
         return reach_cost(ee, q, o.dt, np.asarray(o.target), via_index=self.via_index,
-                          distance_weight=o.distance_weight, acceleration_weight=o.acceleration_weight)
+                          distance_weight=o.distance_weight, acceleration_weight=o.acceleration_weight,
+                          limit_weight=o.limit_weight)
 
     def evaluate(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
         x = np.atleast_2d(self._layout.validate(params))
@@ -201,13 +250,15 @@ class ArmOracle(Oracle):
         q, ee = self.trajectories(x)
         o = self.options
         c = reach_cost(ee, q, o.dt, np.asarray(o.target), via_index=self.via_index,
-                       distance_weight=o.distance_weight, acceleration_weight=o.acceleration_weight)
+                       distance_weight=o.distance_weight, acceleration_weight=o.acceleration_weight,
+                       limit_weight=o.limit_weight)
         tol = 1e-9
         beyond = (q < self.table.low - tol) | (q > self.table.high + tol)  # (n, S, J)
         out = []
         for i in range(len(x)):
+            limit = {} if c.limit is None else {"limit": float(c.limit[i])}
             metrics: dict[str, Any] = {"cost": float(c.cost[i]), "distance": float(c.distance[i]),
-                                       "acceleration": float(c.acceleration[i]), "failure_joint": ""}
+                                       "acceleration": float(c.acceleration[i]), **limit, "failure_joint": ""}
             if not np.isfinite(c.cost[i]):
                 out.append(Evaluation(math.nan, Status.DIVERGED, o.horizon, {"error": "non-finite reach cost"}))
                 continue
