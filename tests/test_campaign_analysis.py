@@ -204,6 +204,14 @@ def test_the_way_there_measures():
     assert run_measure(parse_measure("final_best"), never) == -math.inf
 
 
+def test_the_best_at_an_iteration():
+    its = _its([np.nan, 0.02, 0.05, 0.12], [1.0, 0.5, 0.0, 0.0])
+    at = {k: run_measure(parse_measure(f"best_at:{k}"), its) for k in (0, 1, 3, 4)}
+    assert at[0] == -math.inf and at[1] == 0.02 and at[3] == 0.12  # nothing stood by iteration 0
+    assert math.isnan(at[4])  # the run has no iteration 4
+    assert parse_measure("best_at:25").better == "higher"
+
+
 def test_reevaluation_measures_rank_a_failed_rollout_below_every_one_that_stood():
     its = _its([0.1, 0.2], [0.0, 0.0])
     re = pd.DataFrame({"run_id": "r", "condition": ["n"] * 5 + ["m"],

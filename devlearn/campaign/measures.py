@@ -6,6 +6,9 @@ under declared conditions (:mod:`devlearn.campaign.reevaluate`). Each measure is
 as the campaign file's declared tests name it, and says which way is better:
 
 * ``final_best`` (higher): the run's best at its end, ``-inf`` when no rollout stood;
+* ``best_at:K`` (higher): the run's best at the end of iteration ``K`` (the first is 0), ``-inf``
+  when no rollout had stood by then, NaN when the run has no iteration ``K``: how far learning
+  has got at a fixed time, where a slower schedule can end at the same place;
 * ``fall_share`` (lower): the share of the run's rollouts that failed (a walk: fell);
 * ``fall_share_last:N`` (lower): the same over the run's last ``N`` iterations, where psi is largest;
 * ``fall_share_last_quarter`` (lower): over the last quarter of the run's rollouts (by iteration);
@@ -42,6 +45,7 @@ Better = Literal["higher", "lower"]
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _PATTERNS: tuple[tuple[str, str, Better], ...] = (
     ("final_best", r"final_best", "higher"),
+    ("best_at", r"best_at:(\d+)", "higher"),
     ("fall_share", r"fall_share", "lower"),
     ("fall_share_last", r"fall_share_last:(\d+)", "lower"),
     ("fall_share_last_quarter", r"fall_share_last_quarter", "lower"),
@@ -51,7 +55,7 @@ _PATTERNS: tuple[tuple[str, str, Better], ...] = (
     ("reeval_stood", r"reeval:([A-Za-z0-9][A-Za-z0-9._-]*):stood", "higher"),
     ("reeval", r"reeval:([A-Za-z0-9][A-Za-z0-9._-]*)", "higher"),
 )
-MEASURE_FORMS = ("final_best", "fall_share", "fall_share_last:N", "fall_share_last_quarter", "iterations_to:T",
+MEASURE_FORMS = ("final_best", "best_at:K", "fall_share", "fall_share_last:N", "fall_share_last_quarter", "iterations_to:T",
                  "rollouts_to:T", "auc", "reeval:CONDITION", "reeval:CONDITION:stood")
 
 
@@ -114,6 +118,11 @@ def run_measure(measure: Measure, iterations: pd.DataFrame, *, floor: float = ma
     best = g["best_fitness"].to_numpy(dtype=float)  # NaN until a rollout stood
     if k == "final_best":
         return float(best[-1]) if len(best) and np.isfinite(best[-1]) else -math.inf
+    if k == "best_at":
+        at = np.flatnonzero(g["iteration"].to_numpy() == int(measure.argument or 0))
+        if not len(at):
+            return math.nan
+        return float(best[at[0]]) if np.isfinite(best[at[0]]) else -math.inf
     if k == "fall_share":
         return _fall_share(g)
     if k == "fall_share_last":
