@@ -153,7 +153,7 @@ class PIBBOptions:
     max_std: float = 1.0 / 3.0
     widen: Literal["keep", "scale"] = "keep"
     x0: tuple[float, ...] | None = None
-    covar_bounds: tuple[float, float, float] | None = None  # the code's (0.05, 0.05, 10); None: min_std/max_std
+    covar_bounds: tuple[float, float, float] | None = None  # the code's (0.05, 0.05, 10), cap inf: none; None: min_std/max_std
     covar_block: int | None = None  # parameters per distribution (the code's: per joint, 5); None: one
     covar_init: float | None = None  # initial variance in parameter units (the code's 0.05); None: sigma0
     first_is_mean: bool = False  # the code's default is on
@@ -163,9 +163,9 @@ class PIBBOptions:
             if len(self.covar_bounds) != 3:
                 raise ValueError(f"covar_bounds must be (relative, floor, cap), got {self.covar_bounds}")
             rel, floor, cap = (float(v) for v in self.covar_bounds)
-            if not (0 <= rel <= 1 and 0 <= floor <= cap and np.isfinite(cap)):
-                raise ValueError(f"covar_bounds must be (relative in [0, 1], floor, cap) with 0 <= floor <= cap, "
-                                 f"got {self.covar_bounds}")
+            if not (0 <= rel <= 1 and 0 <= floor <= cap and np.isfinite(floor)):
+                raise ValueError(f"covar_bounds must be (relative in [0, 1], floor, cap) with 0 <= floor <= cap "
+                                 f"(cap inf: none), got {self.covar_bounds}")
         if self.covar_block is not None and self.covar_block < 1:
             raise ValueError(f"covar_block must be >= 1, got {self.covar_block}")
         if self.covar_init is not None and not (self.covar_init > 0 and np.isfinite(self.covar_init)):
