@@ -25,11 +25,22 @@ of the campaign's dataset, so that a rerun can be checked without committing it.
 
     python benchmarks/arm_cases_table.py out/arm-cases/report --campaign out/arm-cases \
         --out benchmarks/results/arm_pdff/cases
+
+With ``--declared FILE``, it also runs the tests another campaign file declares (its
+``[analysis]`` comparisons: the report's own code, :func:`devlearn.report.declared.run_tests`) on
+this campaign's runs, read from ``--iterations`` (a kept ``iterations.parquet``) or the campaign's
+dataset: ``declared_tests.csv`` and ``declared.md``. They are labelled exploratory: declared after
+this campaign's runs were seen.
+
+    python benchmarks/arm_cases_table.py benchmarks/results/arm_pdff/cases/report \
+        --iterations benchmarks/results/arm_pdff/cases/iterations.parquet \
+        --declared benchmarks/arm_cases_2017.toml --out benchmarks/results/arm_pdff/cases
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -42,16 +53,25 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
 from benchmarks._report import Report, print_and_save_table
 from benchmarks.arm_pdff import run_statistics
 from devlearn.campaign.dataset import load_table
+from devlearn.campaign.measures import measure_table
+from devlearn.campaign.spec import AXES, load_campaign
+from devlearn.report.declared import run_tests
+from devlearn.report.inference import min_detectable_a12
 from devlearn.rundir import sha256_file
 
 BASELINE = "none"
 COST_METRIC = "final best distance"  # the report's label of the final best fitness, whatever the task
 
 
-def verdict(a12: float, p_holm: float, alpha: float) -> str:
-    """"helps" when the case's cost is significantly lower than none's, "hurts" when higher."""
+def verdict(a12: float, p_holm: float, alpha: float, mde: float = math.nan) -> str:
+    """"helps" when the case's cost is significantly lower than none's, "hurts" when higher, else
+    "not detected" with the smallest A12 the test had 80 % power for (``mde``): a test that sees
+    nothing is not "no difference"."""
     if not p_holm < alpha:
-        return "no difference"
+        if math.isnan(mde):
+            return "not detected"
+        return f"not detected (80 % power only from A12 >= {math.ceil(mde * 100 - 1e-9) / 100:.2f} or <= " \
+               f"{math.floor((1 - mde) * 100 + 1e-9) / 100:.2f})"
     return "helps" if a12 > 0.5 else "hurts"
 
 
@@ -77,7 +97,10 @@ def case_table(summary: pd.DataFrame, tests: pd.DataFrame, alpha: float) -> pd.D
                 a12 = float(t["A12"].iloc[0])
                 a12 = 1.0 - a12 if flip else a12  # P(case's fitness > none's) = P(case's cost < none's)
                 p = float(t["p_holm"].iloc[0])
-                row.update({"A12_vs_none": a12, "p_holm_vs_none": p, "vs_none": verdict(a12, p, alpha)})
+                family = int(((best["family"] == f"{alg}: cases")).sum())  # Holm's family: the optimizer's pairs
+                mde = min_detectable_a12(int(t["n_A"].iloc[0]), int(t["n_B"].iloc[0]), rng=np.random.default_rng(0),
+                                         alpha=alpha, family_size=max(1, family))
+                row.update({"A12_vs_none": a12, "p_holm_vs_none": p, "vs_none": verdict(a12, p, alpha, mde)})
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -121,6 +144,29 @@ def pdff_rho(iterations: pd.DataFrame, smooth: int = 9) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def declared_on(iterations: pd.DataFrame, campaign_file: Path, rng: np.random.Generator) -> pd.DataFrame:
+    """The tests ``campaign_file`` declares, run on the runs of ``iterations`` (module docstring)."""
+    analysis = load_campaign(campaign_file).analysis
+    if analysis is None:
+        raise SystemExit(f"{campaign_file} declares no [analysis]")
+    runs = iterations.groupby("run_id", sort=False)[["optimizer", "case", "seed"]].first().reset_index()
+    frame = runs.merge(measure_table(list(analysis.measures), iterations), on="run_id")
+    labels = {ax: list(dict.fromkeys(frame[ax])) if ax in ("optimizer", "case") else [] for ax in AXES}
+    return run_tests(analysis.comparisons, frame, labels, rng, analysis.alpha, analysis.power,
+                     "exploratory (declared after these runs were seen)", 2000)
+
+
+def declared_markdown(tests: pd.DataFrame) -> str:
+    """The declared tests as the results page shows them: the medians are fitness (minus the cost)
+    or iterations, as the measure reads."""
+    lines = ["| family | measure | case | median case / none | A12 [95 % CI] | Holm p | verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for _, r in tests.sort_values(["family", "A"], kind="stable").iterrows():
+        lines.append(f"| {r['family']} | {r['metric']} | {r['A']} | {r['median_A']:.4g} / {r['median_B']:.4g} | "
+                     f"{r['a12']:.2f} [{r['a12_low']:.2f}, {r['a12_high']:.2f}] | {r['p_holm']:.2g} | {r['verdict']} |")
+    return "\n".join(lines) + "\n"
+
+
 def keep_campaign(campaign: Path, out: Path) -> None:
     """``out/iterations.parquet`` and ``out/dataset.sha256`` (module docstring)."""
     its = load_table(campaign / "dataset", "iterations").drop(columns=["exploration_magnitude"], errors="ignore")
@@ -139,6 +185,8 @@ def main(argv=None) -> None:
     ap.add_argument("--alpha", type=float, default=0.05)
     ap.add_argument("--campaign", default=None, help="the campaign directory: keep its iterations and checksums")
     ap.add_argument("--out", default=None, help="a folder for cases.csv and cases.md")
+    ap.add_argument("--declared", default=None, help="a campaign file whose [analysis] to run on these runs")
+    ap.add_argument("--iterations", default=None, help="a kept iterations.parquet (instead of --campaign's dataset)")
     args = ap.parse_args(argv)
     report = Report("arm_cases_table.py")
     tables = Path(args.report) / "tables"
@@ -155,6 +203,14 @@ def main(argv=None) -> None:
             keep_campaign(Path(args.campaign), out)
     print_and_save_table(table, out / "cases.csv" if out is not None else None)
     report.say(markdown(table))
+    if args.declared:
+        its = (pd.read_parquet(args.iterations) if args.iterations
+               else load_table(Path(args.campaign) / "dataset", "iterations"))
+        tests = declared_on(its, Path(args.declared), np.random.default_rng(0))
+        if out is not None:
+            tests.to_csv(out / "declared_tests.csv", index=False, float_format="%.6g")
+            (out / "declared.md").write_text(declared_markdown(tests))
+        report.say(declared_markdown(tests))
     report.save(str(out / "report.txt") if out is not None else None)
 
 
