@@ -98,8 +98,10 @@ def case_table(summary: pd.DataFrame, tests: pd.DataFrame, alpha: float) -> pd.D
                 a12 = 1.0 - a12 if flip else a12  # P(case's fitness > none's) = P(case's cost < none's)
                 p = float(t["p_holm"].iloc[0])
                 family = int(((best["family"] == f"{alg}: cases")).sum())  # Holm's family: the optimizer's pairs
-                mde = min_detectable_a12(int(t["n_A"].iloc[0]), int(t["n_B"].iloc[0]), rng=np.random.default_rng(0),
-                                         alpha=alpha, family_size=max(1, family))
+                base = summary[(summary["algorithm"] == alg) & (summary["case"] == BASELINE)]
+                n_none = int(base["runs"].iloc[0]) if not base.empty else int(r["runs"])
+                mde = min_detectable_a12(int(r["runs"]), n_none, rng=np.random.default_rng(0), alpha=alpha,
+                                         family_size=max(1, family))
                 row.update({"A12_vs_none": a12, "p_holm_vs_none": p, "vs_none": verdict(a12, p, alpha, mde)})
         rows.append(row)
     return pd.DataFrame(rows)

@@ -24,5 +24,6 @@ def test_a12_is_the_chance_that_the_case_costs_less_than_none(monkeypatch):
     t = case_table(summary, tests, 0.05).set_index("case")
     assert t.loc["case1", "median_cost"] == pytest.approx(0.001) and t.loc["case1", "cost_ci_high"] == 0.002
     assert t.loc["case1", "vs_none"] == "helps" and t.loc["case1", "A12_vs_none"] == 0.9
-    assert t.loc["case2", "A12_vs_none"] == pytest.approx(0.2) and t.loc["case2", "vs_none"] == "no difference"
+    assert t.loc["case2", "A12_vs_none"] == pytest.approx(0.2)
+    assert t.loc["case2", "vs_none"].startswith("not detected (80 % power only from A12 >= 0.")  # never "no difference"
     assert "(baseline)" in markdown(t.reset_index())
