@@ -51,7 +51,7 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from benchmarks._report import Report, print_and_save_table
-from benchmarks.arm_pdff import run_statistics
+from benchmarks.arm_pdff import rho_of_peaks, run_statistics
 from devlearn.campaign.dataset import load_table
 from devlearn.campaign.measures import measure_table
 from devlearn.campaign.spec import AXES, load_campaign
@@ -118,9 +118,15 @@ def markdown(table: pd.DataFrame) -> str:
         vs = vs or "- | - | (baseline)"
         lines.append(f"| {r['optimizer']} | {r['case']} | {r['median_cost']:.4g} [{r['cost_ci_low']:.3g}, "
                      f"{r['cost_ci_high']:.3g}] | {r['failure_share']:.1%} | {vs} |"
-                     + ((f" {r['median_rho']:+.2f} ({r['runs_rho_positive']:.0%}) |" if pd.notna(r["median_rho"]) else " - |")
-                        if rho else ""))
+                     + ((f" {r['median_rho']:+.2f} ({r['runs_rho_positive']:.0%}{_tied(r)}) |"
+                         if pd.notna(r["median_rho"]) else " - |") if rho else ""))
     return "\n".join(lines) + "\n"
+
+
+def _tied(r: pd.Series) -> str:
+    """", n joints tied" where a cell's runs left a median n joints without a peak."""
+    n = r.get("median_tied_joints", 0)
+    return f", {n:g} joints tied" if pd.notna(n) and n > 0 else ""
 
 
 def _recorded(v: object) -> bool:
@@ -128,21 +134,37 @@ def _recorded(v: object) -> bool:
     return isinstance(v, (list, tuple, np.ndarray)) and len(v) > 0
 
 
+def rho_of_peaked(peak: np.ndarray) -> float:
+    """Spearman's rho of (rank from the shoulder, peak update) over the joints whose peak is not a
+    tie (-1: a joint the schedule kept frozen ties at share 0 at every update); NaN below 3 such
+    joints."""
+    ranks = np.flatnonzero(peak >= 0)
+    if len(ranks) < 3:
+        return math.nan
+    return rho_of_peaks(peak[ranks][np.argsort(ranks)]) if np.any(peak[ranks] != peak[ranks][0]) else math.nan
+
+
 def pdff_rho(iterations: pd.DataFrame, smooth: int = 9) -> pd.DataFrame:
-    """(optimizer, case, median_rho, runs_rho_positive) from the recorded shares (module docstring);
-    cells without recorded exploration are left out."""
+    """(optimizer, case, median_rho, runs_rho_positive, median_tied_joints) from the recorded
+    shares (module docstring): the rho over each run's joints with a peak, and how many had none (a
+    tie, :func:`benchmarks.arm_pdff.peaks`: a frozen joint's share is 0 throughout); cells without
+    recorded exploration are left out."""
     if "exploration_share" not in iterations.columns:
-        return pd.DataFrame(columns=["optimizer", "case", "median_rho", "runs_rho_positive"])
+        return pd.DataFrame(columns=["optimizer", "case", "median_rho", "runs_rho_positive", "median_tied_joints"])
     rows = []
     recorded = iterations[iterations["exploration_share"].map(_recorded)]
     for (opt, case), cell in recorded.groupby(["optimizer", "case"], sort=False):
-        rhos = []
+        rhos, tied = [], []
         for _, run in cell.groupby("run_id"):
             shares = np.vstack(run.sort_values("iteration")["exploration_share"].to_numpy()).astype(float)
-            rhos.append(run_statistics(shares, smooth)[1])
+            peak = run_statistics(shares, smooth)[0]
+            rhos.append(rho_of_peaked(peak))
+            tied.append(int(np.sum(peak < 0)))
         r = np.array(rhos)
-        rows.append({"optimizer": opt, "case": case, "median_rho": float(np.nanmedian(r)),
-                     "runs_rho_positive": float(np.mean(r[np.isfinite(r)] > 0))})
+        rows.append({"optimizer": opt, "case": case,
+                     "median_rho": float(np.nanmedian(r)) if np.isfinite(r).any() else math.nan,
+                     "runs_rho_positive": float(np.mean(r[np.isfinite(r)] > 0)) if np.isfinite(r).any() else math.nan,
+                     "median_tied_joints": float(np.median(tied))})
     return pd.DataFrame(rows)
 
 
@@ -193,8 +215,9 @@ def main(argv=None) -> None:
     report = Report("arm_cases_table.py")
     tables = Path(args.report) / "tables"
     table = case_table(pd.read_csv(tables / "summary.csv"), pd.read_csv(tables / "tests.csv"), args.alpha)
-    if args.campaign:
-        rho = pdff_rho(load_table(Path(args.campaign) / "dataset", "iterations"))
+    if args.campaign or args.iterations:  # the kept parquet holds the shares to 4 decimals: ties more often
+        rho = pdff_rho(pd.read_parquet(args.iterations) if args.iterations
+                       else load_table(Path(args.campaign) / "dataset", "iterations"))
         rho["optimizer"] = rho["optimizer"].str.replace(":", "-")  # the report's label of ng:<Name>
         table = table.merge(rho, on=["optimizer", "case"], how="left")
     out = Path(args.out) if args.out else None

@@ -35,3 +35,14 @@ def test_the_page_profile_keeps_its_options_and_the_2017_one_takes_the_codes():
     cma = optimizer_options("cma-sep", 20, width=92.0, covar_bounds=(0.05, 0.05, 10.0), code_start=True)
     assert cma["diagonal"] and np.isclose(cma["sigma0"], math.sqrt(0.05) / 92) and cma["min_std"] == cma["sigma0"]
     assert np.isclose(cma["max_std"], math.sqrt(10) / 92)
+
+
+def test_a_joint_frozen_throughout_ties_and_is_left_out_of_the_cases_rho():
+    from benchmarks.arm_cases_table import rho_of_peaked
+    from benchmarks.arm_pdff import run_statistics
+
+    updates = np.arange(30.0)[:, None]
+    shares = np.hstack([np.exp(-((updates - c) ** 2) / 20) for c in (3, 10, 20)] + [np.zeros((30, 1))])
+    peak = run_statistics(shares, 1)[0]
+    assert list(peak) == [3, 10, 20, -1]  # the frozen hand's share is 0 at every update: a tie, not update 1
+    assert rho_of_peaked(peak) == 1.0 and math.isnan(rho_of_peaks(peak))
