@@ -39,7 +39,7 @@ departure of a smoothed share from 1/J (below about 0.01 the shares never leave 
 
 Arms (``--arms``, comma-separated): ``human`` (the ICDL 2012 code's link ratio 0.6), ``uniform``,
 ``reversed`` (10 joints, ``models/arm/joints.toml``); ``human6``, ``uniform6``, ``inverted6`` (the
-2017 code's six links, ``getlinklengths.m`` at bb8357c, lines 24-50); ``lengths`` with
+2017 code's six links, ``getlinklengths.m`` at bb8357c, lines 46-72); ``lengths`` with
 ``--lengths 1.5,1.25,...`` (any joint count); ``--joints FILE`` a joint table of its own.
 
 Profiles (``--profile``):

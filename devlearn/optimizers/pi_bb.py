@@ -46,7 +46,7 @@ Oudeyer's proximo-distal studies; off by default, so that earlier runs are uncha
   every parameter of a distribution exploring at least a twentieth of its most explored one.
 * ``covar_block = n``: the distributions are consecutive blocks of ``n`` parameters, bounded each
   on its own, with no covariance between blocks: the code keeps one distribution per joint
-  (``update_distributions.m``, lines 131-181), ``n`` = the primitive's parameters per joint (5).
+  (``update_distributions.m``, lines 131-182), ``n`` = the primitive's parameters per joint (5).
   None: one distribution over every parameter.
 * ``covar_init``: the initial variance of every parameter (and of a released one), in its own
   units, instead of ``(sigma0 * width)^2``: the code's ``covar_init = 0.05 * eye`` (line 45).

@@ -28,7 +28,7 @@ Joint count (option ``n_joints``): None keeps the joint table's (10 for ``models
 (``jointNN``, one release group each), so that any arm can be run on one table. The 2017 study's
 arms have 6 links (``maturationoptimization.m`` at bb8357c, line 26; ``main_maturation.m``, line 31).
 
-The 2017 code's three arms (``tasks/multidofviapoint/arm/getlinklengths.m`` at bb8357c, lines 24-50,
+The 2017 code's three arms (``tasks/multidofviapoint/arm/getlinklengths.m`` at bb8357c, lines 46-72,
 called with arm length 1 by ``main_maturation.m``, lines 32-39): :data:`HUMAN6`, equidistant, and
 the human arm inverted; :func:`arm_of` names them ``human6``, ``uniform6`` and ``inverted6``.
 
@@ -70,8 +70,8 @@ from .reach_cost import reach_cost
 
 Morphology = Literal["human", "uniform", "reversed"]
 LEFT_RANGE = "left its range"  # the arm's failure: a joint's angle beyond the joint table's range
-HUMAN6 = (1.5, 1.25, 0.4, 0.15, 0.15, 0.1)  # getlinklengths.m at bb8357c, line 39: relative human link lengths
-ARMS_2017 = {"human6": HUMAN6, "uniform6": (1.0,) * 6, "inverted6": HUMAN6[::-1]}  # getlinklengths.m, lines 24-50
+HUMAN6 = (1.5, 1.25, 0.4, 0.15, 0.15, 0.1)  # getlinklengths.m at bb8357c, line 61: relative human link lengths
+ARMS_2017 = {"human6": HUMAN6, "uniform6": (1.0,) * 6, "inverted6": HUMAN6[::-1]}  # getlinklengths.m, lines 46-72
 
 
 @dataclass(frozen=True)
