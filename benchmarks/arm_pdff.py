@@ -19,7 +19,8 @@ Two statistics of the same runs:
   averaged over every run of the cell, normalised to sum 1 over the joints at each update, and the
   update at which each joint's normalised curve is largest (``plotlearninghistorymaturation.m`` at
   bb8357c, lines 47, 53, 107 and 109: ``max(eig(covar))``, ``mean`` over the histories, divided by
-  the sum, ``max``). ``papers_rho`` is Spearman's rho of those peaks; ``papers_rho_seed`` the same
+  the sum, ``max``). ``papers_rho`` is Spearman's rho of those peaks (``papers_spread``: the curve's largest departure
+  from 1/J, below which its peaks order noise); ``papers_rho_seed`` the same
   statistic per seed (its targets' runs averaged), with its median and CI over the seeds. The
   optimizers report the covariance's diagonal (:meth:`exploration_variances`), so the largest
   eigenvalue is the largest variance of the joint's parameters: exact for PI-BB and separable
@@ -466,7 +467,8 @@ def main(argv=None) -> None:
         lo, hi = bootstrap_median_ci(r_, rng)
         finite = r_[np.isfinite(r_)]
         p = float(sps.wilcoxon(finite, alternative="greater").pvalue) if len(finite) >= 5 and np.any(finite) else math.nan
-        ppeak, pgap = peaks(papers_curve(largest[(arm, opt)]))
+        pcurve = papers_curve(largest[(arm, opt)])
+        ppeak, pgap = peaks(pcurve)
         per_seed = np.array([rho_of_peaks(peaks(papers_curve(largest[(arm, opt)][
             [i for i, key in enumerate(keys) if key[2] == seed]]))[0]) for seed in range(args.seeds)])
         slo, shi = bootstrap_median_ci(per_seed, rng)
@@ -483,6 +485,7 @@ def main(argv=None) -> None:
                       "papers_rho": rho_of_peaks(ppeak),
                       "papers_peaks": " ".join(str(v + 1) if v >= 0 else "tie" for v in ppeak),
                       "papers_gap": pgap,
+                      "papers_spread": float(np.abs(pcurve - 1.0 / pcurve.shape[1]).max()),
                       "papers_rho_seed_median": float(np.nanmedian(per_seed)) if np.isfinite(per_seed).any() else math.nan,
                       "papers_rho_seed_low": slo, "papers_rho_seed_high": shi,
                       "median_final_cost": float(frame["final_best_cost"].median()),
