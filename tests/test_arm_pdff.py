@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from benchmarks.arm_pdff import optimizer_options, papers_curve, peaks, rho_of_peaks
+# the benchmarks are scripts of the checkout, not of the installed package (pytest's console script
+# does not put the checkout on the path)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from benchmarks.arm_pdff import optimizer_options, papers_curve, peaks, rho_of_peaks  # noqa: E402
 
 
 def test_a_peak_within_the_tolerance_of_another_is_a_tie():
