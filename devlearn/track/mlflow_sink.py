@@ -101,12 +101,11 @@ class MlflowRunSink:
         client = self.tracker.client
         query = (f"tags.`{RUN_DIR_TAG}` = '{self.tags[RUN_DIR_TAG]}' and tags.`{HASH_TAG}` = '{self.tags[HASH_TAG]}' "
                  "and attributes.status != 'FINISHED'")
-        found: Any = []
-        try:  # a path the filter cannot quote is a new MLflow run, not a fault
+        try:
             with self.tracker.lock:
-                found = client.search_runs([self.tracker.experiment_id], query, max_results=1)
-        except Exception:  # noqa: BLE001
-            pass
+                found: Any = client.search_runs([self.tracker.experiment_id], query, max_results=1)
+        except Exception:  # noqa: BLE001 - a path the filter cannot quote is a new MLflow run, not a fault
+            found = []
         if found:
             self.run_id = found[0].info.run_id
             self._call("reopening the run", client.update_run, self.run_id, status="RUNNING")
