@@ -200,7 +200,8 @@ def methods(doc: Document, smooth: int, n_resamples: int, seed: int, alpha: floa
         "1 run. Legends, captions and table headers say which.",
         "Tests: two-sided Mann-Whitney U (scipy.stats.mannwhitneyu) on one value per run; p-values adjusted by "
         f"Holm's method within each table; significant means adjusted p < {alpha}. Effect size: Vargha-Delaney "
-        "A12 = P(A > B) + P(A = B)/2 (0.5: no effect; |A12 - 0.5| >= 0.06 small, 0.14 medium, 0.21 large).",
+        "A12 = P(A > B) + P(A = B)/2 (0.5: neither group tends to exceed the other; "
+        "|A12 - 0.5| >= 0.06 small, 0.14 medium, 0.21 large).",
         f"Rollouts to a target: up to and including the first rollout that "
         f"{'stayed up' if words.failure == 'fell' else 'ended ok'} and reached the target. "
         "ERT (COCO's average running time) = rollouts spent by all runs until success or end of budget, divided "
