@@ -27,6 +27,14 @@ drops, and the seals of what it keeps and drops: the copy reads as kept (``devle
 a rerun into it regenerates each run and checks the regenerated dataset files against that record.
 
     python benchmarks/keep_campaign.py out/ooc-paper benchmarks/results/fig7_clocks/campaigns/linear-paper
+
+A copy kept before copies wrote ``kept.json`` gets one with ``--record``: its kept files sealed as
+found (refused where git holds uncommitted changes to them), its per-rollout files by their kept
+checksums. A rerun into it then regenerates each run and checks the kept values
+(:mod:`devlearn.campaign.kept`), where a byte-for-byte check cannot pass: its tables were written
+before columns were added or renamed.
+
+    python benchmarks/keep_campaign.py --record benchmarks/results/threshold/case1_above/campaign
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import shutil
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -43,13 +52,13 @@ if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the che
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 from devlearn.campaign.directory import KEPT_FILE, CampaignDirectory  # noqa: E402
+from devlearn.campaign.kept import ADDED_COLUMNS, same_without_added  # noqa: E402
 from devlearn.errors import DamagedError  # noqa: E402
-from devlearn.rundir import read_json_object, sha256_file  # noqa: E402
+from devlearn.rundir import file_seal, read_json_object, sha256_file  # noqa: E402
 from devlearn.storage import atomic_write_bytes, atomic_write_json  # noqa: E402
 
 RUN_FILES = ("manifest.json", "summary.json", "best.json")
-# the metric columns records gained after studies were kept (devlearn/attachments/trolley/hooks.py)
-ADDED_METRICS = ("metric.trolley_travel", "metric.beyond_lead", "metric.hand_pull")
+ADDED_METRICS = ADDED_COLUMNS  # the metric columns records gained after studies were kept
 SAME, SAME_WITHOUT_ADDED, DIFFERENT, MISSING = "same", "same without the added columns", "different", "missing"
 DROPS = ["dataset/evaluations/ (one row per rollout; its SHA-256 in dataset/evaluations.sha256)",
          "runs/<run_id>/ log.jsonl, checkpoint.pkl, evaluations.parquet, iterations.parquet, seal.json",
@@ -135,10 +144,6 @@ def check(kept: Path, added: Sequence[str] = ADDED_METRICS) -> dict[str, str]:
     """Each per-rollout file of a regenerated copy ``kept`` against its ``evaluations.sha256``:
     :data:`SAME`, :data:`SAME_WITHOUT_ADDED` (its table written again without the ``added``
     columns has the kept bytes: every older column is unchanged), :data:`DIFFERENT` or :data:`MISSING`."""
-    import pandas as pd
-
-    from devlearn.results import parquet_bytes
-
     out = {}
     for line in (kept / "dataset" / "evaluations.sha256").read_text().splitlines():
         digest, name = line.split("  ", 1)
@@ -148,20 +153,81 @@ def check(kept: Path, added: Sequence[str] = ADDED_METRICS) -> dict[str, str]:
         elif sha256_file(f) == digest:
             out[name] = SAME
         else:
-            df = pd.read_parquet(f)
-            old = df.drop(columns=[c for c in added if c in df.columns])
-            same = len(old.columns) < len(df.columns) and hashlib.sha256(parquet_bytes(old)).hexdigest() == digest
-            out[name] = SAME_WITHOUT_ADDED if same else DIFFERENT
+            out[name] = SAME_WITHOUT_ADDED if same_without_added(f, digest, added) else DIFFERENT
     return out
+
+
+def record(copy: Path) -> Path:
+    """Write ``kept.json`` for a copy kept before copies recorded themselves, from what it holds,
+    so that it reads as kept (``devlearn report``) and a rerun into it regenerates and checks it.
+
+    Each run's kept files (its iterations and runs tables, and its trimmed run directory where the
+    copy has one) are sealed as found; its per-rollout file, which the copy dropped, by the SHA-256
+    that ``evaluations.sha256`` kept (no size). In a git checkout, a kept file with uncommitted
+    changes is refused: the record seals the committed copy, and says at which commit."""
+    if (copy / KEPT_FILE).exists():
+        raise _refuse(copy / KEPT_FILE, "exists: the copy already records itself")
+    for name in ("campaign.json", "dataset/evaluations.sha256"):
+        if not (copy / name).is_file():
+            raise _refuse(copy, f"holds no {name}, so it is not a study's kept copy")
+    try:
+        run_ids = read_json_object(copy / "campaign.json", "")["runs"]
+    except (DamagedError, KeyError) as exc:
+        raise _refuse(copy / "campaign.json", f"holds no list of the grid's runs ({exc})") from None
+    evaluations: dict[str, tuple[str, str]] = {}
+    for line in (copy / "dataset" / "evaluations.sha256").read_text().splitlines():
+        digest, name = line.split("  ", 1)
+        evaluations[Path(name).stem] = (digest, f"dataset/{name}")
+    commit = _git_commit(copy)
+    runs: dict[str, dict] = {}
+    for run_id in run_ids:
+        if run_id not in evaluations:
+            raise _refuse(copy / "dataset" / "evaluations.sha256", f"has no checksum of run {run_id}")
+        digest, rel = evaluations[run_id]
+        tables = [rel.replace("dataset/evaluations/", f"dataset/{t}/", 1) for t in ("iterations", "runs")]
+        files = [*tables, *(f"runs/{run_id}/{n}" for n in RUN_FILES if (copy / "runs" / run_id / n).is_file())]
+        if missing := [t for t in tables if not (copy / t).is_file()]:
+            raise _refuse(copy / missing[0], "is missing: the copy does not keep this run")
+        runs[run_id] = {"files": {f: file_seal(copy / f) for f in files}, "dropped": {rel: {"sha256": digest}}}
+    path = copy / KEPT_FILE
+    atomic_write_json(path, {
+        "kept_from": None, "at": None, "drops": DROPS, "runs": runs,
+        "recorded": {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "git_commit": commit,
+                     "how": "keep_campaign.py --record, after the copy was kept: its kept files sealed as found "
+                            "(at git_commit, when not null), its per-rollout files by their kept SHA-256, without sizes"}})
+    return path
+
+
+def _git_commit(copy: Path) -> str | None:
+    """HEAD of the git checkout holding ``copy`` (None outside git); a kept file with uncommitted
+    changes is refused."""
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["git", "-C", str(copy), *args], capture_output=True, text=True, check=False)
+    try:
+        head = git("rev-parse", "HEAD")
+    except OSError:  # no git on this machine
+        return None
+    if head.returncode != 0:
+        return None
+    changed = git("status", "--porcelain", "--", ".").stdout.strip()
+    if changed:
+        raise _refuse(copy, f"has uncommitted changes ({changed.splitlines()[0].strip()}); commit or restore "
+                      "them, so that the record seals the committed copy")
+    return head.stdout.strip()
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("campaign", type=Path, help="a finished campaign directory (with --check: a regenerated copy)")
     ap.add_argument("dest", type=Path, nargs="?", help="the study's copy (new or empty)")
+    ap.add_argument("--record", action="store_true",
+                    help="write kept.json for CAMPAIGN, a copy kept before copies recorded themselves")
     ap.add_argument("--check", action="store_true",
                     help="check the regenerated copy CAMPAIGN against its evaluations.sha256 (exit 1 on a difference)")
     args = ap.parse_args()
+    if args.record:
+        print(f"keep_campaign.py: wrote {record(args.campaign)}")
+        return
     if args.check:
         found = check(args.campaign)
         for word in (SAME, SAME_WITHOUT_ADDED, DIFFERENT, MISSING):

@@ -27,6 +27,7 @@ from ..provenance import config_hash, provenance
 from ..rundir import CHECKPOINT, LOG, MANIFEST, SEALED_FILES, SUMMARY, RunDirectory, file_seal, read_json_object, seal_damage
 from ..storage import atomic_write_json
 from .dataset import TABLES, partition_file
+from .kept import regenerated_difference
 from .spec import Campaign, RunSpec
 
 CAMPAIGN_FILE, STATUS_FILE, KEPT_FILE = "campaign.json", "status.json", "kept.json"
@@ -154,13 +155,17 @@ class CampaignDirectory:
                                "restore it from the study's copy") from None
 
     def set_kept_aside(self, spec: RunSpec) -> Path:
-        """Move a kept run's trimmed directory and its dataset files to ``kept/<run_id>.<k>/`` so that
-        the run is regenerated into ``runs/<run_id>`` (the kept files are kept, never overwritten)."""
+        """Move a kept run's trimmed directory (where the copy has one) and its dataset files to
+        ``kept/<run_id>.<k>/`` so that the run is regenerated into ``runs/<run_id>`` (the kept files
+        are kept, never overwritten)."""
         (self.path / KEPT_DIR).mkdir(exist_ok=True)
         k = 1
         while (target := self.path / KEPT_DIR / f"{spec.run_id}.{k}").exists():
             k += 1
-        self.run_dir(spec).rename(target)
+        if self.run_dir(spec).is_dir():
+            self.run_dir(spec).rename(target)
+        else:  # copies kept before trimmed run directories were: the dataset is all they keep
+            target.mkdir()
         for table in TABLES:
             f = partition_file(self.dataset, table, spec)
             if f.is_file():
@@ -169,16 +174,32 @@ class CampaignDirectory:
                 f.rename(dest)
         return target
 
+    def kept_without_run_dir(self, spec: RunSpec) -> bool:
+        """A run that a copy kept before trimmed run directories were keeps in its dataset alone:
+        no ``runs/<run_id>/``, its kept tables still in place (not yet set aside)."""
+        return not self.run_dir(spec).exists() and self.kept_files(spec.run_id) is not None and any(
+            partition_file(self.dataset, t, spec).is_file() for t in TABLES)
+
+    def kept_aside(self, run_id: str) -> Path | None:
+        """The last ``kept/<run_id>.<k>/`` that :meth:`set_kept_aside` made (None: none)."""
+        kept_dir, prefix = self.path / KEPT_DIR, f"{run_id}."
+        found = [(int(p.name[len(prefix):]), p) for p in (kept_dir.iterdir() if kept_dir.is_dir() else ())
+                 if p.name.startswith(prefix) and p.name[len(prefix):].isdigit()]
+        return max(found)[1] if found else None
+
     def check_regenerated(self, spec: RunSpec, entry: dict) -> None:
-        """A regenerated kept run's dataset files against ``kept.json`` (records are deterministic, so
-        they are the kept ones byte for byte); a difference is a :class:`DamagedError` naming the file."""
+        """A regenerated kept run's dataset files against ``kept.json``: the kept records again, by
+        :mod:`devlearn.campaign.kept`'s rules (byte for byte, or every kept value where columns were
+        added since); a difference is a :class:`DamagedError` naming the file and what differs."""
         want = {rel: seal for rel, seal in {**entry["files"], **entry["dropped"]}.items()
                 if rel.startswith("dataset/")}
-        bad = seal_damage(self.path, want)
-        if bad:
-            raise DamagedError(bad[0], f"regenerated, differs from the kept copy's record ({KEPT_FILE})",
-                               "the rerun does not reproduce the kept records: check the versions (campaign.json's "
-                               "provenance)")
+        aside = self.kept_aside(spec.run_id)
+        for rel, seal in want.items():
+            why = regenerated_difference(self.path / rel, seal, None if aside is None else aside / rel)
+            if why is not None:
+                raise DamagedError(self.path / rel, f"regenerated, {why} ({KEPT_FILE})",
+                                   "the rerun does not reproduce the kept records: check the versions (campaign.json's "
+                                   "provenance)")
 
     def archived(self, spec: RunSpec) -> bool:
         """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest

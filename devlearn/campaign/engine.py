@@ -262,6 +262,9 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
             if on_run:
                 on_run(spec, "skipped")
         else:
+            if cd.kept_without_run_dir(spec):  # copies kept before trimmed run directories were
+                cd.set_kept_aside(spec)
+                result.regenerated.append(spec.run_id)
             todo.append(spec)
     lock = threading.Lock()
     _write_status(cd, result, lock)
