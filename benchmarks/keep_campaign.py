@@ -161,8 +161,8 @@ def record(copy: Path) -> Path:
     """Write ``kept.json`` for a copy kept before copies recorded themselves, from what it holds,
     so that it reads as kept (``devlearn report``) and a rerun into it regenerates and checks it.
 
-    Each run's kept files (its iterations and runs tables, and its trimmed run directory where the
-    copy has one) are sealed as found; its per-rollout file, which the copy dropped, by the SHA-256
+    Each run's kept files (its iterations table, its runs table and trimmed run directory where the
+    copy has them) are sealed as found; its per-rollout file, which the copy dropped, by the SHA-256
     that ``evaluations.sha256`` kept (no size). In a git checkout, a kept file with uncommitted
     changes is refused: the record seals the committed copy, and says at which commit."""
     if (copy / KEPT_FILE).exists():
@@ -184,10 +184,11 @@ def record(copy: Path) -> Path:
         if run_id not in evaluations:
             raise _refuse(copy / "dataset" / "evaluations.sha256", f"has no checksum of run {run_id}")
         digest, rel = evaluations[run_id]
-        tables = [rel.replace("dataset/evaluations/", f"dataset/{t}/", 1) for t in ("iterations", "runs")]
-        files = [*tables, *(f"runs/{run_id}/{n}" for n in RUN_FILES if (copy / "runs" / run_id / n).is_file())]
-        if missing := [t for t in tables if not (copy / t).is_file()]:
-            raise _refuse(copy / missing[0], "is missing: the copy does not keep this run")
+        iterations, runs_row = (rel.replace("dataset/evaluations/", f"dataset/{t}/", 1) for t in ("iterations", "runs"))
+        if not (copy / iterations).is_file():
+            raise _refuse(copy / iterations, "is missing: the copy does not keep this run")
+        files = [iterations, *([runs_row] if (copy / runs_row).is_file() else []),  # the oldest copies keep no runs table
+                 *(f"runs/{run_id}/{n}" for n in RUN_FILES if (copy / "runs" / run_id / n).is_file())]
         runs[run_id] = {"files": {f: file_seal(copy / f) for f in files}, "dropped": {rel: {"sha256": digest}}}
     path = copy / KEPT_FILE
     atomic_write_json(path, {

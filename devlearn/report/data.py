@@ -110,7 +110,7 @@ def load_campaign_data(path: str | Path, *, allow_incomplete: bool = False) -> C
                            f"(allow_incomplete=True) to report the {kept} whole runs")
     if check.kept:
         raise ConfigError("campaign directory", f"{p} is a study's kept copy ({KEPT_FILE}): {len(check.kept)} of its runs "
-                          "keep their iterations and runs tables but not the per-rollout table a report reads; rerun "
+                          "keep their iterations (and runs) tables but not the per-rollout table a report reads; rerun "
                           f"the same devlearn campaign command with --out {p} to regenerate it (checked against "
                           f"{KEPT_FILE}), then report it")
     keep = [r for r in record["runs"] if r not in check.bad]
