@@ -4,7 +4,11 @@ Each optimizer, schedule and oracle declares its options as a frozen dataclass (
 attribute). :func:`build_options` turns a mapping -- from Python, a TOML campaign file or the CLI's
 ``key=value`` strings -- into that dataclass: an unknown key is an error listing the accepted ones
 (never ``kwargs.get`` swallowing a typo), a value is converted to the field's declared type, and the
-dataclass's ``__post_init__`` validates ranges.
+dataclass's ``__post_init__`` validates what concerns several fields.
+
+A field's own range is declared on it, ``Annotated[float, Range(gt=0)]``, and checked here, like a
+``Literal`` field's choices: one rule, one message form (``must be finite and > 0, got -1.0``),
+instead of a hand-written check per field.
 
 A ``Literal`` field's choices are checked here and nowhere else, on both ways in: a mapping's
 values as they are converted, and an options instance handed to a component as it is (the
@@ -15,10 +19,12 @@ bad choice fails where a component receives it).
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Mapping, Sequence
-from typing import Any, Literal, TypeVar, get_args, get_origin
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal, TypeVar, get_args, get_origin
 
 from .errors import ConfigError
 
@@ -34,6 +40,86 @@ def parse_pairs(pairs: Sequence[str] | None, field: str) -> dict[str, str]:
             raise ConfigError(field, f"expected key=value, got {pair!r}")
         out[key.strip()] = value.strip()
     return out
+
+
+@dataclass(frozen=True)
+class Range:
+    """An option's range, declared on its field as ``Annotated[float, Range(ge=0)]`` and checked by
+    :func:`build_options` (both bounds optional; ``finite``: inf and NaN are refused, the default,
+    since a value that overflows a rollout is no setting; ``note`` says what the value means, in
+    the message). On a tuple of numbers it applies to each item; ``None`` passes an optional field."""
+
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    finite: bool = True
+    note: str = ""
+
+    def describe(self, integer: bool = False) -> str:
+        """The rule in words: ``finite and > 0``, ``in [0, 1]``, ``>= 0 (inf: never)`` (an integer's
+        without ``finite``)."""
+        lo, hi = (self.ge if self.ge is not None else self.gt), (self.le if self.le is not None else self.lt)
+        low = None if lo is None else f"{'[' if self.ge is not None else '('}{_num(lo)}"
+        up = None if hi is None else f"{_num(hi)}{']' if self.le is not None else ')'}"
+        if low is not None and up is not None:
+            words = f"in {low}, {up}"
+        else:
+            words = " and ".join(w for w in (
+                f"> {_num(self.gt)}" if self.gt is not None else "", f">= {_num(self.ge)}" if self.ge is not None else "",
+                f"< {_num(self.lt)}" if self.lt is not None else "", f"<= {_num(self.le)}" if self.le is not None else "")
+                if w)
+        if self.finite and not integer and (low is None or up is None):
+            words = f"finite and {words}" if words else "finite"
+        return f"{words} ({self.note})" if self.note else words
+
+    def violated_by(self, value: Any) -> bool:
+        """True when number ``value`` breaks the range (NaN breaks every range)."""
+        v = float(value)
+        if math.isnan(v) or (self.finite and not math.isfinite(v)):
+            return True
+        return ((self.gt is not None and not v > self.gt) or (self.ge is not None and not v >= self.ge)
+                or (self.lt is not None and not v < self.lt) or (self.le is not None and not v <= self.le))
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _range_of(tp: Any) -> tuple[Range | None, bool, bool]:
+    """The :class:`Range` declared in annotation ``tp`` (through ``| None`` and tuples), whether it
+    applies to a tuple's items, and whether the number is an integer."""
+    if get_origin(tp) is Annotated:
+        rule = next((m for m in tp.__metadata__ if isinstance(m, Range)), None)
+        return rule, False, get_args(tp)[0] is int
+    if get_origin(tp) in (typing.Union, types.UnionType):
+        for arg in get_args(tp):
+            found = _range_of(arg)
+            if found[0] is not None:
+                return found
+    if get_origin(tp) in (tuple, list):
+        args = [a for a in get_args(tp) if a is not Ellipsis]
+        if args:
+            rule, _, integer = _range_of(args[0])
+            return rule, rule is not None, integer
+    return None, False, False
+
+
+def check_ranges(options: Any, owner: str) -> None:
+    """Each field of ``options`` declared with a :class:`Range` lies in it; else one
+    :class:`ConfigError` naming the option, its rule and the value."""
+    hints = typing.get_type_hints(type(options), include_extras=True)
+    for f in dataclasses.fields(options):
+        _check_range(getattr(options, f.name), hints.get(f.name), f"{owner} option {f.name!r}")
+
+
+def _check_range(value: Any, tp: Any, field: str) -> None:
+    rule, items, integer = _range_of(tp)
+    if rule is None or value is None:
+        return
+    for v in (value if items else (value,)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or rule.violated_by(v):
+            raise ConfigError(field, f"must be {rule.describe(integer)}, got {value!r}")
 
 
 def _check_choice(value: Any, tp: Any, field: str) -> Any:
@@ -143,17 +229,20 @@ def build_options(options_cls: type[OptionsT], raw: Mapping[str, Any] | OptionsT
         raw = {}
     if isinstance(raw, options_cls):
         _check_literal_fields(raw, owner)
+        check_ranges(raw, owner)
         return raw
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{owner} options", f"expected a mapping, got {type(raw).__name__}")
     fields = {f.name: f for f in dataclasses.fields(options_cls) if f.init}  # type: ignore[arg-type]
     hints = typing.get_type_hints(options_cls)
+    declared = typing.get_type_hints(options_cls, include_extras=True)
     values: dict[str, Any] = {}
     for key, value in raw.items():
         key = key.replace("-", "_")
         if key not in fields:
             raise ConfigError(f"{owner} option {key!r}", "unknown option", sorted(fields))
         values[key] = _convert(value, hints[key], f"{owner} option {key!r}")
+        _check_range(values[key], declared[key], f"{owner} option {key!r}")  # before the cross-field checks
     try:
         return options_cls(**values)
     except ConfigError:
@@ -194,7 +283,7 @@ def compose_options(name: str, parts: Sequence[type], defaults: Mapping[str, Any
     specs: list[tuple[str, Any, Any]] = []
     owner_of: dict[str, type] = {}
     for piece in parts:
-        hints = typing.get_type_hints(piece)
+        hints = typing.get_type_hints(piece, include_extras=True)  # each part's ranges stay declared
         for f in dataclasses.fields(piece):
             if f.name in owner_of:
                 raise TypeError(f"option {f.name!r} is declared by {owner_of[f.name].__name__} and {piece.__name__}")

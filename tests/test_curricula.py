@@ -114,10 +114,10 @@ def test_trolley_fading_lowers_the_pull_and_the_support_by_steps_then_removes_it
 
 
 @pytest.mark.parametrize("name, options, message", [
-    ("trolley-fading", {"step": 0}, "step must lie in"),
+    ("trolley-fading", {"step": 0}, r"option .step.: must be in \(0, 1\]"),
     ("trolley-withdrawal", {"without": "away"}, "invalid value 'away'"),
-    ("trolley-withdrawal", {"patience": 0}, "patience must be >= 1"),
-    ("trolley-withdrawal", {"max_stage_iterations": 0}, "max_stage_iterations must be >= 1"),
+    ("trolley-withdrawal", {"patience": 0}, "option .patience.: must be >= 1"),
+    ("trolley-withdrawal", {"max_stage_iterations": 0}, "option .max_stage_iterations.: must be >= 1"),
     ("trolley-withdrawal", {"succes_distance": 1}, "succes_distance"),
 ])
 def test_bad_curriculum_options_are_one_clear_error(name, options, message):

@@ -81,7 +81,7 @@ def test_the_timeout_holds_outside_the_main_thread(slow_module):
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
 def test_a_timeout_that_is_not_a_positive_time_is_refused(value):
-    with pytest.raises(ConfigError, match="timeout must be finite and > 0 s"):
+    with pytest.raises(ConfigError, match=r"option .timeout.: must be finite and > 0 \(s per call"):
         FunctionOracle({"timeout": value})
 
 

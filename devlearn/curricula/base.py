@@ -28,13 +28,13 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..evaluation import Evaluation
-from ..options import build_options
+from ..options import Range, build_options
 
 
 @dataclass(frozen=True)
@@ -79,18 +79,10 @@ class NoOptions:
 class SuccessOptions:
     """When a stage succeeds (see the module docstring); ``success_distance`` None: one fitness scale."""
 
-    success_distance: float | None = None
-    patience: int = 3
-    max_stage_iterations: int | None = None  # a stage ends after this many iterations at the latest
-
-    def __post_init__(self) -> None:
-        if self.success_distance is not None and not (math.isfinite(self.success_distance)
-                                                      and self.success_distance > 0):
-            raise ValueError(f"success_distance must be finite and > 0 (m), got {self.success_distance}")
-        if self.patience < 1:
-            raise ValueError(f"patience must be >= 1 iteration, got {self.patience}")
-        if self.max_stage_iterations is not None and self.max_stage_iterations < 1:
-            raise ValueError(f"max_stage_iterations must be >= 1 iteration or None, got {self.max_stage_iterations}")
+    success_distance: Annotated[float, Range(gt=0, note="m")] | None = None
+    patience: Annotated[int, Range(ge=1, note="iterations")] = 3
+    # a stage ends after this many iterations at the latest
+    max_stage_iterations: Annotated[int, Range(ge=1, note="iterations, or none")] | None = None
 
 
 class Success:

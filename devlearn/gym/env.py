@@ -185,8 +185,8 @@ class RobotEnv(gym.Env):
         try:
             return noise.with_options(dataclasses.replace(noise.options, init_qpos_noise=reset_noise,
                                                           init_qvel_noise=reset_noise))
-        except ValueError as exc:
-            raise ConfigError(field, str(exc)) from None
+        except ConfigError as exc:
+            raise ConfigError(field, exc.problem) from None
 
     # -- episode ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

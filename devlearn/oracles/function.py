@@ -43,6 +43,7 @@ import signal
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
@@ -51,6 +52,7 @@ from ..coordinates import CoordinateLayout
 from ..errors import ConfigError, one_line
 from ..evaluation import Evaluation, Status
 from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
+from ..options import Range
 from ..registry import oracles
 from ..testfunctions import FUNCTIONS, get_function
 from .base import Oracle
@@ -61,22 +63,18 @@ class FunctionOptions:
     """Options of ``function`` (see the module docstring)."""
 
     function: str = "sphere"
-    dim: int = 10
+    dim: Annotated[int, Range(ge=1)] = 10
     low: tuple[float, ...] | None = None
     up: tuple[float, ...] | None = None
     neutral: tuple[float, ...] | None = None
     groups: tuple[int, ...] | None = None
     vectorized: bool = False
-    fitness_scale: float = 1.0  # one unit of the function's value (see the module docstring)
-    timeout: float | None = None  # s per call of the function (see the module docstring); None: no limit
+    # one unit of the function's value (see the module docstring)
+    fitness_scale: Annotated[float, Range(gt=0)] = 1.0
+    # s per call of the function (see the module docstring); None: no limit
+    timeout: Annotated[float, Range(gt=0, note="s per call, or none")] | None = None
 
     def __post_init__(self) -> None:
-        if self.timeout is not None and not (math.isfinite(self.timeout) and self.timeout > 0):
-            raise ValueError(f"timeout must be finite and > 0 s (or none), got {self.timeout}")
-        if not (math.isfinite(self.fitness_scale) and self.fitness_scale > 0):
-            raise ValueError(f"fitness_scale must be finite and > 0, got {self.fitness_scale}")
-        if self.dim < 1:
-            raise ValueError(f"dim must be >= 1, got {self.dim}")
         if self.function not in FUNCTIONS and ":" not in self.function:
             raise ValueError(f"function must be one of {sorted(FUNCTIONS)} or module:attribute, got {self.function!r}")
         if self.function not in FUNCTIONS and (self.low is None or self.up is None):

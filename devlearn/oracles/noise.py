@@ -49,10 +49,11 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Annotated, ClassVar
 
 import numpy as np
 
+from ..options import Range, check_ranges
 from ..seeding import rollout_noise_rng
 
 if TYPE_CHECKING:  # mujoco is imported when a robot is compiled, not when the options are composed
@@ -66,29 +67,15 @@ MAX_ANGLE = math.pi  # rad: init_qpos_noise and target_noise
 MAX_SPEED = 50.0  # rad/s: init_qvel_noise
 
 
-def _check(name: str, value: float, high: float, closed: bool = True) -> None:
-    ok = math.isfinite(value) and 0.0 <= value and (value <= high if closed else value < high)
-    if not ok:
-        raise ValueError(f"{name} must be in [0, {high:g}{']' if closed else ')'}, got {value}")
-
-
 @dataclass(frozen=True)
 class NoiseOptions:
     """The rollout noise of a MuJoCo oracle (see the module docstring); every one 0, off, by default."""
 
-    init_qpos_noise: float = 0.0
-    init_qvel_noise: float = 0.0
-    friction_scale_noise: float = 0.0
-    mass_scale_noise: float = 0.0
-    target_noise: float = 0.0
-
-    def __post_init__(self) -> None:
-        _check("init_qpos_noise", self.init_qpos_noise, MAX_ANGLE)
-        _check("init_qvel_noise", self.init_qvel_noise, MAX_SPEED)
-        _check("friction_scale_noise (a factor in [1 - s, 1 + s] must stay > 0)", self.friction_scale_noise, 1.0,
-               closed=False)
-        _check("mass_scale_noise (a factor in [1 - s, 1 + s] must stay > 0)", self.mass_scale_noise, 1.0, closed=False)
-        _check("target_noise", self.target_noise, MAX_ANGLE)
+    init_qpos_noise: Annotated[float, Range(ge=0, le=MAX_ANGLE, note="rad")] = 0.0
+    init_qvel_noise: Annotated[float, Range(ge=0, le=MAX_SPEED, note="rad/s")] = 0.0
+    friction_scale_noise: Annotated[float, Range(ge=0, lt=1, note="a factor in [1 - s, 1 + s] must stay > 0")] = 0.0
+    mass_scale_noise: Annotated[float, Range(ge=0, lt=1, note="a factor in [1 - s, 1 + s] must stay > 0")] = 0.0
+    target_noise: Annotated[float, Range(ge=0, le=MAX_ANGLE, note="rad")] = 0.0
 
     @property
     def active(self) -> tuple[str, ...]:
@@ -141,6 +128,8 @@ class RolloutNoise:
                    bodies, nominal, settle)
 
     def with_options(self, options: NoiseOptions) -> RolloutNoise:
+        """This noise at other scales, each checked against its declared range."""
+        check_ranges(options, "rollout noise")
         return dataclasses.replace(self, options=options)
 
     @property

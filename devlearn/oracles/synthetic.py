@@ -29,12 +29,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 
 from ..evaluation import Evaluation, Status
 from ..joints import JointTable, acroban_joints
 from ..maturation import ParameterLayout
+from ..options import Range
 from ..primitives import KEYPOINTS, PERIOD, PHASE
 from ..registry import oracles
 from .base import Oracle
@@ -42,23 +44,16 @@ from .base import Oracle
 
 @dataclass(frozen=True)
 class SyntheticOptions:
-    t_end: float = 9.0
-    max_distance: float = 0.5
-    sigma: float = 0.25
-    ideal_period: float = 1.0
-    fall_threshold: float = 0.6
-    topple: float = 0.2
-    noise: float = 0.0
+    t_end: Annotated[float, Range(gt=0)] = 9.0
+    max_distance: Annotated[float, Range(gt=0)] = 0.5
+    sigma: Annotated[float, Range(gt=0)] = 0.25
+    ideal_period: Annotated[float, Range(gt=0)] = 1.0
+    fall_threshold: Annotated[float, Range(gt=0)] = 0.6
+    topple: Annotated[float, Range(ge=0)] = 0.2
+    noise: Annotated[float, Range(ge=0)] = 0.0
     joints: str = ""  # a joint table (TOML); empty: Acroban's
-    fitness_scale: float = 0.381  # m; the body size of the robot it stands in for (Acroban's CoM height)
-
-    def __post_init__(self) -> None:
-        for name in ("t_end", "max_distance", "sigma", "ideal_period", "fall_threshold", "fitness_scale"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v}")
-        if not (self.noise >= 0 and self.topple >= 0):
-            raise ValueError("noise and topple must be >= 0")
+    # m; the body size of the robot it stands in for (Acroban's CoM height)
+    fitness_scale: Annotated[float, Range(gt=0)] = 0.381
 
 
 @oracles.register("synthetic")

@@ -27,26 +27,24 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
+from ..options import Range
 from ..registry import schedules
 from .base import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class CompetenceProgressOptions:
-    window: int = 20
-    z: float = 2.0
-    max_step: float = 4.0 / 300.0
+    window: Annotated[int, Range(ge=4, note="an even number: two halves")] = 20
+    z: Annotated[float, Range(ge=0)] = 2.0
+    max_step: Annotated[float, Range(ge=0)] = 4.0 / 300.0
 
     def __post_init__(self) -> None:
-        if self.window < 4 or self.window % 2:
+        if self.window % 2:
             raise ValueError(f"window must be an even number >= 4, got {self.window}")
-        if not (math.isfinite(self.z) and self.z >= 0):
-            raise ValueError(f"z must be finite and >= 0, got {self.z}")
-        if not (self.max_step >= 0 and math.isfinite(self.max_step)):
-            raise ValueError(f"max_step must be >= 0, got {self.max_step}")
 
 
 def learning_progress(competences: np.ndarray) -> float:

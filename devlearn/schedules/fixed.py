@@ -7,20 +7,17 @@ maturational schedule in the paper's sense (IV-A2): nothing matures.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Annotated
 
+from ..options import Range
 from ..registry import schedules
 from .base import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class FixedOptions:
-    psi: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.psi) and self.psi >= 0):
-            raise ValueError(f"psi must be finite and >= 0, got {self.psi}")
+    psi: Annotated[float, Range(ge=0)] = 0.0
 
 
 @schedules.register("fixed")

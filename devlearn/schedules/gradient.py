@@ -36,35 +36,24 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..options import Range
 from ..registry import schedules
 from .base import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class GradientOptions:
-    gain: float = 5.3
-    scale: float | None = None
-    window: int = 10
-    z: float = 2.0
+    gain: Annotated[float, Range(ge=0)] = 5.3
+    scale: Annotated[float, Range(gt=0, note="or unset: the oracle's fitness_scale")] | None = None
+    window: Annotated[int, Range(ge=3, note="a slope and its standard error")] = 10
+    z: Annotated[float, Range(ge=0)] = 2.0
     signal: Literal["iteration-best", "global-best"] = "iteration-best"
-    max_step: float = 1.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.gain) and self.gain >= 0):
-            raise ValueError(f"gain must be finite and >= 0, got {self.gain}")
-        if self.scale is not None and not (math.isfinite(self.scale) and self.scale > 0):
-            raise ValueError(f"scale must be finite and > 0 (or unset: the oracle's fitness_scale), got {self.scale}")
-        if not (math.isfinite(self.z) and self.z >= 0):
-            raise ValueError(f"z must be finite and >= 0, got {self.z}")
-        if not self.max_step > 0:
-            raise ValueError(f"max_step must be > 0, got {self.max_step}")
-        if self.window < 3:
-            raise ValueError(f"window must be >= 3 (a slope and its standard error), got {self.window}")
+    max_step: Annotated[float, Range(gt=0, finite=False)] = 1.0
 
 
 def slope_and_error(values: np.ndarray) -> tuple[float, float]:

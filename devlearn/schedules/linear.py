@@ -12,23 +12,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
+from ..options import Range
 from ..registry import schedules
 from .base import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class LinearOptions:
-    rate: float = 4.0 / 300.0
+    rate: Annotated[float, Range(ge=0)] = 4.0 / 300.0
     per: Literal["iteration", "evaluation"] = "iteration"
-    psi_max: float = math.inf
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.rate) and self.rate >= 0):
-            raise ValueError(f"rate must be finite and >= 0, got {self.rate}")
-        if not self.psi_max >= 0:
-            raise ValueError(f"psi_max must be >= 0, got {self.psi_max}")
+    psi_max: Annotated[float, Range(ge=0, finite=False, note="inf: no cap")] = math.inf
 
 
 @schedules.register("linear")

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 from ...curricula.base import OneStage, Stage, Staged, StageSummary, SuccessOptions
+from ...options import Range
 from ...registry import curricula
 
 
@@ -39,12 +40,7 @@ class NoTrolley(OneStage):
 @dataclass(frozen=True)
 class WithdrawalOptions(SuccessOptions):
     without: Literal["absent", "release", "unpowered"] = "absent"
-    withdraw_time: float = 1.0  # s into each rollout, for "release" and "unpowered"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not (math.isfinite(self.withdraw_time) and self.withdraw_time >= 0):
-            raise ValueError(f"withdraw_time must be finite and >= 0 (s), got {self.withdraw_time}")
+    withdraw_time: Annotated[float, Range(ge=0, note="s into each rollout")] = 1.0  # for "release" and "unpowered"
 
 
 @curricula.register("trolley-withdrawal")
@@ -72,15 +68,9 @@ class TrolleyWithdrawal(Staged):
 
 @dataclass(frozen=True)
 class FadingOptions(SuccessOptions):
-    step: float = 0.25
-    support_limit: float = 0.15  # the oracle's default: the handle's share of the weight at w = 0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not (0 < self.step <= 1):
-            raise ValueError(f"step must lie in (0, 1], got {self.step}")
-        if not (math.isfinite(self.support_limit) and self.support_limit > 0):
-            raise ValueError(f"support_limit must be finite and > 0, got {self.support_limit}")
+    step: Annotated[float, Range(gt=0, le=1)] = 0.25
+    # the oracle's default: the handle's share of the weight at w = 0
+    support_limit: Annotated[float, Range(gt=0)] = 0.15
 
 
 @curricula.register("trolley-fading")
