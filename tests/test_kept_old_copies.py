@@ -122,10 +122,14 @@ def test_an_old_copy_whose_kept_value_differs_is_not_reproduced(done, tools, spe
     df.loc[0, "psi"] += 1e-9
     f.write_bytes(parquet_bytes(df))
     tools.record(old)  # sealed as found: the copy itself is whole, its values are not the rerun's
-    code, out, err = cli(["campaign", spec_file, "--out", old, "--no-progress"], capsys)
-    result = json.loads(out)
-    assert code != 0 and len(result["failed"]) == 1
-    assert "differs in column psi" in next(iter(result["failed"].values()))
+    for _ in range(2):  # and again: the run that is not the kept one is never sealed as it
+        code, out, err = cli(["campaign", spec_file, "--out", old, "--no-progress"], capsys)
+        result = json.loads(out)
+        assert code != 0 and len(result["failed"]) == 1
+        why = next(iter(result["failed"].values()))
+        assert "NotReproducedError" in why and "differs in column psi (by up to 1e-09, relative" in why
+        assert "written by devlearn" in why and "MuJoCo" in why
+    assert len(list((old / "verified").glob("*.json"))) == 1
 
 
 def test_recording_refuses_a_copy_that_records_itself_or_lacks_its_checksums(done, tools, tmp_path):
@@ -167,7 +171,7 @@ def test_the_comparison_rules(tmp_path):
     other.write_bytes(parquet_bytes(df.assign(b=[1, 3])))
     assert shared_column_difference(more, kept) is None  # a column added since: the kept values are there
     assert shared_column_difference(fewer, kept) == "lacks the kept column b"
-    assert shared_column_difference(other, kept) == "differs in column b"
+    assert shared_column_difference(other, kept) == "differs in column b (by up to 1, relative 0.5)"
     seal = file_seal(kept)
     assert regenerated_difference(same, seal, None) is None  # byte for byte
     assert regenerated_difference(tmp_path / "gone.parquet", seal, kept) == "missing"

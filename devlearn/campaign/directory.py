@@ -79,6 +79,20 @@ class Verification:
     kept: list[str] = field(default_factory=list)  # a study's kept copy of the run, whole as kept.json records it
 
 
+class NotReproducedError(DamagedError):
+    """A regenerated kept run whose records are not the kept ones: reported as a failed run and never
+    sealed, so that a later rerun reports it again instead of taking it for the kept run."""
+
+
+def _versions(prov: Any) -> str:
+    """``devlearn 0.1.0 (abc1234), MuJoCo 3.3.0`` from a provenance record."""
+    if not isinstance(prov, dict):
+        return "unrecorded versions"
+    commit, libraries = prov.get("git_commit"), prov.get("libraries")
+    mujoco = libraries.get("mujoco", "?") if isinstance(libraries, dict) else "?"
+    return f"devlearn {prov.get('devlearn', '?')}" + (f" ({str(commit)[:7]})" if commit else "") + f", MuJoCo {mujoco}"
+
+
 class CampaignDirectory:
     """The files of one campaign (see the module docstring)."""
 
@@ -197,9 +211,11 @@ class CampaignDirectory:
         for rel, seal in want.items():
             why = regenerated_difference(self.path / rel, seal, None if aside is None else aside / rel)
             if why is not None:
-                raise DamagedError(self.path / rel, f"regenerated, {why} ({KEPT_FILE})",
-                                   "the rerun does not reproduce the kept records: check the versions (campaign.json's "
-                                   "provenance)")
+                raise NotReproducedError(
+                    self.path / rel, f"regenerated, {why} ({KEPT_FILE})",
+                    "records are exact under one devlearn and MuJoCo, and the kept ones were written by "
+                    f"{_versions(self.record().get('provenance'))}, the rerun by {_versions(provenance())}; "
+                    "regenerate under the kept versions")
 
     def archived(self, spec: RunSpec) -> bool:
         """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest
@@ -371,4 +387,4 @@ def _clear_torn_start(directory: Path, first_file: str) -> None:
 
 
 __all__ = ["CAMPAIGN_FILE", "DAMAGED_DIR", "KEPT_DIR", "KEPT_FILE", "LOCK_FILE", "STATUS_FILE", "VERIFIED_DIR",
-           "CampaignDirectory", "Verification", "campaign_lock", "diff"]
+           "CampaignDirectory", "NotReproducedError", "Verification", "campaign_lock", "diff"]

@@ -49,7 +49,7 @@ from ..storage import atomic_write_json
 from ..track import Tracker
 from .analysis import Reevaluation, analysis_from_record
 from .dataset import consolidate
-from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, campaign_lock, diff
+from .directory import CAMPAIGN_FILE, LOCK_FILE, STATUS_FILE, CampaignDirectory, NotReproducedError, campaign_lock, diff
 from .lockstep import GatheringExecutor
 from .reevaluate import check_conditions
 from .reevaluations import reevaluate_campaign
@@ -190,6 +190,8 @@ def _check_finished_locked(cd: CampaignDirectory, spec: RunSpec) -> str:
         except DamagedError:
             cd.reopen(spec)
             return "rerun"
+        if (kept := cd.kept_files(spec.run_id)) is not None:  # a kept run regenerated, not yet checked
+            cd.check_regenerated(spec, kept)  # NotReproducedError: failed, never sealed as the kept run
         cd.seal(spec)
         return "ok" if damaged is None else "repaired"
     if any(f.parent == rd and f.name in (MANIFEST, LOG, CHECKPOINT) for f in damaged):
@@ -249,7 +251,7 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
         if cd.run_dir(spec).joinpath(SUMMARY).exists():
             try:
                 outcome = _check_finished(cd, spec)
-            except InUseError as exc:  # another process holds the run: leave it to that one
+            except (InUseError, NotReproducedError) as exc:  # held by another process; or not the kept records
                 result.failed[spec.run_id] = f"{type(exc).__name__}: {exc}"
                 continue
             if outcome in ("rerun", "regenerate"):

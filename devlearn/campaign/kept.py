@@ -53,9 +53,27 @@ def shared_column_difference(regenerated: Path, kept: Path) -> str | None:
     if len(new) != len(old):
         return f"holds {len(new)} rows, the kept copy {len(old)}"
     for c in old.columns:
-        if not new[c].reset_index(drop=True).equals(old[c].reset_index(drop=True)):
-            return f"differs in column {c}"
+        a, b = old[c].reset_index(drop=True), new[c].reset_index(drop=True)
+        if not b.equals(a):
+            return f"differs in column {c}{_by_how_much(a, b)}"
     return None
+
+
+def _by_how_much(kept: Any, regenerated: Any) -> str:
+    """`` (by up to X, relative Y)`` for numeric columns: a difference in the last bits, grown
+    through a run, reads apart from another run."""
+    import numpy as np
+    import pandas as pd
+
+    if not (pd.api.types.is_numeric_dtype(kept) and pd.api.types.is_numeric_dtype(regenerated)):
+        return ""
+    a, b = kept.to_numpy(float), regenerated.to_numpy(float)
+    both = np.isfinite(a) & np.isfinite(b)
+    if not both.any() or (np.isfinite(a) != np.isfinite(b)).any():
+        return ""
+    gap = np.abs(a - b)[both]
+    scale = np.maximum(np.abs(a[both]), np.finfo(float).tiny)
+    return f" (by up to {gap.max():.2g}, relative {float((gap / scale).max()):.2g})"
 
 
 def regenerated_difference(path: Path, seal: dict[str, Any], kept: Path | None,
