@@ -137,7 +137,7 @@ class CMAES(Optimizer):
         super().__init__(dim, rng, options)
         if self.dim < 2:  # pycma 4.x: rescaling sigma_vec into maxstd raises in 1-D (DiagonalDecoding.set_i)
             raise ConfigError("optimizer 'cma'", f"needs at least 2 parameters, got {self.dim}")
-        self.es = None  # built at the first ask, when the first box is known
+        self.es: Any | None = None  # pycma's CMAEvolutionStrategy, built at the first ask (the first box is known then)
         self.box: Box | None = None
         self._asked: Any = None  # pycma's candidates of the pending ask
         self._generation: tuple[list, list] = ([], [])  # candidates and losses told, not yet told to pycma
@@ -176,27 +176,35 @@ class CMAES(Optimizer):
             opts["popsize"] = popsize
         if maxiter is not None:
             opts["maxiter"] = maxiter
-        self.es = cma.CMAEvolutionStrategy(self.start_point(box), o.sigma0 * sigma_factor, opts)
-        self.runs.append({"regime": regime, "popsize": int(self.es.popsize), "evaluations": 0, "stop": None})
-        if not isinstance(self.es.boundary_handler, BoundTransform):  # pycma drops a box with no bound
-            self.es.boundary_handler = BoundTransform(_pycma_bounds(box))
+        es = self.es = cma.CMAEvolutionStrategy(self.start_point(box), o.sigma0 * sigma_factor, opts)
+        self.runs.append({"regime": regime, "popsize": int(es.popsize), "evaluations": 0, "stop": None})
+        if not isinstance(es.boundary_handler, BoundTransform):  # pycma drops a box with no bound
+            es.boundary_handler = BoundTransform(_pycma_bounds(box))
         self.box = box
+
+    def _strategy(self) -> Any:
+        """pycma's strategy of the current run. It exists from the first ask on: asking for it before
+        is a bug of the caller, raised here rather than as an AttributeError of None."""
+        if self.es is None:
+            raise RuntimeError("cma has no search distribution before its first ask")
+        return self.es
 
     def _phenotype_mean(self) -> np.ndarray:
         """The mean as a point in parameter space (under the current box)."""
         assert self.box is not None
-        x = self.es.boundary_handler.repair(np.array(self.es.mean, dtype=float))
+        es = self._strategy()
+        x = es.boundary_handler.repair(np.array(es.mean, dtype=np.float64))
         return np.where(searchable(self.box), x, self.box.low)
 
     def _follow(self, box: Box) -> None:
         from cma.boundary_handler import BoundTransform
 
-        o = self.options
+        o, es = self.options, self._strategy()
         free = searchable(box)
         x_mean = box.clip(self._phenotype_mean())
         handler = BoundTransform(_pycma_bounds(box))
-        self.es.boundary_handler = handler
-        self.es.mean = np.where(free, handler.inverse(x_mean), x_mean)
+        es.boundary_handler = handler
+        es.mean = np.where(free, handler.inverse(x_mean), x_mean)
         maxstd = np.where(free, o.max_std * box.width, np.inf)
         assert self.box is not None  # _follow runs once the first ask has built es in a box
         was_free = searchable(self.box)
@@ -208,13 +216,13 @@ class CMAES(Optimizer):
         if o.widen == "scale":
             f = widening(self.box, box)
             grown = was_free & free & (f != 1.0)
-            target[grown] = np.minimum(self.es.stds[grown] * f[grown], maxstd[grown])
+            target[grown] = np.minimum(es.stds[grown] * f[grown], maxstd[grown])
         pinned = ~np.isnan(target)
-        self.es.opts["minstd"] = np.where(pinned, target, 0.0)
-        self.es.opts["maxstd"] = np.where(pinned, target, maxstd)
-        self.es._stds_into_limits()  # pycma's own rescaling of sigma_vec (and pc2) into [minstd, maxstd]
-        self.es.opts["minstd"] = np.where(free, o.min_std * box.width, 0.0) if o.min_std > 0 else 0.0
-        self.es.opts["maxstd"] = maxstd
+        es.opts["minstd"] = np.where(pinned, target, 0.0)
+        es.opts["maxstd"] = np.where(pinned, target, maxstd)
+        es._stds_into_limits()  # pycma's own rescaling of sigma_vec (and pc2) into [minstd, maxstd]
+        es.opts["minstd"] = np.where(free, o.min_std * box.width, 0.0) if o.min_std > 0 else 0.0
+        es.opts["maxstd"] = maxstd
         self.box = box
 
     # -- restarts ---------------------------------------------------------------------------------
@@ -240,7 +248,7 @@ class CMAES(Optimizer):
         """pycma's termination criteria of the current run, when restarts are on and left."""
         if self.options.restarts == "none" or len(self.runs) > self.options.max_restarts:
             return {}
-        return dict(self.es.stop())
+        return dict(self._strategy().stop())
 
     # -- ask / tell -------------------------------------------------------------------------------
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
@@ -251,10 +259,11 @@ class CMAES(Optimizer):
         told = len(self._generation[0])
         if told == 0 and (stop := self._stop()):
             self._restart(box, stop)
-        k = self.es.popsize - told if n is None else n
+        es = self._strategy()
+        k = es.popsize - told if n is None else n
         if told == 0 and self.options.first_is_mean:
-            self.es.inject([np.array(self.es.mean, dtype=float)], force=True)  # ask's first candidate
-        self._asked = self.es.ask() if k == self.es.popsize else self.es.ask(number=k)
+            es.inject([np.array(es.mean, dtype=np.float64)], force=True)  # ask's first candidate
+        self._asked = es.ask() if k == es.popsize else es.ask(number=k)
         x = np.array(self._asked, dtype=float)
         return np.where(searchable(box), x, box.low)
 
@@ -289,6 +298,7 @@ class CMAES(Optimizer):
         losses.extend(float(v) for v in feedback.loss)
         self._asked = None
         self.runs[-1]["evaluations"] += len(feedback)
-        if len(cands) >= self.es.popsize:
-            self.es.tell(cands, losses)
+        es = self._strategy()
+        if len(cands) >= es.popsize:
+            es.tell(cands, losses)
             self._generation = ([], [])
