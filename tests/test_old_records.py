@@ -6,9 +6,11 @@ The fixtures under ``tests/data/old_format`` were written by devlearn itself bef
 
 import json
 import math
+import pickle
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -93,6 +95,8 @@ def test_an_old_finished_run_is_still_whole_and_resumes_as_complete(tmp_path):
 def test_an_old_unfinished_run_resumes_to_the_records_of_a_new_run(tmp_path):
     path = old_copy("run_partial", tmp_path)
     params, rec = RunDirectory(path).best()  # before it finishes, its best is the old checkpoint's
+    # its hill-climber holds last_local, an attribute written and never read, since removed: it still resumes
+    assert "last_local" in vars(RunDirectory(path).load_checkpoint()["optimizer"])
     rows = raw_rows(path)
     assert rec["fitness"] == rows[-1]["global_best_fitness"] and len(params) == 3
     resumed = run(FUNCTION, path, resume=True)
@@ -123,3 +127,24 @@ def test_an_old_campaign_dataset_reads_in_the_current_columns(tmp_path):
     assert len(mixed) == 2 * len(its) and not mixed[["batch_max_fitness", "best_fitness"]].isna().any().any()
     runs = load_table(OLD / "dataset", "runs")
     assert runs["best_fitness"].tolist() == its.groupby("run_id")["best_fitness"].last().tolist()
+
+
+@pytest.mark.parametrize("name, dead", [("hill-climber", "last_local"), ("pi2", "last_weights")])
+def test_an_optimizer_pickled_with_a_removed_attribute_goes_on_as_a_new_one(name, dead):
+    # a checkpoint written before the attribute was removed holds it in the optimizer's state:
+    # unpickled, it asks the same candidates as an optimizer pickled without it, which holds none
+    from devlearn.box import Box
+    from devlearn.optimizers.base import Feedback
+    from devlearn.registry import optimizers
+
+    box = Box(np.full(3, -1.0), np.full(3, 1.0))
+    opt = optimizers.get(name)(3, np.random.default_rng(0), {"batch_size": 4})
+    for _ in range(2):
+        x = opt.ask(box)
+        opt.tell(Feedback.from_loss(x, (x ** 2).sum(axis=1)))
+    assert dead not in vars(opt)
+    old = pickle.loads(pickle.dumps(opt))
+    old.__dict__[dead] = 0 if dead == "last_local" else np.full(4, 0.25)  # as the old code left it
+    old = pickle.loads(pickle.dumps(old))
+    new = pickle.loads(pickle.dumps(opt))
+    np.testing.assert_array_equal(old.ask(box), new.ask(box))

@@ -27,7 +27,6 @@ from .spec import RunSpec
 
 TABLES = ("evaluations", "iterations", "runs")
 REPAIR = "rerun the same devlearn campaign command to repair it"
-PARTITIONS = ("optimizer", "case")
 
 
 def partition_file(root: Path, table: str, spec: RunSpec) -> Path:

@@ -68,16 +68,14 @@ class HillClimber(Optimizer):
         super().__init__(dim, rng, options)
         self.x_best: np.ndarray | None = None  # the search centre: the paper's global best set (did not fall)
         self.fit_best = -np.inf  # -loss of the global best
-        self.last_local = 0
 
     def _ask(self, box: Box, n: int | None = None) -> np.ndarray:
         """The initial samples until a global best exists, then one learning batch; ``n`` overrides
         ``initial_samples`` or ``batch_size`` for this ask."""
         o = self.options
         if self.x_best is None:
-            self.last_local = 0
             return box.uniform(self.rng, o.initial_samples if n is None else n)
-        batch, self.last_local = hill_climber_batch(
+        batch, _ = hill_climber_batch(
             box.clip(self.x_best), box, self.rng, o.batch_size if n is None else n, o.local_fraction, o.step_fraction
         )
         return batch

@@ -233,7 +233,6 @@ class PIBB(Optimizer):
         self.mean: np.ndarray | None = None
         self.covar: np.ndarray | None = None
         self.box: Box | None = None
-        self.last_weights: np.ndarray | None = None
 
     def _state(self) -> tuple[np.ndarray, np.ndarray, Box]:
         """The distribution and its box; the first ask sets them (tell before it is refused)."""
@@ -311,4 +310,3 @@ class PIBB(Optimizer):
         )
         self.mean = box.clip(upd.mean)  # already inside (convex combination); absorbs round-off
         self.covar = self._limit(upd.covar, box)
-        self.last_weights = upd.weights
