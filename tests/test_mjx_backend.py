@@ -7,6 +7,7 @@ The comparison compiles the device program for JAX's CPU backend, which takes 1-
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 
@@ -14,12 +15,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from devlearn.attachments.trolley.controller import TrolleyParams
+from devlearn.attachments.trolley.hooks import GripParams, WithdrawParams
 from devlearn.errors import ConfigError
 from devlearn.evaluation import Status
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.oracles.acroban import AcrobanOracle
 from devlearn.oracles.hooks import Hook
-from devlearn.oracles.mjx.device import DeviceOutput, bucket
+from devlearn.oracles.mjx.device import DeviceOutput, _fall, _trolley, bucket
 from devlearn.oracles.mjx.replay import score
 from devlearn.oracles.stepping import step_batch
 
@@ -115,6 +118,66 @@ def test_host_scoring_gives_the_cpu_records_with_the_tow_measures(options):
         assert b.outcome == a.outcome and b.fitness == a.fitness and b.sim_time == a.sim_time
         for name in ("trolley_travel", "beyond_lead", "hand_pull"):
             assert b.metrics[name] == a.metrics[name], name
+
+
+# Every parameter of the CPU's trolley and fall rules, and what the device program holds it as. The
+# device re-implements those rules in JAX (its second home, docs/architecture.md): a parameter added
+# to a rule fails the test below until the device reads it too.
+DEVICE_READS = {
+    TrolleyParams: {"gain": "gain", "speed": "speed (pull * speed)", "pull": "speed (pull * speed)",
+                    "max_speed": "max_speed", "rate": "the stepping's chunk, the CPU's too"},
+    GripParams: {"strength": "strength", "support_limit": "support_limit", "support_tau": "support_tau"},
+    WithdrawParams: {"mode": "absent", "withdraw": "withdraw", "time": "due_step", "distance": "distance"},
+}
+CHANGED = {"trolley_gain": 3.0, "trolley_speed": 0.05, "trolley_max_speed": 0.1, "trolley_pull": 0.5,
+           "grip_strength": 40.0, "support_limit": 0.2, "withdraw": "unpowered", "withdraw_time": 0.3,
+           "withdraw_distance": 0.05}
+
+
+def test_the_device_knows_every_parameter_of_the_cpu_rules():
+    for cls, read in DEVICE_READS.items():
+        assert {f.name for f in dataclasses.fields(cls)} == set(read), cls.__name__
+
+
+@pytest.mark.parametrize("options", [{}, CHANGED, {"trolley_mode": "absent"}, {"withdraw": "release",
+                                                                               "withdraw_distance": 0.01}])
+def test_the_device_constants_are_those_the_cpu_hooks_run_on(options):
+    # jax-free: the constants the device program reads (_trolley, _fall) against the CPU hooks' own,
+    # and the drive's and the fall's rules written with them against the hooks' results
+    robot = AcrobanOracle({"t_end": 1.0, **options}).compiled
+    rig, tr, fall = robot.attachment("trolley"), _trolley(robot), _fall(robot)
+    monitor = robot.task.monitor(2)
+    drive, grips, withdrawal = rig.hooks(2, monitor)
+    p = drive.controller.params
+    assert (tr.gain, tr.speed, tr.max_speed) == (p.gain, p.pull * p.speed, p.max_speed)
+    assert robot.stepping.chunk * rig.timestep == pytest.approx(1.0 / p.rate)  # a command per chunk on both
+    assert (tr.strength, tr.support_limit, tr.support_tau) == (grips.rig.release.strength,
+                                                               grips.rig.release.support_limit,
+                                                               grips.rig.release.support_tau)
+    assert (tr.grips, tr.grip_equalities, tr.robot_weight, tr.last_step) == (
+        rig.grips, rig.grip_equalities, rig.robot_weight, rig.last_step)
+    w = rig.withdrawal
+    assert (tr.absent, tr.withdraw, tr.distance) == (w.mode == "absent", w.withdraw, w.distance)
+    due = withdrawal.due_step
+    assert tr.due_step == (due if math.isfinite(due) else rig.last_step + 1)  # beyond the scored steps: never
+    # the drive: the device's clip(k (d0 - d) + pull Vtarget) against the CPU controller's command
+    front0, follow0 = np.array([0.30, 0.31]), np.array([0.0, 0.01])
+    drive.controller.reset(front0, follow0)
+    front, follow = np.array([0.25, 0.60]), np.array([0.05, -0.02])
+    d0, d = front0 - follow0, front - follow
+    device = np.clip(tr.gain * (d0 - d) + tr.speed, -tr.max_speed, tr.max_speed)
+    np.testing.assert_array_equal(device, drive.controller.command(front, follow))
+    # the fall: the device's CoM z below fraction * its initial z against the walk monitor's rule
+    com, fraction = fall
+    assert com == robot.task.probes.com and fraction == robot.task.fall_fraction
+    s0 = np.zeros((2, robot.model.nsensordata))
+    s0[:, com + 2] = [0.38, 0.40]
+    monitor.start(s0, {})
+    sensors = np.repeat(s0[:, None], 3, axis=1)
+    sensors[:, :, com + 2] = [[0.30, 0.228, 0.22], [0.25, 0.239, 0.241]]
+    device_fell = sensors[:, :, com + 2] < fraction * s0[:, None, com + 2]
+    np.testing.assert_array_equal(device_fell, monitor.below(np.arange(2), sensors))
+    assert device_fell.any() and not device_fell.all()
 
 
 @pytest.fixture(scope="module")

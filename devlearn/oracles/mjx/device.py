@@ -34,6 +34,10 @@ the host from the recorded sensors; the two agree unless a force sits within rou
 
 Attachments other than the trolley, and rollout noise (:mod:`devlearn.oracles.noise`), are
 refused, one ConfigError line each.
+
+This module is the second home of those rules (``docs/architecture.md``): a change to one of them
+on the CPU is made here too; ``tests/test_mjx_backend.py`` keeps the two equal (the constants
+without JAX, the records with it).
 """
 
 from __future__ import annotations
