@@ -289,7 +289,7 @@ def test_minimize_returns_scipys_optimize_result_and_takes_scipys_bounds():
     with pytest.raises(ConfigError, match="coordinate 1 is unbounded"):
         devlearn.minimize(scalar_sphere, bounds=[(-1, 1), (None, 1)], budget=10)
     with pytest.raises(ConfigError, match="not both"):
-        devlearn.minimize(scalar_sphere, -1.0, 1.0, bounds=[(-1, 1)], budget=10)
+        devlearn.minimize(scalar_sphere, low=-1.0, up=1.0, bounds=[(-1, 1)], budget=10)
 
 
 def test_minimize_takes_an_optimizer_instance_as_the_test_functions_did():
@@ -354,3 +354,106 @@ def test_minimize_refuses_an_x0_outside_the_box_and_values_that_are_not_one_numb
     with pytest.raises(ValueError, match=r"^the function returned an array of shape \(3,\), expected a scalar"):
         devlearn.minimize(lambda x: np.asarray(x) * 2, -1.0, 1.0, dim=3, budget=10)
     assert devlearn.minimize(lambda x: np.array([scalar_sphere(x)]), -1.0, 1.0, dim=2, budget=10).nfev == 10
+
+
+# -- scipy's call: x0 second, method, args, tol, options; seed=None -----------------------------------
+def shifted_sphere(x, centre=1.0, scale=1.0):
+    return scale * float(np.sum((np.asarray(x) - centre) ** 2))
+
+
+def test_x0_second_as_scipy_orders_it_is_the_start_point_and_low_up_still_the_box():
+    x0 = np.array([1.0, -2.0, 3.0])
+    scipy_order = devlearn.minimize(scalar_sphere, x0, bounds=[(-5.0, 5.0)] * 3, budget=40, seed=5)
+    named = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, x0=x0, budget=40, seed=5)
+    centre = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=40, seed=5)
+    assert np.array_equal(scipy_order.history.x, named.history.x)
+    assert not np.array_equal(scipy_order.history.x, centre.history.x)  # x0 was not read as anything else
+    box = devlearn.minimize(scalar_sphere, -5.0, 5.0, dim=3, budget=40, seed=5)
+    low_named_up = devlearn.minimize(scalar_sphere, -5.0, up=5.0, dim=3, budget=40, seed=5)
+    assert np.array_equal(box.history.x, centre.history.x) and np.array_equal(box.history.x, low_named_up.history.x)
+
+
+@pytest.mark.parametrize("call, line", [
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(4), budget=10),
+     r"^bounds: x0 alone is a start point, and devlearn's optimizers search a finite box; accepted: "
+     r"bounds=\[\(lo, hi\)\] \* 4 \(or one pair per coordinate\), or low=, up=$"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), x0=np.zeros(2), bounds=[(-1, 1)] * 2),
+     r"^x0: given twice: as the second argument \(scipy's x0\) and as x0=; give one$"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), (), bounds=[(-1, 1)] * 2),
+     r"^bounds: given beside two positional arguments after fun, .*pass args= by name$"),
+    (lambda: devlearn.minimize(scalar_sphere, -1.0, 1.0, None, dim=2),
+     r"^minimize: takes at most 2 positional arguments after fun, got 3"),
+    (lambda: devlearn.minimize(scalar_sphere, -1.0, 1.0, low=-1.0, dim=2), r"^low: given twice"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, method="BFGS"),
+     r"^method: unknown name 'BFGS' \(scipy's methods are not devlearn's optimizers\); accepted: cma, "),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, method="pso", optimizer="cma"),
+     r"^method: names 'pso' and optimizer= names 'cma'; give one"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, jac=lambda x: 2 * x),
+     r"^jac: devlearn's optimizers use function values only; drop jac$"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, constraints=[{"type": "ineq"}]),
+     r"^constraints: devlearn's optimizers search a box only"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, options={"maxiter": 5}),
+     r"^optimizer 'cma' option 'maxiter': unknown option; accepted: "),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, tol=-1.0), r"^tol: must be a finite"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, tol=1e-3, patience=0),
+     r"^patience: must be an integer >= 1"),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, patience=10), r"^patience: needs tol="),
+    (lambda: devlearn.minimize(scalar_sphere, np.zeros(2), bounds=[(-1, 1)] * 2, seed=-1), r"^seed: must be"),
+])
+def test_a_call_in_scipys_form_that_cannot_run_names_its_own_mistake_in_one_line(call, line):
+    with pytest.raises(ConfigError, match=line) as err:
+        call()
+    assert "\n" not in str(err.value)
+
+
+def test_method_args_and_options_are_read_as_scipy_reads_them():
+    bounds = [(-5.0, 5.0)] * 3
+    by_method = devlearn.minimize(shifted_sphere, np.zeros(3), bounds=bounds, method="pso", budget=60, seed=1)
+    by_name = devlearn.minimize(shifted_sphere, np.zeros(3), bounds=bounds, optimizer="pso", budget=60, seed=1)
+    assert np.array_equal(by_method.history.x, by_name.history.x)
+    res = devlearn.minimize(shifted_sphere, np.zeros(3), bounds=bounds, args=(2.0, 3.0), budget=60, seed=1)
+    assert res.fun == pytest.approx(shifted_sphere(res.x, 2.0, 3.0))  # fun(x, *args)
+    np.testing.assert_allclose(res.history.loss, [shifted_sphere(x, 2.0, 3.0) for x in res.history.x])
+    lone = devlearn.minimize(shifted_sphere, np.zeros(3), bounds=bounds, args=2.0, budget=60, seed=1)
+    np.testing.assert_allclose(lone.history.loss, [shifted_sphere(x, 2.0) for x in lone.history.x])
+    popsize = devlearn.minimize(shifted_sphere, np.zeros(3), bounds=bounds, options={"popsize": 6}, budget=60, seed=1)
+    assert np.bincount(popsize.history.ask).tolist() == [6] * 10  # scipy's options are the method's
+
+
+def test_seed_none_draws_fresh_entropy_and_the_result_records_it():
+    a = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=30)
+    b = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=30)
+    assert a.seed != b.seed and not np.array_equal(a.history.x, b.history.x)
+    again = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=30, seed=a.seed)
+    assert again.seed == a.seed and np.array_equal(again.history.x, a.history.x)
+    assert devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=30, seed=7).seed == 7
+    opt = optimizers.get("cma")(3, optimizer_rng(4))
+    assert devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, optimizer=opt, budget=30).seed is None
+
+
+def test_tol_stops_on_pycmas_criteria_for_cma_and_on_a_stalled_best_for_every_optimizer():
+    from scipy.optimize import rosen
+
+    from devlearn.blackbox import CONVERGED
+
+    full = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=3000, seed=1)
+    assert full.nfev == 3000 and full.status == 0  # no tol: the budget is spent exactly
+    # cma: pycma's own criteria, the generic window made too long to fire
+    own = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 3, budget=3000, seed=1, tol=0.0, patience=10**6)
+    assert own.status == CONVERGED and own.success and own.nfev < 3000
+    assert own.message.startswith(f"stopped on tol after {own.nfev} of 3000 evaluations: the optimizer's own "
+                                  "criteria hold (tolfun")
+    assert np.array_equal(own.history.x, full.history.x[:own.nfev])  # the same run, stopped
+    # 10-D Rosenbrock, as pycma's fmin runs it: stops by itself well before the budget
+    rosenbrock = devlearn.minimize(rosen, np.zeros(10), bounds=[(-5.0, 5.0)] * 10, budget=50_000, tol=1e-11, seed=1)
+    assert rosenbrock.status == CONVERGED and rosenbrock.nfev < 10_000 and rosenbrock.fun < 1e-8
+    # the generic rule, for an optimizer without criteria of its own
+    tol, patience = 1e-3, 50
+    rs = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 2, optimizer="random-search", budget=20_000,
+                           seed=0, tol=tol, patience=patience)
+    best = rs.history.best_so_far
+    assert rs.status == CONVERGED and rs.nfev < 20_000 and best[-1 - patience] - best[-1] <= tol
+    assert rs.message.endswith(f"improved by no more than tol=0.001 over the last {patience} evaluations")
+    last_ask = rs.history.ask == rs.history.ask[-1]
+    before = best[~last_ask]
+    assert not before[-1 - patience] - before[-1] <= tol  # it stopped at the first ask where the rule held

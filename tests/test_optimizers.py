@@ -247,7 +247,7 @@ def test_nevergrads_metamodel_failing_under_this_numpy_is_one_line_saying_what_w
     from devlearn.errors import OptimizerFailed
 
     with pytest.raises(OptimizerFailed) as err:
-        devlearn.minimize(lambda x: float(np.sum(x ** 2)), -1.0, 1.0, dim=5, optimizer="ng:NGOpt",
+        devlearn.minimize(lambda x: float(np.sum(x ** 2)), -1.0, 1.0, dim=5, optimizer="ng:NGOpt", seed=0,
                           options={"batch_size": 1}, budget=1000)
     line = str(err.value)
     assert "\n" not in line and line.startswith("optimizer 'ng:NGOpt': nevergrad ") and f"numpy {np.__version__}" in line

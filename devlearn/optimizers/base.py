@@ -179,6 +179,12 @@ class Optimizer(ABC):
         that keeps losses across batches (an incumbent, a baseline, personal bests) forgets them
         here and keeps its search distribution; one that reads each batch alone needs nothing."""
 
+    def converged(self) -> list[str]:
+        """The names of the optimizer's own termination criteria that hold now; none by default (an
+        optimizer without such criteria). The loop never asks, since a run's budget is its only stop;
+        :func:`devlearn.minimize` with ``tol`` stops on them."""
+        return []
+
     def next_batch_size(self) -> int | None:
         """How many candidates the next ``ask(box)`` returns (None: unknown), so that a caller with a
         budget can ask exactly what is left instead."""

@@ -48,8 +48,9 @@ default, so that earlier runs are unchanged), where they mean something for pycm
       (``generate_samples.m``, lines 64-67), through pycma's ``inject(..., force=True)``, which
       pycma keeps out of its active update.
 Stopping and restarts
-    With ``restarts="none"`` (default) pycma's termination criteria are not consulted: the loop's
-    rollout budget is the only stop. ``"ipop"`` and ``"bipop"`` restart when ``es.stop()`` (pycma's
+    With ``restarts="none"`` (default) the loop does not consult pycma's termination criteria: the
+    rollout budget is the only stop of a run; :func:`devlearn.minimize` with ``tol`` stops on them
+    (:meth:`CMAES.converged`). ``"ipop"`` and ``"bipop"`` restart when ``es.stop()`` (pycma's
     own criteria) fires at the start of a generation, following ``cma.fmin``'s schedule (pycma has
     restarts only in ``fmin``, which drives the objective itself): IPOP multiplies the population
     by ``incpopsize`` at each restart (Auger & Hansen 2005); BIPOP interleaves such large runs with
@@ -266,6 +267,14 @@ class CMAES(Optimizer):
         self._asked = es.ask() if k == es.popsize else es.ask(number=k)
         x = np.array(self._asked, dtype=float)
         return np.where(searchable(box), x, box.low)
+
+    def converged(self) -> list[str]:
+        """pycma's own termination criteria (``es.stop()``: ``tolfun``, ``tolx``, ``tolstagnation``,
+        ...) that hold once a generation is told; none before the first generation, in the middle of
+        one, or while restarts are on and left, since a criterion then restarts the search instead."""
+        if self.es is None or self._generation[0] or self.es.countiter == 0 or self._stop():
+            return []
+        return sorted(dict(self.es.stop()))
 
     def search_mean(self) -> np.ndarray | None:
         """The mean as a point in parameter space (pycma's mean through the box's transform)."""
