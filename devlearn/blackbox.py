@@ -6,15 +6,18 @@
     res = devlearn.minimize(lambda x: float((x ** 2).sum()), bounds=[(-5.0, 5.0)] * 20,
                             optimizer="cma", budget=2000, seed=0)
     res.x, res.fun, res.nfev, res.success, res.history.loss
+    devlearn.minimize(scipy.optimize.rosen, np.zeros(10), bounds=[(-5.0, 5.0)] * 10,
+                      method="cma", tol=1e-11, budget=50_000)  # scipy's call: x0 second, stops on tol
 
 The result is a :class:`scipy.optimize.OptimizeResult` (a dict with attribute access): ``x``,
-``fun``, ``nfev``, ``nit``, ``success``, ``status``, ``message``, and devlearn's ``history``. The
-box is ``low``/``up`` or scipy's ``bounds`` (a sequence of ``(lo, hi)`` pairs, or
-:class:`scipy.optimize.Bounds`); ``callback`` follows scipy's convention (see :func:`minimize`).
+``fun``, ``nfev``, ``nit``, ``success``, ``status``, ``message``, ``seed``, and devlearn's
+``history``. The box is ``low``/``up`` or scipy's ``bounds`` (a sequence of ``(lo, hi)`` pairs, or
+:class:`scipy.optimize.Bounds`); ``x0``, ``method``, ``args``, ``tol``, ``options`` and ``callback``
+are read as scipy reads them (see :func:`minimize`).
 
 The optimizer runs exactly as in the developmental loop -- ``ask(box)``, evaluate, ``tell`` -- for
-exactly ``budget`` evaluations: when the optimizer's next batch (:meth:`Optimizer.next_batch_size`)
-would cross the budget, the last ask asks only the evaluations left (``ask(box, n)``). An optimizer
+exactly ``budget`` evaluations unless ``tol`` stops it earlier (:class:`Tolerance`): when the
+optimizer's next batch (:meth:`Optimizer.next_batch_size`) would cross the budget, the last ask asks only the evaluations left (``ask(box, n)``). An optimizer
 that cannot say its next batch has only the first candidates of its last batch evaluated, that
 batch not told.
 ``box`` may grow: pass a schedule ``t -> Box`` of the fraction ``t`` of the budget spent (for
