@@ -17,9 +17,9 @@ are read as scipy reads them (see :func:`minimize`).
 
 The optimizer runs exactly as in the developmental loop -- ``ask(box)``, evaluate, ``tell`` -- for
 exactly ``budget`` evaluations unless ``tol`` stops it earlier (:class:`Tolerance`): when the
-optimizer's next batch (:meth:`Optimizer.next_batch_size`) would cross the budget, the last ask asks only the evaluations left (``ask(box, n)``). An optimizer
-that cannot say its next batch has only the first candidates of its last batch evaluated, that
-batch not told.
+optimizer's next batch (:meth:`Optimizer.next_batch_size`) would cross the budget, the last ask
+asks only the evaluations left (``ask(box, n)``). An optimizer that cannot say its next batch has
+only the first candidates of its last batch evaluated, that batch not told.
 ``box`` may grow: pass a schedule ``t -> Box`` of the fraction ``t`` of the budget spent (for
 example :func:`devlearn.testfunctions.growing_box`). A function value must be one finite number: a
 string, a vector, NaN or an infinity raises one line naming the point, since no loss policy can
@@ -227,19 +227,18 @@ def run_optimizer(
         k = int(np.argmin(loss))
         if loss[k] < best:
             best_x, best = x[k].copy(), float(loss[k])
-        if tolerance is not None and evals < budget:
+        if call is not None:  # the callback sees every ask, the last one too
+            try:
+                stopped = bool(call(OptimizeResult(x=best_x.copy(), fun=best, nfev=evals, nit=len(asks))))
+            except StopIteration:
+                stopped = True
+        if tolerance is not None and evals < budget and not stopped:
             if criteria := optimizer.converged():
                 why = f"the optimizer's own criteria hold ({', '.join(criteria)})"
             elif tolerance.stalled(best_after):
                 why = f"the best value improved by no more than tol={tolerance.tol:g} over the last " \
                       f"{tolerance.patience} evaluations"
-            if why:
-                break
-        if call is not None:
-            try:
-                stopped = bool(call(OptimizeResult(x=best_x.copy(), fun=best, nfev=evals, nit=len(asks))))
-            except StopIteration:
-                stopped = True
+            stopped = bool(why)
     hist = History(np.vstack(xs), np.concatenate(losses), np.concatenate(asks))
     if why:
         status, message = CONVERGED, f"stopped on tol after {evals} of {budget} evaluations: {why}"

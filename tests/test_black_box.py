@@ -457,3 +457,7 @@ def test_tol_stops_on_pycmas_criteria_for_cma_and_on_a_stalled_best_for_every_op
     last_ask = rs.history.ask == rs.history.ask[-1]
     before = best[~last_ask]
     assert not before[-1 - patience] - before[-1] <= tol  # it stopped at the first ask where the rule held
+    seen = []
+    watched = devlearn.minimize(scalar_sphere, bounds=[(-5.0, 5.0)] * 2, optimizer="random-search", budget=20_000,
+                                seed=0, tol=tol, patience=patience, callback=lambda xk: seen.append(xk))
+    assert watched.nfev == rs.nfev and len(seen) == watched.nit  # the callback saw the last ask too
