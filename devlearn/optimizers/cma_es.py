@@ -64,12 +64,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 
 from ..box import Box
 from ..errors import ConfigError
+from ..options import Range
 from ..registry import optimizers
 from ._bounds import searchable, widening
 from ._rng import GeneratorRandn
@@ -94,32 +95,22 @@ class CMAOptions:
     ``min_std``, ``first_is_mean``: the published code's rules (module docstring), off by default.
     """
 
-    popsize: int | None = None
-    sigma0: float = 0.25
-    max_std: float = 1.0 / 3.0
+    popsize: Annotated[int, Range(ge=2)] | None = None
+    sigma0: Annotated[float, Range(gt=0, le=1, note="a fraction of the box width")] = 0.25
+    max_std: Annotated[float, Range(gt=0, le=10, note="a fraction of the box width")] = 1.0 / 3.0
     diagonal: bool | None = None
     active: bool = True
     widen: Literal["keep", "scale"] = "keep"
     x0: tuple[float, ...] | None = None
     restarts: Literal["none", "ipop", "bipop"] = "none"
-    incpopsize: float = 2.0
-    max_restarts: int = 9
+    incpopsize: Annotated[float, Range(ge=1)] = 2.0
+    max_restarts: Annotated[int, Range(ge=0)] = 9
     min_std: float = 0.0  # the per-parameter floor, a fraction of the width (pycma's minstd); 0: none
     first_is_mean: bool = False  # the first candidate of each generation is the mean (module docstring)
 
     def __post_init__(self) -> None:
         if not (0 <= self.min_std <= self.max_std):
             raise ValueError(f"need 0 <= min_std <= max_std, got {self.min_std}, {self.max_std}")
-        if not (self.incpopsize >= 1 and math.isfinite(self.incpopsize)):
-            raise ValueError(f"incpopsize must be finite and >= 1, got {self.incpopsize}")
-        if self.max_restarts < 0:
-            raise ValueError(f"max_restarts must be >= 0, got {self.max_restarts}")
-        if self.popsize is not None and self.popsize < 2:
-            raise ValueError(f"popsize must be >= 2, got {self.popsize}")
-        if not (0 < self.sigma0 <= 1):
-            raise ValueError(f"sigma0 must be in (0, 1] (a fraction of the box width), got {self.sigma0}")
-        if not (0 < self.max_std <= 10):
-            raise ValueError(f"max_std must be in (0, 10] (a fraction of the box width), got {self.max_std}")
 
 
 def _pycma_bounds(box: Box) -> list[np.ndarray]:

@@ -19,31 +19,24 @@ psi = 0 hardly ever all fall.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
 from ..box import Box
+from ..options import Range
 from ..registry import optimizers
 from .base import Feedback, Optimizer
 
 
 @dataclass(frozen=True)
 class HillClimberOptions:
-    initial_samples: int = 200
-    batch_size: int = 30
-    local_fraction: float = 0.6
-    step_fraction: float = 0.15
+    initial_samples: Annotated[int, Range(ge=1)] = 200
+    batch_size: Annotated[int, Range(ge=1)] = 30
+    local_fraction: Annotated[float, Range(ge=0, le=1)] = 0.6
+    step_fraction: Annotated[float, Range(gt=0, le=1)] = 0.15
     fallback_to_fallen: bool = True
 
-    def __post_init__(self) -> None:
-        if self.initial_samples < 1:
-            raise ValueError(f"initial_samples must be >= 1, got {self.initial_samples}")
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if not 0.0 <= self.local_fraction <= 1.0:
-            raise ValueError(f"local_fraction must be in [0, 1], got {self.local_fraction}")
-        if not 0.0 < self.step_fraction <= 1.0:
-            raise ValueError(f"step_fraction must be in (0, 1], got {self.step_fraction}")
 
 
 def hill_climber_batch(

@@ -77,12 +77,13 @@ from __future__ import annotations
 
 import traceback
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 
 from ..box import Box
 from ..errors import ConfigError, OptimizerFailed
+from ..options import Range
 from ..pareto import nondominated
 from ..registry import optimizers
 from ._bounds import FixedScaleProjection, from_unit, unit_point
@@ -105,27 +106,19 @@ class NevergradOptions:
     the first batch, see the module docstring).
     """
 
-    batch_size: int = 30
-    budget: int | None = None
+    batch_size: Annotated[int, Range(ge=1)] = 30
+    budget: Annotated[int, Range(ge=1)] | None = None
     x0: tuple[float, ...] | None = None
     bounds: Literal["nevergrad", "projection"] = "nevergrad"
-    bound_penalty: float = 1.0
-    frozen_scale: float | None = None
+    bound_penalty: Annotated[float, Range(gt=0)] = 1.0
+    frozen_scale: Annotated[float, Range(gt=0)] | None = None
     reference: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.reference is not None and not (len(self.reference) >= 2 and np.all(np.isfinite(self.reference))):
             raise ValueError(f"reference must be finite, one value per objective (>= 2), got {self.reference}")
-        if not (np.isfinite(self.bound_penalty) and self.bound_penalty > 0):
-            raise ValueError(f"bound_penalty must be finite and > 0, got {self.bound_penalty}")
-        if self.frozen_scale is not None and not (np.isfinite(self.frozen_scale) and self.frozen_scale > 0):
-            raise ValueError(f"frozen_scale must be finite and > 0 or none, got {self.frozen_scale}")
         if self.bounds == "nevergrad" and (self.bound_penalty != 1.0 or self.frozen_scale is not None):
             raise ValueError("bound_penalty and frozen_scale apply to bounds=projection only")
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if self.budget is not None and self.budget < 1:
-            raise ValueError(f"budget must be >= 1 or none, got {self.budget}")
 
 
 def import_nevergrad():

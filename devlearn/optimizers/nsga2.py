@@ -60,11 +60,12 @@ Start point
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 from ..box import Box
+from ..options import Range
 from ..registry import optimizers
 from ._bounds import from_unit
 from ._rng import child_seed
@@ -82,21 +83,12 @@ class NSGA2Options:
     elimination of offspring (default on, as in pymoo).
     """
 
-    pop_size: int = 30
-    crossover_eta: float = 15.0
-    crossover_prob: float = 0.9
-    mutation_eta: float = 20.0
+    pop_size: Annotated[int, Range(ge=2)] = 30
+    crossover_eta: Annotated[float, Range(gt=0)] = 15.0
+    crossover_prob: Annotated[float, Range(ge=0, le=1)] = 0.9
+    mutation_eta: Annotated[float, Range(gt=0)] = 20.0
     eliminate_duplicates: bool = True
 
-    def __post_init__(self) -> None:
-        if self.pop_size < 2:
-            raise ValueError(f"pop_size must be >= 2, got {self.pop_size}")
-        for field in ("crossover_eta", "mutation_eta"):
-            v = getattr(self, field)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{field} must be finite and > 0, got {v}")
-        if not (0.0 <= self.crossover_prob <= 1.0):
-            raise ValueError(f"crossover_prob must be in [0, 1], got {self.crossover_prob}")
 
 
 def reexpress(u: np.ndarray, old: Box, new: Box) -> np.ndarray:

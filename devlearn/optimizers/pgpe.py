@@ -44,11 +44,12 @@ Randomness: a ``torch.Generator`` seeded from the loop's generator (never ``torc
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 
 from ..box import Box
+from ..options import Range
 from ..registry import optimizers
 from ._bounds import follow_box, std_limits
 from ._rng import torch_generator
@@ -135,10 +136,10 @@ class PGPEOptions:
     (``theta+`` first); the unpaired ``theta+`` takes no part in the gradient.
     """
 
-    pairs: int = 5
-    lr_mean: float = 0.2
-    lr_std: float = 0.2
-    baseline_decay: float = 0.9
+    pairs: Annotated[int, Range(ge=1)] = 5
+    lr_mean: Annotated[float, Range(gt=0, le=10)] = 0.2
+    lr_std: Annotated[float, Range(gt=0, le=10)] = 0.2
+    baseline_decay: Annotated[float, Range(ge=0, lt=1)] = 0.9
     normalization: Literal["sehnke", "none"] = "sehnke"
     positive_sigma: bool = True
     sigma0: float = 0.25
@@ -148,13 +149,6 @@ class PGPEOptions:
     x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.pairs < 1:
-            raise ValueError(f"pairs must be >= 1, got {self.pairs}")
-        for name in ("lr_mean", "lr_std"):
-            if not (0 < getattr(self, name) <= 10):
-                raise ValueError(f"{name} must be in (0, 10], got {getattr(self, name)}")
-        if not (0 <= self.baseline_decay < 1):
-            raise ValueError(f"baseline_decay must be in [0, 1), got {self.baseline_decay}")
         if not (0 < self.min_std <= self.sigma0 <= self.max_std):
             raise ValueError(
                 f"need 0 < min_std <= sigma0 <= max_std, got {self.min_std}, {self.sigma0}, {self.max_std}"

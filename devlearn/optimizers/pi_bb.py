@@ -63,11 +63,12 @@ rollout but would count as exploration.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 
 from ..box import Box
+from ..options import Range
 from ..registry import optimizers
 from ._bounds import released, widening
 from .base import Feedback, Optimizer
@@ -142,11 +143,11 @@ class PIBBOptions:
     rules, off by default (module docstring).
     """
 
-    batch_size: int = 30
-    eliteness: float = 10.0
+    batch_size: Annotated[int, Range(ge=2)] = 30
+    eliteness: Annotated[float, Range(gt=0)] = 10.0
     covariance: Literal["adapt", "decay"] = "adapt"
-    learning_rate: float = 0.3
-    decay: float = 0.95
+    learning_rate: Annotated[float, Range(gt=0, le=1)] = 0.3
+    decay: Annotated[float, Range(gt=0, le=1)] = 0.95
     diagonal: bool = True
     sigma0: float = 0.25
     min_std: float = 0.01
@@ -154,8 +155,10 @@ class PIBBOptions:
     widen: Literal["keep", "scale"] = "keep"
     x0: tuple[float, ...] | None = None
     covar_bounds: tuple[float, float, float] | None = None  # the code's (0.05, 0.05, 10), cap inf: none; None: min_std/max_std
-    covar_block: int | None = None  # parameters per distribution (the code's: per joint, 5); None: one
-    covar_init: float | None = None  # initial variance in parameter units (the code's 0.05); None: sigma0
+    # parameters per distribution (the code's: per joint, 5); None: one
+    covar_block: Annotated[int, Range(ge=1)] | None = None
+    # initial variance in parameter units (the code's 0.05); None: sigma0
+    covar_init: Annotated[float, Range(gt=0, note="variance in parameter units")] | None = None
     first_is_mean: bool = False  # the code's default is on
 
     def __post_init__(self) -> None:
@@ -166,18 +169,6 @@ class PIBBOptions:
             if not (0 <= rel <= 1 and 0 <= floor <= cap and np.isfinite(floor)):
                 raise ValueError(f"covar_bounds must be (relative in [0, 1], floor, cap) with 0 <= floor <= cap "
                                  f"(cap inf: none), got {self.covar_bounds}")
-        if self.covar_block is not None and self.covar_block < 1:
-            raise ValueError(f"covar_block must be >= 1, got {self.covar_block}")
-        if self.covar_init is not None and not (self.covar_init > 0 and np.isfinite(self.covar_init)):
-            raise ValueError(f"covar_init must be finite and > 0, got {self.covar_init}")
-        if self.batch_size < 2:
-            raise ValueError(f"batch_size must be >= 2, got {self.batch_size}")
-        if not (self.eliteness > 0 and np.isfinite(self.eliteness)):
-            raise ValueError(f"eliteness must be finite and > 0, got {self.eliteness}")
-        if not (0 < self.learning_rate <= 1):
-            raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate}")
-        if not (0 < self.decay <= 1):
-            raise ValueError(f"decay must be in (0, 1], got {self.decay}")
         if not (0 <= self.min_std <= self.sigma0 <= self.max_std):
             raise ValueError(
                 f"need 0 <= min_std <= sigma0 <= max_std, got {self.min_std}, {self.sigma0}, {self.max_std}"

@@ -3,21 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
 from ..box import Box
+from ..options import Range
 from ..registry import optimizers
 from .base import Feedback, Optimizer
 
 
 @dataclass(frozen=True)
 class RandomSearchOptions:
-    batch_size: int = 30
+    batch_size: Annotated[int, Range(ge=1)] = 30
 
-    def __post_init__(self) -> None:
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
 
 
 @optimizers.register("random-search")
