@@ -9,10 +9,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from ..evaluation import Evaluation
+from ..evaluation import Evaluation, Status
 
 DIVERGED = "diverged"
 RAN_OUT = "ok"  # ran every step it was given
@@ -110,9 +111,66 @@ class Stepped:
     qpos: np.ndarray | None = None  # (n, n_steps, nq) when recorded; repeats the last step after an end
 
 
+@dataclass(frozen=True)
+class Scored:
+    """What a task reads of one simulation: its fitness, its simulated time (s) and its own metrics."""
+
+    fitness: float
+    sim_time: float
+    metrics: dict[str, float | str]
+
+
 class TaskMonitor(Hook, ABC):
-    """The hook of a task: it watches a block and turns what was stepped into one record each."""
+    """The hook of a task: it watches a block and turns what was stepped into one record each.
+
+    What every task's records share is done here, once, by :meth:`evaluations`: each end reason
+    becomes a status (:meth:`statuses`: ran out is ``ok``, the task's ``failure`` word a failure,
+    a divergence ``diverged``; any other reason is refused, since it would be recorded as nothing
+    the task knows); the task scores each simulation (:meth:`scores`); every other hook's metrics
+    are merged, all given the same scored steps (:meth:`scored_steps`); and the message of each
+    simulation MuJoCo raised in is kept as the ``error`` metric. A task writes :meth:`scores` and
+    the hook methods that watch the block, nothing else."""
+
+    failure: ClassVar[str] = "failed"  # the task's failure word: the reason its monitor ends a simulation for
+
+    @property
+    @abstractmethod
+    def end_step(self) -> int:
+        """The physics step of ``t_end``: the scored rollout is steps ``[0, end_step)``."""
+
+    def statuses(self) -> dict[str, Status]:
+        """The status of each end reason this task's records may hold."""
+        return {RAN_OUT: Status.OK, self.failure: Status.FAILED, DIVERGED: Status.DIVERGED}
+
+    def scored_steps(self, stepped: Stepped) -> np.ndarray:
+        """(n,) the physics steps each simulation is scored over: those it ran before ``t_end`` (a
+        task's steps after ``t_end``, a settle check, are not scored), at least 1, so that a metric
+        averaged over them never divides by zero."""
+        return np.maximum(np.minimum(stepped.steps, self.end_step), 1)
 
     @abstractmethod
-    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook]) -> list[Evaluation]:
-        """One record per simulation; ``hooks`` (the others) may add their metrics."""
+    def scores(self, stepped: Stepped, dt: float, statuses: Sequence[Status]) -> list[Scored]:
+        """The fitness, time and the task's own metrics of every simulation of the block. Called
+        before the other hooks' metrics, so that a monitor saying where it scored (a
+        :class:`~devlearn.tasks.base.ScoredPosition`) has said it when an attachment reads it."""
+
+    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
+        """One record per simulation; ``hooks`` (the others) add their metrics after the task's."""
+        table = self.statuses()
+        unknown = {str(e) for e in stepped.ends} - set(table)
+        if unknown:
+            raise ValueError(f"{type(self).__name__} cannot score simulations ended for {sorted(unknown)}")
+        statuses = [table[str(e)] for e in stepped.ends]
+        scores = self.scores(stepped, dt, statuses)
+        scored = self.scored_steps(stepped)
+        extra = [h.metrics(scored) for h in hooks]
+        out = []
+        for i, (status, s) in enumerate(zip(statuses, scores, strict=True)):
+            metrics = dict(s.metrics)
+            for m in extra:
+                metrics.update({k: float(v[i]) for k, v in m.items()})
+            if i in stepped.errors:
+                metrics["error"] = stepped.errors[i]
+            out.append(Evaluation(s.fitness, status, s.sim_time, metrics,
+                                  failure=self.failure if status is Status.FAILED else ""))
+        return out

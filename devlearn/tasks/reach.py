@@ -35,14 +35,13 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from ..evaluation import Evaluation, Status
-from ..oracles.hooks import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
+from ..evaluation import Status
+from ..oracles.hooks import Scored, Stepped, TaskMonitor, Window
 from ..oracles.reach_cost import proximal_weights
 from ..registry import tasks
 from .base import ModelBuild, ModelFacts, Task, need
 
 HIT_LIMIT = "hit a joint limit"
-_STATUS = {RAN_OUT: Status.OK, HIT_LIMIT: Status.FAILED, DIVERGED: Status.DIVERGED}
 METRICS = ("cost", "distance", "min_distance", "acceleration", "energy", "limit_time")
 
 
@@ -178,6 +177,8 @@ class ReachMonitor(TaskMonitor):
     """Ends a simulation at the first step a joint presses on its stop; keeps the distance at the
     end and the closest one; sums the acceleration term and the energy."""
 
+    failure = HIT_LIMIT
+
     def __init__(self, task: Reach, n: int):
         self.task = task
         self.weights = proximal_weights(task.probes.n_servos)
@@ -266,16 +267,16 @@ class ReachMonitor(TaskMonitor):
     def failed_score(self) -> float:
         return -self.task.options.distance_weight * float(self.final[0]) ** 2
 
-    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
-        unknown = set(stepped.ends) - set(_STATUS)
-        if unknown:
-            raise ValueError(f"the reach task cannot score simulations ended for {sorted(unknown)}")
+    @property
+    def end_step(self) -> int:
+        return self.task.end_step
+
+    def scores(self, stepped: Stepped, dt: float, statuses: Sequence[Status]) -> list[Scored]:
+        """Minus the cost, the time and the metrics of every simulation (NaN for a diverged one)."""
         o = self.task.options
-        extra = [h.metrics(np.maximum(stepped.steps, 1)) for h in hooks]
         accel = self.acceleration()
         out = []
-        for i, end in enumerate(stepped.ends):
-            status = _STATUS[str(end)]
+        for i, status in enumerate(statuses):
             ok = status is not Status.DIVERGED
             final = float(self.final[i])
             cost = o.distance_weight * final * final + o.acceleration_weight * float(accel[i])
@@ -287,10 +288,5 @@ class ReachMonitor(TaskMonitor):
                 "energy": float(self.energy[i]),
                 "limit_time": float(stepped.steps[i] * dt) if status is Status.FAILED else math.nan,
             }
-            for m in extra:
-                metrics.update({k: float(v[i]) for k, v in m.items()})
-            if i in stepped.errors:
-                metrics["error"] = stepped.errors[i]
-            out.append(Evaluation(-cost if ok else math.nan, status, float(stepped.steps[i]) * dt, metrics,
-                                  failure=HIT_LIMIT if status is Status.FAILED else ""))
+            out.append(Scored(-cost if ok else math.nan, float(stepped.steps[i]) * dt, metrics))
         return out

@@ -28,13 +28,12 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..evaluation import Evaluation, Status
-from ..oracles.hooks import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
+from ..evaluation import Status
+from ..oracles.hooks import DIVERGED, RAN_OUT, Scored, Stepped, TaskMonitor, Window
 from ..registry import tasks
 from .base import ModelBuild, ModelFacts, Task, need
 
 FELL = "fell"
-_STATUS = {RAN_OUT: Status.OK, FELL: Status.FAILED, DIVERGED: Status.DIVERGED}
 _FIRST = np.zeros(1, dtype=int)  # simulation 0: an episode's block of one, checked at every physics step
 
 # the metrics of every record of the task (NaN where a probe is missing), in the order they are written
@@ -170,6 +169,8 @@ class WalkMonitor(TaskMonitor):
     (possibly in the settle time); a fallen record's ``sim_time`` counts that step too, one ``dt``
     later than the state it was read from."""
 
+    failure = FELL
+
     def __init__(self, task: WalkForward, n: int):
         self.task = task
         self.acc = {k: np.zeros(n) for k in ("energy", "gyro2", "hy", "hz", "hy2", "hz2")}
@@ -241,26 +242,26 @@ class WalkMonitor(TaskMonitor):
         if self.task.settle_steps == 0:  # no settle time: the sensors of the state after the last step
             self.at_end[rows] = sensors
 
-    def evaluations(self, stepped: Stepped, dt: float, hooks: Sequence[Hook] = ()) -> list[Evaluation]:
-        """One record per simulation of the block: fitness, status, time and metrics at the fall or t_end."""
+    @property
+    def end_step(self) -> int:
+        return self.task.end_step
+
+    def scores(self, stepped: Stepped, dt: float, statuses: Sequence[Status]) -> list[Scored]:
+        """Fitness, time and metrics of every simulation, at the fall or t_end; sets the scored
+        position, sensors and time the attachments read."""
         pr, end_step, acc = self.task.probes, self.task.end_step, self.acc
-        unknown = set(stepped.ends) - set(_STATUS)
-        if unknown:
-            raise ValueError(f"the walk-forward task cannot score simulations ended for {sorted(unknown)}")
         ran_out = stepped.ends == RAN_OUT
         steps = np.where(ran_out, end_step, stepped.steps)  # up to t_end: the settle time is not scored
         read = self.at_fall.copy()  # the sensors the fitness is read from
         read[ran_out] = self.at_end[ran_out]
         com_end = read[:, pr.com:pr.com + 3]
-        scored = np.maximum(np.minimum(steps, end_step), 1)
+        scored = self.scored_steps(stepped)
         div = stepped.ends == DIVERGED
         self.com_scored = np.where(div[:, None], np.nan, com_end)
         self.sensors_scored = np.where(div[:, None], np.nan, read)
         self.time_scored = np.where(div, np.nan, np.where(ran_out, end_step, self.fall_step) * dt)
-        extra = [h.metrics(scored) for h in hooks]  # after com_scored: a hook may read it
         out = []
-        for i in range(len(stepped.ends)):
-            status = _STATUS[str(stepped.ends[i])]
+        for i, status in enumerate(statuses):
             ns = int(scored[i])
             metrics: dict[str, float | str] = {
                 "energy": float(acc["energy"][i]),
@@ -277,12 +278,7 @@ class WalkMonitor(TaskMonitor):
             metrics["cost_of_transport"] = (
                 float(acc["energy"][i] / (self.task.robot_weight * max(fitness, self.task.distance_floor)))
                 if status is not Status.DIVERGED else math.nan)
-            for m in extra:
-                metrics.update({k: float(v[i]) for k, v in m.items()})
-            if i in stepped.errors:
-                metrics["error"] = stepped.errors[i]
-            out.append(Evaluation(fitness, status, int(steps[i]) * dt, metrics,
-                                  failure=FELL if status is Status.FAILED else ""))
+            out.append(Scored(fitness, int(steps[i]) * dt, metrics))
         return out
 
     def _accumulate(self, rows: np.ndarray, rec: np.ndarray, valid: np.ndarray, dt: float) -> None:
