@@ -22,7 +22,8 @@ like a campaign file: an unknown key, a value of the wrong type or a non-integer
 naming the file, the row and the key.
 
 Every section belongs to an owner that checks it when the table is read, whichever oracle reads it:
-``[[joint]]``, ``[model]`` and ``[cpg]`` to the table, ``[primitive]`` to the primitive it names,
+``[[joint]]`` and ``[model]`` to the table, ``[primitive]`` to the primitive it names (``[cpg]``,
+the older home of the Bézier CPG's ``period_range``, to that primitive too: :func:`primitive_spec`),
 ``[task]`` to the task it names, and each other section to the registered attachment of that name
 (``[trolley]``; a plugin's attachment owns its own). A section no owner claims (``[trolly]``,
 ``[primitve]``) is one line listing the sections accepted: a misspelt section would otherwise be
@@ -72,7 +73,6 @@ class JointTable:
     source: Path | None = None
     mjcf: Path | None = None
     extra: dict = field(default_factory=dict, compare=False)
-    period_range: tuple[float, float] = (0.5, 2.0)  # s, of the CPG: ``[cpg] period_range`` in the TOML
 
     def __post_init__(self) -> None:
         if not self.joints:
@@ -111,8 +111,7 @@ class JointTable:
     @property
     def primitive_spec(self) -> tuple[str, dict[str, Any]]:
         """The ``[primitive]`` table's name (default ``bezier-cpg``) and options (checked on load)."""
-        section = dict(self.extra.get("primitive", {}))
-        return str(section.pop("name", "bezier-cpg")), section
+        return primitive_spec(self.extra)
 
     @property
     def n_groups(self) -> int:
@@ -147,8 +146,7 @@ class JointTable:
         mjcf = model.get("mjcf")
         if mjcf is not None and (not isinstance(mjcf, str) or not mjcf):
             raise ConfigError(f"{path} [model] mjcf", f"must be a file name (a string), got {mjcf!r}")
-        lo, hi = _period_range(data.get("cpg", {}), f"{path} [cpg]")
-        _primitive_section(data.get("primitive", {}), f"{path} [primitive]")
+        _primitive_section(data, f"{path} [primitive]")
         _task_section(data.get("task", {}), f"{path} [task]")
         _attachment_sections(data, str(path))
         return cls(
@@ -157,21 +155,21 @@ class JointTable:
             source=path,
             mjcf=(path.parent / mjcf) if mjcf else None,
             extra={k: v for k, v in data.items() if k not in ("joint",)},
-            period_range=(float(lo), float(hi)),
         )
 
 
 JOINT_KEYS = ("name", "group", "neutral", "range")
 MODEL_KEYS = ("name", "mjcf", "root", "torso_site", "head_site", "keyframe")  # the [model] section's keys
-TABLE_SECTIONS = ("joint", "model", "cpg")  # the sections the table itself owns
+TABLE_SECTIONS = ("joint", "model")  # the sections the table itself owns
 
 
 def table_sections() -> set[str]:
-    """The sections a joint table accepts: the table's own, ``[primitive]`` and ``[task]`` (their
-    registries' entries check them), and one per registered attachment (plugins included)."""
+    """The sections a joint table accepts: the table's own, ``[primitive]`` (and ``[cpg]``, the CPG's),
+    ``[task]`` (their registries' entries check them), and one per registered attachment (plugins
+    included)."""
     from .registry import attachments
 
-    return {*TABLE_SECTIONS, "primitive", "task", *attachments.names()}
+    return {*TABLE_SECTIONS, "primitive", LEGACY_CPG, "task", *attachments.names()}
 
 
 def _number(value: Any, where: str) -> float:
@@ -201,36 +199,49 @@ def _joint_row(row: dict, where: str) -> JointSpec:
     return JointSpec(name, group, _number(row["neutral"], f"{where} ({name}) neutral"), low, high)
 
 
-def _period_range(cpg: object, where: str) -> tuple[float, float]:
-    """The ``[cpg] period_range`` of a table (s), default 0.5-2 s; one line for a wrong type."""
-    if not isinstance(cpg, dict):
-        raise ConfigError(where, "must be a table ([cpg])")
-    unknown = sorted(set(cpg) - {"period_range"})
-    if unknown:
-        raise ConfigError(where, f"unknown keys {unknown}", ["period_range"])
-    value = cpg.get("period_range", (0.5, 2.0))
-    if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-        raise ConfigError(f"{where} period_range", f"must be [low, high] in seconds, got {value!r}")
-    return float(value[0]), float(value[1])
+DEFAULT_PRIMITIVE = "bezier-cpg"  # the paper's CPG: a table without [primitive]
+LEGACY_CPG = "cpg"  # the section that held the CPG's period_range before primitives owned their options
 
 
-def _primitive_section(section: object, where: str) -> None:
+def primitive_spec(sections: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The primitive a table's sections name and the options they give it: ``[primitive]`` (``name``,
+    default ``bezier-cpg``), with ``[cpg]``'s keys for the Bézier CPG, where tables written before
+    the primitive owned its options keep its ``period_range``."""
+    section = dict(sections.get("primitive", {}))
+    name = section.pop("name", DEFAULT_PRIMITIVE)
+    legacy = sections.get(LEGACY_CPG, {})
+    if name == DEFAULT_PRIMITIVE and isinstance(legacy, dict):
+        section = {**legacy, **section}
+    return name, section
+
+
+def _primitive_section(data: dict, where: str) -> None:
     """The ``[primitive]`` table names a registered primitive and only its options: a wrong name or
-    key is one line listing the valid ones, at load time rather than at the first rollout."""
+    key is one line listing the valid ones, at load time rather than at the first rollout. ``[cpg]``
+    holds only the Bézier CPG's ``period_range``, and only for that primitive."""
     from .options import build_options
     from .registry import primitives
 
+    section = data.get("primitive", {})
     if not isinstance(section, dict):
         raise ConfigError(where, "must be a table ([primitive])")
-    options = dict(section)
-    name = options.pop("name", "bezier-cpg")
+    legacy = data.get(LEGACY_CPG, {})
+    cpg_where = where.replace("[primitive]", f"[{LEGACY_CPG}]")
+    if not isinstance(legacy, dict):
+        raise ConfigError(cpg_where, "must be a table ([cpg])")
+    unknown = sorted(set(legacy) - {"period_range"})
+    if unknown:
+        raise ConfigError(cpg_where, f"unknown keys {unknown}", ["period_range"])
+    name = section.get("name", DEFAULT_PRIMITIVE)
     if not isinstance(name, str):
         raise ConfigError(f"{where} name", f"must be a primitive's name (a string), got {name!r}")
     if name not in primitives:
         raise ConfigError(f"{where} name", f"unknown primitive {name!r}", primitives.names())
-    cls = primitives.get(name)
-    build_options(cls.Options, options, owner=f"{where} primitive {name!r}")
+    if legacy and name != DEFAULT_PRIMITIVE:
+        raise ConfigError(cpg_where, f"sets the {DEFAULT_PRIMITIVE} primitive's period_range, but the table's "
+                          f"primitive is {name!r}", "no [cpg] section, or [primitive] options of that primitive")
+    _, options = primitive_spec(data)
+    build_options(primitives.get(name).Options, options, owner=f"{where} primitive {name!r}")
 
 
 def _task_section(section: object, where: str) -> None:
@@ -254,13 +265,19 @@ def _task_section(section: object, where: str) -> None:
 
 
 def _attachment_sections(data: dict, source: str) -> None:
-    """Each attachment's section, checked by its attachment (its keys)."""
-    from .attachments.base import table_attachments
+    """Each attachment's section, checked by its attachment (its keys). The attachments are found in
+    the registry, not through :mod:`devlearn.attachments`, whose contract imports the oracles' hooks
+    and so, through them, this module: the table would sit in an import circle."""
+    from .registry import attachments
 
+    owned = (*TABLE_SECTIONS, "primitive", LEGACY_CPG, "task")
     for k in data:
-        if k not in TABLE_SECTIONS and k not in ("primitive", "task") and not isinstance(data[k], dict):
+        if k not in owned and not isinstance(data[k], dict):
             raise ConfigError(f"{source} [{k}]", "must be a table")
-    table_attachments({k: v for k, v in data.items() if k not in (*TABLE_SECTIONS, "primitive", "task")}, source)
+    names = set(attachments.names())
+    for k, v in data.items():
+        if k not in owned and k in names:
+            attachments.get(k)(v, source)
 
 
 def models_dir() -> Path:

@@ -28,7 +28,7 @@ Choice (the paper does not say how a fraction maps to angles; option ``MotorSpac
     the neutral, but a joint whose neutral is off-centre never reaches its whole range.
 
 Only the 7 angular keypoints of each joint are gated; the period and the phase keep the fixed
-ranges of the :class:`ParameterLayout`, because the paper's constraint is on each joint's angular
+ranges of the CPG's options, because the paper's constraint is on each joint's angular
 range (its motor space), and timing is not an angle. Another primitive says which of its parameters
 are angles and how the others follow the joint's interval (:mod:`devlearn.primitives`).
 """
@@ -42,12 +42,12 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from .box import Box, check_points
+from .errors import ConfigError
+from .joints import JointTable
 
 if TYPE_CHECKING:
     from .coordinates import CoordinateLayout
-from .errors import ConfigError
-from .joints import JointTable
-from .primitives import BezierCPG, Primitive
+    from .primitives.base import Primitive
 
 
 def motor_space_fraction(psi: float, alpha: float, beta: float, D: float, index) -> np.ndarray:
@@ -141,42 +141,31 @@ def get_case(case: str | MaturationCase) -> MaturationCase:
 @dataclass(frozen=True)
 class ParameterLayout:
     """The flat parameter vector of a primitive, joint-major: joint ``j`` owns ``P`` parameters
-    (:mod:`devlearn.primitives`), and the primitive says which of them the joint's interval gates.
+    (:mod:`devlearn.primitives`), and the primitive says which of them the joint's interval gates
+    and which ranges the others keep (the CPG's period and phase ranges are its options).
 
-    ``primitive`` None is the paper's Bézier CPG (9 parameters per joint) with ``period_range`` (s)
-    and ``phase_range`` (periods), fixed and not gated. The period range is the joint table's
-    (``[cpg] period_range``, default 0.5-2 s: it brackets a toddler's and a small servo humanoid's
-    stride); ``None`` here takes it. Another primitive brings its own ranges.
+    ``primitive`` None is the paper's Bézier CPG with its default options, found by name in
+    :data:`devlearn.registry.primitives`: the layout never imports a primitive, so the motor space
+    does not depend on any one of them.
     """
 
     joints: JointTable
-    period_range: tuple[float, float] | None = None
-    phase_range: tuple[float, float] = (-0.5, 0.5)
     primitive: Primitive | None = None
 
     def __post_init__(self) -> None:
         if self.primitive is None:
-            if self.period_range is None:
-                object.__setattr__(self, "period_range", tuple(self.joints.period_range))
-            cpg = BezierCPG(self.joints, {"period_range": self.period_range, "phase_range": self.phase_range})
-            object.__setattr__(self, "primitive", cpg)
+            from .joints import DEFAULT_PRIMITIVE
+            from .registry import primitives
+
+            object.__setattr__(self, "primitive", primitives.get(DEFAULT_PRIMITIVE)(self.joints))
         elif self.primitive.joints != self.joints:
             raise ConfigError("parameter layout", "the primitive was built for another joint table")
-        elif isinstance(self.primitive, BezierCPG):
-            object.__setattr__(self, "period_range", self.primitive.periods)
-            object.__setattr__(self, "phase_range", tuple(self.primitive.options.phase_range))
 
     @property
     def motor_primitive(self) -> Primitive:
         """The primitive, resolved (the CPG when built with none)."""
         assert self.primitive is not None
         return self.primitive
-
-    @property
-    def periods(self) -> tuple[float, float]:
-        """The CPG's period range (s), resolved."""
-        assert self.period_range is not None
-        return self.period_range
 
     @property
     def n_joints(self) -> int:

@@ -199,8 +199,13 @@ def compose_options(name: str, parts: Sequence[type], defaults: Mapping[str, Any
             if f.name in owner_of:
                 raise TypeError(f"option {f.name!r} is declared by {owner_of[f.name].__name__} and {piece.__name__}")
             owner_of[f.name] = piece
-            default = defaults.pop(f.name) if f.name in defaults else f.default
-            specs.append((f.name, hints[f.name], dataclasses.field(default=default)))
+            if f.name in defaults:
+                spec = dataclasses.field(default=defaults.pop(f.name))
+            elif f.default_factory is not dataclasses.MISSING:  # a mutable default (a table), fresh per instance
+                spec = dataclasses.field(default_factory=f.default_factory)
+            else:
+                spec = dataclasses.field(default=f.default)
+            specs.append((f.name, hints[f.name], spec))
     if defaults:
         raise TypeError(f"defaults for options no part declares: {sorted(defaults)}")
     field_parts = {p: tuple(f.name for f in dataclasses.fields(p)) for p in parts}

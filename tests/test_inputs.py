@@ -109,7 +109,7 @@ def test_evaluate_refuses_params_outside_the_motor_space_naming_them(oracle, tmp
     x[1] = 5.0  # its first keypoint, beyond its joint's range
     f = tmp_path / "p.json"
     f.write_text(json.dumps(x.tolist()))
-    lo, hi = layout.periods
+    lo, hi = layout.motor_primitive.periods
     line = bad(["evaluate", "--oracle", oracle, "--params", f], capsys, "--params", "2 parameters",
                f"{names[0]} = 0 not in [{lo:g}, {hi:g}]", f"{names[1]} = 5 not in [")
     assert "Warning" not in line

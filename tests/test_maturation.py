@@ -6,7 +6,7 @@ import pytest
 from devlearn import CASES, ConfigError, MotorSpace, motor_space_fraction
 from devlearn.joints import acroban_joints
 from devlearn.maturation import ParameterLayout, get_case
-from devlearn.primitives import KEYPOINTS, PERIOD, PHASE
+from devlearn.primitives import KEYPOINTS, PERIOD, PHASE, build_primitive
 
 
 def test_case1_at_psi0_opens_only_group1_at_tan_tan():
@@ -152,7 +152,8 @@ def test_box_freezes_closed_joints_at_neutral_and_gates_only_keypoints(acroban_l
     assert np.all(up[closed][:, KEYPOINTS] == j.neutral[closed, None])
     assert np.all(up[~closed][:, KEYPOINTS] > lo[~closed][:, KEYPOINTS])
     # period and phase keep their fixed ranges whatever psi
-    assert np.all(lo[:, PERIOD] == acroban_layout.period_range[0]) and np.all(up[:, PHASE] == acroban_layout.phase_range[1])
+    cpg = acroban_layout.motor_primitive.options
+    assert np.all(lo[:, PERIOD] == cpg.period_range[0]) and np.all(up[:, PHASE] == cpg.phase_range[1])
 
 
 def test_box_grows_with_psi(acroban_layout):
@@ -191,8 +192,8 @@ def test_layout_validation(acroban_layout):
     x[3] = np.nan
     with pytest.raises(ConfigError, match="NaN"):
         acroban_layout.validate(x)
-    with pytest.raises(ConfigError, match="period_range"):
-        ParameterLayout(acroban_layout.joints, period_range=(0.0, 1.0))
+    with pytest.raises(ConfigError, match="primitive 'bezier-cpg' option 'period_range'"):
+        build_primitive("bezier-cpg", acroban_layout.joints, {"period_range": (0.0, 1.0)})
 
 
 def test_case2_and_case3_open_every_group_of_any_table():

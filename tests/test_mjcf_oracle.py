@@ -203,8 +203,12 @@ def test_defaults_follow_the_robot_not_acroban(tmp_path):
     periods = TABLE.replace("[model]", "[cpg]\nperiod_range = [0.3, 0.9]\n\n[model]")
     short = make(write_robot(tmp_path, table=periods))
     box = short.layout.reshape(whole_box(short).up)
-    assert short.layout.periods == (0.3, 0.9) and np.all(box[:, 0] == 0.9)
+    assert short.primitive.periods == (0.3, 0.9) and np.all(box[:, 0] == 0.9)
     assert np.all(short.layout.reshape(short.layout.neutral())[:, 0] == 0.9)
+    # the CPG's own options are where the period range lives now; the older [cpg] reads the same
+    owned = TABLE.replace("[model]", "[primitive]\nperiod_range = [0.3, 0.9]\n\n[model]")
+    (tmp_path / "owned").mkdir()
+    assert make(write_robot(tmp_path / "owned", table=owned)).primitive.options == short.primitive.options
 
 
 def whole_box(oracle):

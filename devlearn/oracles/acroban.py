@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 from ..joints import JointTable, acroban_joints
 from ..registry import oracles
-from .mujoco_oracle import MujocoOracle
+from .mujoco_oracle import MujocoOracle, raw_option
 from .robot_parts import options_class
 
 
@@ -44,8 +44,7 @@ class AcrobanOracle(MujocoOracle):
 
     def _load_table(self, options: Any) -> JointTable:
         # read before the options are built (the table decides which exist): from the raw options
-        raw = options if isinstance(options, dict) else vars(options) if options is not None else {}
-        return acroban_joints(raw.get("release_order", "paper"))
+        return acroban_joints(raw_option(options, "release_order") or "paper")
 
     @classmethod
     def default_options_class(cls) -> type:

@@ -7,6 +7,9 @@ scores a rollout (:mod:`devlearn.tasks`; default ``walk-forward``); and whose ot
 its attachments (:mod:`devlearn.attachments`: ``[trolley]``). ``acroban``
 (:mod:`devlearn.oracles.acroban`) is one configuration.
 
+The run may choose another task (option ``task``) or primitive (``primitive``,
+``primitive_options``) than the table's: :class:`~devlearn.oracles.rollout_options.RobotChoice`.
+
 For each candidate (paper IV): the parameters of every joint of the table -- by default the 9 of
 the paper's CPG, or those of the table's ``[primitive]`` (:mod:`devlearn.primitives`) -- give its
 target angle at every physics step, fed to the joint's position
@@ -35,16 +38,16 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..evaluation import Evaluation, Status
-from ..joints import JointTable
+from ..joints import DEFAULT_PRIMITIVE, JointTable
 from ..maturation import ParameterLayout
-from ..options import compose_options
-from ..primitives import build_primitive
+from ..options import compose_options, options_as_dict
+from ..primitives import Primitive, build_primitive, choose_primitive
 from ..registry import oracles
 from ..seeding import evaluation_seeds
 from .base import Oracle
 from .noise import NoiseOptions
-from .robot_parts import options_class, task_class
-from .rollout_options import RolloutOptions, TableOption
+from .robot_parts import DEFAULT_TASK, options_class, task_class, with_task
+from .rollout_options import RobotChoice, RolloutOptions, TableOption
 
 if TYPE_CHECKING:  # mujoco is imported when a robot is compiled, not when devlearn is
     import mujoco
@@ -68,16 +71,19 @@ class MujocoOracle(Oracle):
     options: Any  # the composed options of options_class()
 
     def __init__(self, options: Any = None):
-        self.table = self._load_table(options)
+        # the run's task decides which options exist, so it is read from the raw options, as the table
+        self.table = with_task(self._load_table(options), raw_option(options, "task"),
+                               f"oracle {self.name!r} option 'task'")
         super().__init__(options)
         if self.table.mjcf is None:
             raise ConfigError(f"oracle {self.name!r} joint table", f"{self.table.source} has no [model] mjcf entry")
         if not self.table.mjcf.exists():
             raise ConfigError(f"oracle {self.name!r} model", f"MJCF file not found: {self.table.mjcf}")
-        name, primitive_options = self.table.primitive_spec  # [primitive]; the paper's CPG by default
-        if name == "bezier-cpg":  # the CPG's curve is a rollout option too (campaign files name it there)
-            primitive_options = {"curve": self.options.curve, **primitive_options}
-        self.primitive = build_primitive(name, self.table, primitive_options)
+        self.primitive = self._build_primitive()
+        # what ran, recorded: the task, the primitive and every option of the primitive
+        self.options = dataclasses.replace(
+            self.options, task=str(self.table.extra.get("task", {}).get("name", DEFAULT_TASK)),
+            primitive=self.primitive.name, primitive_options=options_as_dict(self.primitive.options), curve=None)
         self._layout = ParameterLayout(self.table, primitive=self.primitive)
         self._compiled: CompiledRobot | None = None  # built lazily in each process (not pickled)
         self.compiled  # noqa: B018 - compile once here so that a bad model fails at construction
@@ -85,6 +91,18 @@ class MujocoOracle(Oracle):
             from .mjx.device import check_supported
 
             check_supported(self.compiled)
+
+    def _build_primitive(self) -> Primitive:
+        """The run's primitive (:func:`~devlearn.primitives.choose_primitive`: its ``primitive`` and
+        ``primitive_options`` over the table's ``[primitive]``), with the CPG's ``curve`` routed to it."""
+        o = self.options
+        name, options = choose_primitive(self.table, o.primitive, o.primitive_options)
+        if o.curve is not None:
+            if name != DEFAULT_PRIMITIVE:
+                raise ConfigError(f"oracle {self.name!r} option 'curve'", f"is the {DEFAULT_PRIMITIVE} primitive's, "
+                                  f"and this run's primitive is {name!r}", f"primitive_options={{...}} of {name!r}")
+            options = {**options, "curve": o.curve}
+        return build_primitive(name, self.table, options)
 
     @abstractmethod
     def _load_table(self, options: Any) -> JointTable:
@@ -100,7 +118,7 @@ class MujocoOracle(Oracle):
         """The options of a table with no ``[task]`` and no attachment: the rollout's, its noise's,
         the walk's and this oracle's own."""
         return compose_options(f"{cls.__name__}Options",
-                               [RolloutOptions, NoiseOptions, task_class(None).Options, *cls.own_options],
+                               [RolloutOptions, RobotChoice, NoiseOptions, task_class(None).Options, *cls.own_options],
                                cls.own_defaults)
 
     own_options: ClassVar[tuple[type, ...]] = ()  # an oracle's own option parts (the mjcf oracle's ``joints``)
@@ -245,13 +263,14 @@ def _compiled_robot(table: JointTable, options: Any) -> CompiledRobot:
     return robot
 
 
-def _joints_option(options: Any) -> str:
-    """The ``joints`` option of the raw options (a mapping or an options instance)."""
+def raw_option(options: Any, key: str) -> Any:
+    """The option ``key`` of the raw options (a mapping or an options instance), None when absent:
+    what must be known before the options class is (the table, the task)."""
     if dataclasses.is_dataclass(options) and not isinstance(options, type):
-        return str(getattr(options, "joints", ""))
+        return getattr(options, key, None)
     if isinstance(options, Mapping):
-        return str(options.get("joints", ""))
-    return ""
+        return options.get(key)
+    return None
 
 
 @oracles.register("mjcf")
@@ -262,7 +281,7 @@ class MjcfOracle(MujocoOracle):
     own_options = (TableOption,)
 
     def _load_table(self, options: Any) -> JointTable:
-        joints = _joints_option(options)
+        joints = str(raw_option(options, "joints") or "")
         if not joints:
             raise ConfigError("oracle 'mjcf' option 'joints'", "is required: the joint table (TOML) of the robot",
                               "joints=PATH/joints.toml")

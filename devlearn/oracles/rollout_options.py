@@ -20,8 +20,11 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   to, the CPU's: the option is part of the oracle's options, so a campaign cannot mix the two. A
   GPU wants blocks of thousands: raise ``max_block`` with it.
 
-A MuJoCo oracle's options are these, its rollout noise's (:mod:`devlearn.oracles.noise`: off by
-default), its task's (:mod:`devlearn.tasks`: the walk's ``fall_fraction`` and ``settle_time``) and
+Which task scores the rollout and which primitive drives the joints are options of the run too
+(:class:`RobotChoice`), over the joint table's ``[task]`` and ``[primitive]``.
+
+A MuJoCo oracle's options are these, that choice, its rollout noise's (:mod:`devlearn.oracles.noise`:
+off by default), its task's (:mod:`devlearn.tasks`: the walk's ``fall_fraction`` and ``settle_time``) and
 each attachment's (:mod:`devlearn.attachments`: the trolley's), composed into one flat class by
 :func:`devlearn.options.compose_options`.
 """
@@ -29,8 +32,8 @@ each attachment's (:mod:`devlearn.attachments`: the trolley's), composed into on
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 
 def _positive(name: str, value: float, hint: str = "") -> None:
@@ -44,7 +47,6 @@ class RolloutOptions:
 
     t_end: float = 9.0
     ramp_time: float = 0.5
-    curve: Literal["bezier", "spline"] = "bezier"
     control_rate: float = 50.0
     servo_rate: float | None = 100.0
     threads: int = 0
@@ -77,3 +79,28 @@ class TableOption:
     oracle's, required)."""
 
     joints: str = ""
+
+
+@dataclass(frozen=True)
+class RobotChoice:
+    """The task and the primitive of a run, over the joint table's, as the ``arm`` oracle chooses its
+    primitive: a per-run option wins over the table, and the records' options say what ran.
+
+    * ``task``: a task's registry name (None: the table's ``[task]``, default ``walk-forward``).
+      Its options join the oracle's as ``key=value``; the table's ``[task]`` defaults are kept when
+      it names the same task, dropped when another (they are that task's).
+    * ``primitive``: a primitive's registry name (None: the table's ``[primitive]``);
+      ``primitive_options``: its options, a table (``{frequency = 2}``), merged over the table's
+      when the primitive is the table's and ``primitive`` is None, replacing them when ``primitive``
+      names one; an unknown key is one line naming the primitive.
+    * ``curve``: the Bézier CPG's ``curve``, kept as a run option because campaign files and run
+      manifests name it there; routed to the primitive (over ``primitive_options``), refused with
+      another primitive, where it would be silently ignored.
+
+    Once built, an oracle records the task and primitive that ran and all of the primitive's options
+    here (``curve`` then None), so that its options rebuild the same oracle."""
+
+    task: str | None = None
+    primitive: str | None = None
+    primitive_options: dict[str, Any] = field(default_factory=dict)
+    curve: Literal["bezier", "spline"] | None = None

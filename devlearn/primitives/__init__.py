@@ -13,6 +13,7 @@ from here.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from ..joints import JointTable
@@ -24,9 +25,20 @@ from .bezier_cpg import KEYPOINTS, N_KEYPOINTS, PARAMS_PER_JOINT, PERIOD, PHASE,
 DEFAULT = "bezier-cpg"
 
 __all__ = ["DEFAULT", "KEYPOINTS", "N_KEYPOINTS", "PARAMS_PER_JOINT", "PERIOD", "PHASE", "BezierCPG", "Curve",
-           "Primitive", "build_primitive", "cpg_targets"]
+           "Primitive", "build_primitive", "choose_primitive", "cpg_targets"]
 
 
 def build_primitive(name: str, joints: JointTable, options: Any = None) -> Primitive:
     """The primitive registered as ``name`` for ``joints``; an unknown name lists the valid ones."""
     return primitives.get(name)(joints, options)
+
+
+def choose_primitive(joints: JointTable, name: str | None, options: Mapping[str, Any] | None) -> tuple[str, dict[str, Any]]:
+    """The primitive a run drives ``joints`` with, and its options, by one rule for every oracle: the
+    run's ``name`` (None: the table's ``[primitive]``); the run's ``options`` replace the table's
+    when the run names a primitive, else they are merged over them. A per-run option always wins
+    over the table, since the run is what the records describe."""
+    table_name, table_options = joints.primitive_spec
+    if name is not None:
+        return name, dict(options or {})
+    return table_name, {**table_options, **dict(options or {})}

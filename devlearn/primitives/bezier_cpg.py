@@ -109,13 +109,18 @@ def cpg_targets(params: np.ndarray, times: np.ndarray, curve: Curve = "bezier") 
     return out[0] if single else out
 
 
+PERIOD_RANGE = (0.5, 2.0)  # s: brackets a toddler's and a small servo humanoid's stride
+
+
 @dataclass(frozen=True)
 class BezierCPGOptions:
-    """Options of ``bezier-cpg``: ``curve`` (module docstring); ``period_range`` (s; None: the joint
-    table's ``[cpg] period_range``) and ``phase_range`` (periods), fixed and never gated."""
+    """Options of ``bezier-cpg``, all the primitive's own (a joint table's ``[primitive]``, or a run's
+    ``primitive_options``): ``curve`` (module docstring); ``period_range`` (s, default 0.5-2 s, which
+    brackets a toddler's and a small servo humanoid's stride) and ``phase_range`` (periods), fixed
+    and never gated, since the maturational constraint is on angles and timing is not one."""
 
     curve: Curve = "bezier"
-    period_range: tuple[float, float] | None = None
+    period_range: tuple[float, float] = PERIOD_RANGE
     phase_range: tuple[float, float] = (-0.5, 0.5)
 
 
@@ -129,18 +134,23 @@ class BezierCPG(Primitive):
     def __init__(self, joints, options=None):
         super().__init__(joints, options)
         o = self.options
+        for key in ("period_range", "phase_range"):
+            if len(getattr(o, key)) != 2:
+                raise ConfigError(f"primitive {self.name!r} option {key!r}", f"must be [low, high], got {getattr(o, key)}")
         lo, hi = self.periods
         if not (0 < lo < hi):
-            raise ConfigError("period_range", f"needs 0 < low < high, got {o.period_range}")
+            raise ConfigError(f"primitive {self.name!r} option 'period_range'", f"needs 0 < low < high (s), got {o.period_range}")
         plo, phi = o.phase_range
         if not (-0.5 <= plo < phi <= 0.5):
-            raise ConfigError("phase_range", f"needs -0.5 <= low < high <= 0.5 (periods), got {o.phase_range}")
+            raise ConfigError(f"primitive {self.name!r} option 'phase_range'",
+                              f"needs -0.5 <= low < high <= 0.5 (periods), got {o.phase_range}")
 
     @property
     def periods(self) -> tuple[float, float]:
-        """The period range (s), resolved from the joint table when the option is None."""
+        """The period range (s). A CPG pickled when the range could be None (the joint table's, then
+        always the default) reads as the default."""
         pr = self.options.period_range
-        return tuple(self.joints.period_range) if pr is None else pr  # type: ignore[return-value]
+        return PERIOD_RANGE if pr is None else (float(pr[0]), float(pr[1]))
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
