@@ -64,7 +64,8 @@ from ..evaluation import Evaluation, Status
 from ..joints import JointTable, models_dir
 from ..maturation import ParameterLayout
 from ..memory import check_arrays
-from ..primitives import build_primitive
+from ..options import options_as_dict
+from ..primitives import build_primitive, choose_primitive
 from ..registry import oracles
 from .base import Oracle
 from .reach_cost import reach_cost
@@ -208,12 +209,11 @@ class ArmOracle(Oracle):
         check_arrays("oracle 'arm' options 'horizon' and 'dt'", f"horizon = {o.horizon:g} s at dt = {o.dt:g} s "
                      f"asks {self.n_samples:,} samples a movement", self.n_samples * (8 + BYTES_PER_SAMPLE_JOINT * J),
                      "a horizon / dt of fewer samples (the published arm: 0.6 s / 0.02 s)")
-        name, table_options = self.table.primitive_spec
-        if o.primitive is not None:
-            name, table_options = o.primitive, dict(o.primitive_options)
-        elif o.primitive_options:
-            table_options = {**table_options, **o.primitive_options}
-        self.primitive = build_primitive(name, self.table, table_options)
+        name, primitive_options = choose_primitive(self.table, o.primitive, o.primitive_options)
+        self.primitive = build_primitive(name, self.table, primitive_options)
+        # what ran, recorded (as the MuJoCo oracles record theirs): the primitive and all its options
+        self.options = dataclasses.replace(o, primitive=name,
+                                           primitive_options=options_as_dict(self.primitive.options))
         self._layout = ParameterLayout(self.table, primitive=self.primitive)
         n = self.n_samples - 1
         self.times = o.dt * np.arange(n + 1)

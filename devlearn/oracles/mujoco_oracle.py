@@ -79,11 +79,11 @@ class MujocoOracle(Oracle):
             raise ConfigError(f"oracle {self.name!r} joint table", f"{self.table.source} has no [model] mjcf entry")
         if not self.table.mjcf.exists():
             raise ConfigError(f"oracle {self.name!r} model", f"MJCF file not found: {self.table.mjcf}")
-        self.primitive = self._build_primitive()
+        primitive, self.primitive = self._build_primitive()
         # what ran, recorded: the task, the primitive and every option of the primitive
         self.options = dataclasses.replace(
             self.options, task=str(self.table.extra.get("task", {}).get("name", DEFAULT_TASK)),
-            primitive=self.primitive.name, primitive_options=options_as_dict(self.primitive.options), curve=None)
+            primitive=primitive, primitive_options=options_as_dict(self.primitive.options), curve=None)
         self._layout = ParameterLayout(self.table, primitive=self.primitive)
         self._compiled: CompiledRobot | None = None  # built lazily in each process (not pickled)
         self.compiled  # noqa: B018 - compile once here so that a bad model fails at construction
@@ -92,9 +92,9 @@ class MujocoOracle(Oracle):
 
             check_supported(self.compiled)
 
-    def _build_primitive(self) -> Primitive:
-        """The run's primitive (:func:`~devlearn.primitives.choose_primitive`: its ``primitive`` and
-        ``primitive_options`` over the table's ``[primitive]``), with the CPG's ``curve`` routed to it."""
+    def _build_primitive(self) -> tuple[str, Primitive]:
+        """The run's primitive, by name (:func:`~devlearn.primitives.choose_primitive`: its ``primitive``
+        and ``primitive_options`` over the table's ``[primitive]``), with the CPG's ``curve`` routed to it."""
         o = self.options
         name, options = choose_primitive(self.table, o.primitive, o.primitive_options)
         if o.curve is not None:
@@ -102,7 +102,7 @@ class MujocoOracle(Oracle):
                 raise ConfigError(f"oracle {self.name!r} option 'curve'", f"is the {DEFAULT_PRIMITIVE} primitive's, "
                                   f"and this run's primitive is {name!r}", f"primitive_options={{...}} of {name!r}")
             options = {**options, "curve": o.curve}
-        return build_primitive(name, self.table, options)
+        return name, build_primitive(name, self.table, options)
 
     @abstractmethod
     def _load_table(self, options: Any) -> JointTable:
