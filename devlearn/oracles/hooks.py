@@ -128,15 +128,13 @@ class TaskMonitor(Hook, ABC):
     a divergence ``diverged``; any other reason is refused, since it would be recorded as nothing
     the task knows); the task scores each simulation (:meth:`scores`); every other hook's metrics
     are merged, all given the same scored steps (:meth:`scored_steps`); and the message of each
-    simulation MuJoCo raised in is kept as the ``error`` metric. A task writes :meth:`scores` and
-    the hook methods that watch the block, nothing else."""
+    simulation MuJoCo raised in is kept as the ``error`` metric (a diverged simulation's fitness is
+    NaN whatever :meth:`scores` says: :class:`~devlearn.evaluation.Evaluation` sees to it). A task
+    sets :attr:`end_step` and writes :meth:`scores` and the hook methods that watch the block,
+    nothing else (``docs/tasks.md`` has one in forty lines)."""
 
     failure: ClassVar[str] = "failed"  # the task's failure word: the reason its monitor ends a simulation for
-
-    @property
-    @abstractmethod
-    def end_step(self) -> int:
-        """The physics step of ``t_end``: the scored rollout is steps ``[0, end_step)``."""
+    end_step: int  # the physics step of t_end, set by the monitor: the scored rollout is steps [0, end_step)
 
     def statuses(self) -> dict[str, Status]:
         """The status of each end reason this task's records may hold."""

@@ -21,6 +21,7 @@ by name in :data:`devlearn.registry.tasks` (entry-point group ``devlearn.tasks``
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
@@ -127,6 +128,38 @@ class TaskScorer(Protocol):
     def fitness_scale(self) -> float: ...
 
     def monitor(self, n: int) -> TaskMonitor: ...
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A task bound to one model when its scorer needs nothing of its own: the steps the model's
+    facts say, the task's metrics and failure word, a fitness scale (1 unless said) and
+    ``make_monitor(n)`` for each block. A task whose scale or steps are its own writes a scorer
+    (:class:`~devlearn.tasks.walk_forward.WalkForward` reads its scale from the standing height)."""
+
+    facts: ModelFacts
+    task: Task
+    make_monitor: Callable[[int], TaskMonitor]
+    fitness_scale: float = 1.0
+
+    @property
+    def n_steps(self) -> int:
+        return self.facts.n_steps
+
+    @property
+    def end_step(self) -> int:
+        return self.facts.end_step
+
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        return tuple(self.task.metric_names)
+
+    @property
+    def failure(self) -> str:
+        return self.task.failure
+
+    def monitor(self, n: int) -> TaskMonitor:
+        return self.make_monitor(n)
 
 
 @runtime_checkable

@@ -181,6 +181,7 @@ class ReachMonitor(TaskMonitor):
 
     def __init__(self, task: Reach, n: int):
         self.task = task
+        self.end_step = task.end_step
         self.weights = proximal_weights(task.probes.n_servos)
         self.final = np.full(n, np.nan)
         self.closest = np.full(n, np.inf)
@@ -266,10 +267,6 @@ class ReachMonitor(TaskMonitor):
 
     def failed_score(self) -> float:
         return -self.task.options.distance_weight * float(self.final[0]) ** 2
-
-    @property
-    def end_step(self) -> int:
-        return self.task.end_step
 
     def scores(self, stepped: Stepped, dt: float, statuses: Sequence[Status]) -> list[Scored]:
         """Minus the cost, the time and the metrics of every simulation (NaN for a diverged one)."""

@@ -173,6 +173,7 @@ class WalkMonitor(TaskMonitor):
 
     def __init__(self, task: WalkForward, n: int):
         self.task = task
+        self.end_step = task.end_step
         self.acc = {k: np.zeros(n) for k in ("energy", "gyro2", "hy", "hz", "hy2", "hz2")}
         self.com0 = np.zeros((n, 3))
         self.at_fall = np.zeros((n, 0))  # sensors at the fall (those at t = 0 until then); sized by start
@@ -241,10 +242,6 @@ class WalkMonitor(TaskMonitor):
     def finish(self, rows: np.ndarray, sensors: np.ndarray) -> None:
         if self.task.settle_steps == 0:  # no settle time: the sensors of the state after the last step
             self.at_end[rows] = sensors
-
-    @property
-    def end_step(self) -> int:
-        return self.task.end_step
 
     def scores(self, stepped: Stepped, dt: float, statuses: Sequence[Status]) -> list[Scored]:
         """Fitness, time and metrics of every simulation, at the fall or t_end; sets the scored
