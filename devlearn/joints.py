@@ -240,6 +240,8 @@ def _primitive_section(data: dict, where: str) -> None:
     if legacy and name != DEFAULT_PRIMITIVE:
         raise ConfigError(cpg_where, f"sets the {DEFAULT_PRIMITIVE} primitive's period_range, but the table's "
                           f"primitive is {name!r}", "no [cpg] section, or [primitive] options of that primitive")
+    if legacy:  # its own keys first, so that a bad one is named where it is written
+        build_options(primitives.get(name).Options, legacy, owner=f"{cpg_where} primitive {name!r}")
     _, options = primitive_spec(data)
     build_options(primitives.get(name).Options, options, owner=f"{where} primitive {name!r}")
 

@@ -192,7 +192,7 @@ def test_layout_validation(acroban_layout):
     x[3] = np.nan
     with pytest.raises(ConfigError, match="NaN"):
         acroban_layout.validate(x)
-    with pytest.raises(ConfigError, match="primitive 'bezier-cpg' option 'period_range'"):
+    with pytest.raises(ConfigError, match=r"primitive 'bezier-cpg' options: period_range must be \[low, high\] with 0 < low"):
         build_primitive("bezier-cpg", acroban_layout.joints, {"period_range": (0.0, 1.0)})
 
 

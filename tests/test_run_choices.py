@@ -132,3 +132,19 @@ def test_an_old_run_naming_curve_among_its_options_still_builds_the_same_oracle(
     assert old.primitive.options == new.primitive.options
     x = gaits(new, 2)
     assert records(old, x) == records(new, x)
+
+
+def test_the_older_cpg_section_is_the_cpgs_and_its_faults_name_it(tmp_path):
+    """``[cpg] period_range`` reads as the CPG's option (tests/test_mjcf_oracle.py); beside another
+    primitive, which has no period range, it is refused instead of ignored; a bad range is one line
+    naming the section, when the table is read."""
+    from devlearn.joints import JointTable
+
+    beside = TABLE.replace("[model]", '[cpg]\nperiod_range = [0.3, 0.9]\n\n[primitive]\nname = "dmp"\n\n[model]')
+    with pytest.raises(ConfigError, match=r"\[cpg\]: sets the bezier-cpg primitive's period_range, but the table's "
+                       "primitive is 'dmp'"):
+        JointTable.from_toml(write_robot(tmp_path, table=beside))
+    bad = TABLE.replace("[model]", "[cpg]\nperiod_range = [0.9, 0.3]\n\n[model]")
+    with pytest.raises(ConfigError, match=r"\[cpg\] primitive 'bezier-cpg' options: period_range must be") as exc:
+        JointTable.from_toml(write_robot(tmp_path, table=bad))
+    assert "\n" not in str(exc.value)

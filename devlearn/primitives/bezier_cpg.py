@@ -28,13 +28,13 @@ Choice (the paper is vague, so this is an option, ``curve=``):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from math import comb
 from typing import Literal
 
 import numpy as np
 
-from ..errors import ConfigError
 from ..registry import primitives
 from .base import Primitive
 
@@ -123,6 +123,15 @@ class BezierCPGOptions:
     period_range: tuple[float, float] = PERIOD_RANGE
     phase_range: tuple[float, float] = (-0.5, 0.5)
 
+    def __post_init__(self) -> None:
+        """Checked where the options are built -- a joint table when it is read, a run's options --
+        so a bad range is one line naming its owner before any rollout."""
+        pr, ph = self.period_range, self.phase_range
+        if len(pr) != 2 or not (0 < pr[0] < pr[1] < math.inf):
+            raise ValueError(f"period_range must be [low, high] with 0 < low < high (s), got {list(pr)}")
+        if len(ph) != 2 or not (-0.5 <= ph[0] < ph[1] <= 0.5):
+            raise ValueError(f"phase_range must be [low, high] with -0.5 <= low < high <= 0.5 (periods), got {list(ph)}")
+
 
 @primitives.register("bezier-cpg")
 class BezierCPG(Primitive):
@@ -130,20 +139,6 @@ class BezierCPG(Primitive):
 
     Options = BezierCPGOptions
     name = "bezier-cpg"
-
-    def __init__(self, joints, options=None):
-        super().__init__(joints, options)
-        o = self.options
-        for key in ("period_range", "phase_range"):
-            if len(getattr(o, key)) != 2:
-                raise ConfigError(f"primitive {self.name!r} option {key!r}", f"must be [low, high], got {getattr(o, key)}")
-        lo, hi = self.periods
-        if not (0 < lo < hi):
-            raise ConfigError(f"primitive {self.name!r} option 'period_range'", f"needs 0 < low < high (s), got {o.period_range}")
-        plo, phi = o.phase_range
-        if not (-0.5 <= plo < phi <= 0.5):
-            raise ConfigError(f"primitive {self.name!r} option 'phase_range'",
-                              f"needs -0.5 <= low < high <= 0.5 (periods), got {o.phase_range}")
 
     @property
     def periods(self) -> tuple[float, float]:
