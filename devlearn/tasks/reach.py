@@ -103,9 +103,9 @@ class ReachTask(Task):
         from mujoco import mjtObj as _O
         from mujoco import mjtSensor as _S
 
-        where = f"{build.table.source} [task]"
-        ee = build.site(self.options.end_effector, f"{where} end_effector")
-        target = build.site(self.options.target, f"{where} target")
+        # a table's [task] or a run's option: the option is named, whichever gave it
+        ee = build.site(self.options.end_effector, "task 'reach' option 'end_effector'")
+        target = build.site(self.options.target, "task 'reach' option 'target'")
         joints = build.table.names
         self._names: dict[str, object] = {
             "ee": build.sensor("end_effector", _S.mjSENS_FRAMEPOS, _O.mjOBJ_SITE, ee),
