@@ -148,3 +148,19 @@ def test_the_older_cpg_section_is_the_cpgs_and_its_faults_name_it(tmp_path):
     with pytest.raises(ConfigError, match=r"\[cpg\] primitive 'bezier-cpg' options: period_range must be") as exc:
         JointTable.from_toml(write_robot(tmp_path, table=bad))
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("oracle, options, primitive, key, shown", [
+    ("acroban", {}, "bezier-cpg", "phase_range", '"-0.25,0.25"'),
+    ("mjcf", {"joints": ARM}, "dmp", "n_basis", "3"),
+    ("arm", {}, "dmp", "n_basis", "3"),
+])
+def test_a_primitives_option_given_as_the_oracles_says_where_it_goes(oracle, options, primitive, key, shown):
+    """``--oracle-opt n_basis=3`` was a bare "unknown option" of the oracle."""
+    value = "-0.25,0.25" if key == "phase_range" else "3"
+    with pytest.raises(ConfigError) as exc:
+        registry.oracles.get(oracle)({**options, key: value})
+    assert str(exc.value) == (f"oracle {oracle!r} option {key!r}: is an option of the primitive {primitive!r}, not of "
+                              f"the oracle; accepted: primitive_options={{{key} = {shown}}}")
+    with pytest.raises(ConfigError, match="option 'frequency': unknown option"):  # no one's key stays unknown
+        registry.oracles.get(oracle)({**options, "frequency": "2"})

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -65,7 +65,7 @@ from ..joints import JointTable, models_dir
 from ..maturation import ParameterLayout
 from ..memory import check_arrays
 from ..options import options_as_dict
-from ..primitives import build_primitive, choose_primitive
+from ..primitives import build_primitive, choose_primitive, refuse_primitive_keys
 from ..registry import oracles
 from .base import Oracle
 from .reach_cost import reach_cost
@@ -183,6 +183,12 @@ class ArmOracle(Oracle):
     failure = LEFT_RANGE
 
     def __init__(self, options=None):
+        own = {f.name for f in dataclasses.fields(ArmOptions)}
+        if isinstance(options, Mapping) and {str(k).replace("-", "_") for k in options} - own:
+            # a key the arm would refuse: a primitive's is said where it goes (its table is read for its primitive)
+            joints = options.get("joints")
+            table = JointTable.from_toml(Path(str(joints)) if joints else models_dir() / "arm" / "joints.toml")
+            refuse_primitive_keys(options, own, table, "oracle 'arm'")
         super().__init__(options)
         o = self.options
         path = Path(o.joints) if o.joints else models_dir() / "arm" / "joints.toml"

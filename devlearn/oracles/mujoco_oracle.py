@@ -41,7 +41,7 @@ from ..evaluation import Evaluation, Status
 from ..joints import DEFAULT_PRIMITIVE, JointTable
 from ..maturation import ParameterLayout
 from ..options import compose_options, options_as_dict
-from ..primitives import Primitive, build_primitive, choose_primitive
+from ..primitives import Primitive, build_primitive, choose_primitive, refuse_primitive_keys
 from ..registry import oracles
 from ..seeding import evaluation_seeds
 from .base import Oracle
@@ -74,6 +74,8 @@ class MujocoOracle(Oracle):
         # the run's task decides which options exist, so it is read from the raw options, as the table
         self.table = with_task(self._load_table(options), raw_option(options, "task"),
                                f"oracle {self.name!r} option 'task'")
+        refuse_primitive_keys(options, {f.name for f in dataclasses.fields(self.options_class())}, self.table,
+                              f"oracle {self.name!r}")
         super().__init__(options)
         if self.table.mjcf is None:
             raise ConfigError(f"oracle {self.name!r} joint table", f"{self.table.source} has no [model] mjcf entry")

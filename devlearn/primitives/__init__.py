@@ -13,9 +13,12 @@ from here.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from collections.abc import Mapping
 from typing import Any
 
+from ..errors import ConfigError
 from ..joints import JointTable
 from ..registry import primitives
 from . import accel_rbf, dmp  # noqa: F401  (registration)
@@ -25,7 +28,7 @@ from .bezier_cpg import KEYPOINTS, N_KEYPOINTS, PARAMS_PER_JOINT, PERIOD, PHASE,
 DEFAULT = "bezier-cpg"
 
 __all__ = ["DEFAULT", "KEYPOINTS", "N_KEYPOINTS", "PARAMS_PER_JOINT", "PERIOD", "PHASE", "BezierCPG", "Curve",
-           "Primitive", "build_primitive", "choose_primitive", "cpg_targets"]
+           "Primitive", "build_primitive", "choose_primitive", "cpg_targets", "refuse_primitive_keys"]
 
 
 def build_primitive(name: str, joints: JointTable, options: Any = None) -> Primitive:
@@ -42,3 +45,30 @@ def choose_primitive(joints: JointTable, name: str | None, options: Mapping[str,
     if name is not None:
         return name, dict(options or {})
     return table_name, {**table_options, **dict(options or {})}
+
+
+def refuse_primitive_keys(raw: Any, accepted: set[str], joints: JointTable, owner: str) -> None:
+    """A primitive's option given as one of the oracle's (``frequency=2``) is one line saying where
+    it goes (``primitive_options={frequency = 2}``), rather than a bare "unknown option": the
+    oracle's options and the primitive's are two owners, and a run sets each in its own place."""
+    if not isinstance(raw, Mapping):
+        return
+    name = raw.get("primitive") or joints.primitive_spec[0]
+    try:
+        fields = {f.name for f in dataclasses.fields(primitives.get(str(name)).Options)}
+    except ConfigError:
+        return  # an unknown primitive is refused where it is built, with the list of primitives
+    for key, value in raw.items():
+        k = str(key).replace("-", "_")
+        if k not in accepted and k in fields:
+            shown = value if isinstance(value, (int, float)) or _is_number(value) else json.dumps(str(value))
+            raise ConfigError(f"{owner} option {k!r}", f"is an option of the primitive {name!r}, not of the oracle",
+                              f"primitive_options={{{k} = {shown}}}")
+
+
+def _is_number(value: Any) -> bool:
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return False
+    return True
