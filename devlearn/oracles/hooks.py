@@ -131,7 +131,7 @@ class TaskMonitor(Hook, ABC):
     simulation MuJoCo raised in is kept as the ``error`` metric (a diverged simulation's fitness is
     NaN whatever :meth:`scores` says: :class:`~devlearn.evaluation.Evaluation` sees to it). A task
     sets :attr:`end_step` and writes :meth:`scores` and the hook methods that watch the block,
-    nothing else (``docs/tasks.md`` has one in forty lines)."""
+    nothing else (``docs/tasks.md`` has one: the task in ten lines, its monitor in fifteen)."""
 
     failure: ClassVar[str] = "failed"  # the task's failure word: the reason its monitor ends a simulation for
     end_step: int  # the physics step of t_end, set by the monitor: the scored rollout is steps [0, end_step)
