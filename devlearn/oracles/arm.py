@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -64,7 +64,8 @@ from ..evaluation import Evaluation, Status
 from ..joints import JointTable, models_dir
 from ..maturation import ParameterLayout
 from ..memory import check_arrays
-from ..primitives import build_primitive
+from ..options import options_as_dict
+from ..primitives import build_primitive, choose_primitive, refuse_primitive_keys
 from ..registry import oracles
 from .base import Oracle
 from .reach_cost import reach_cost
@@ -182,6 +183,12 @@ class ArmOracle(Oracle):
     failure = LEFT_RANGE
 
     def __init__(self, options=None):
+        own = {f.name for f in dataclasses.fields(ArmOptions)}
+        if isinstance(options, Mapping) and {str(k).replace("-", "_") for k in options} - own:
+            # a key the arm would refuse: a primitive's is said where it goes (its table is read for its primitive)
+            joints = options.get("joints")
+            table = JointTable.from_toml(Path(str(joints)) if joints else models_dir() / "arm" / "joints.toml")
+            refuse_primitive_keys(options, own, table, "oracle 'arm'")
         super().__init__(options)
         o = self.options
         path = Path(o.joints) if o.joints else models_dir() / "arm" / "joints.toml"
@@ -208,12 +215,11 @@ class ArmOracle(Oracle):
         check_arrays("oracle 'arm' options 'horizon' and 'dt'", f"horizon = {o.horizon:g} s at dt = {o.dt:g} s "
                      f"asks {self.n_samples:,} samples a movement", self.n_samples * (8 + BYTES_PER_SAMPLE_JOINT * J),
                      "a horizon / dt of fewer samples (the published arm: 0.6 s / 0.02 s)")
-        name, table_options = self.table.primitive_spec
-        if o.primitive is not None:
-            name, table_options = o.primitive, dict(o.primitive_options)
-        elif o.primitive_options:
-            table_options = {**table_options, **o.primitive_options}
-        self.primitive = build_primitive(name, self.table, table_options)
+        name, primitive_options = choose_primitive(self.table, o.primitive, o.primitive_options)
+        self.primitive = build_primitive(name, self.table, primitive_options)
+        # what ran, recorded (as the MuJoCo oracles record theirs): the primitive and all its options
+        self.options = dataclasses.replace(o, primitive=name,
+                                           primitive_options=options_as_dict(self.primitive.options))
         self._layout = ParameterLayout(self.table, primitive=self.primitive)
         n = self.n_samples - 1
         self.times = o.dt * np.arange(n + 1)
