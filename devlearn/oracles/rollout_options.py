@@ -31,42 +31,25 @@ each attachment's (:mod:`devlearn.attachments`: the trolley's), composed into on
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-
-def _positive(name: str, value: float, hint: str = "") -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0{hint}, got {value}")
+from ..options import Range
 
 
 @dataclass(frozen=True)
 class RolloutOptions:
     """Options of every MuJoCo oracle (see the module docstring)."""
 
-    t_end: float = 9.0
-    ramp_time: float = 0.5
-    control_rate: float = 50.0
-    servo_rate: float | None = 100.0
-    threads: int = 0
-    timestep: float | None = None
-    max_block: int = 64
+    t_end: Annotated[float, Range(gt=0, note="s")] = 9.0
+    ramp_time: Annotated[float, Range(ge=0, note="s")] = 0.5
+    control_rate: Annotated[float, Range(gt=0, note="Hz")] = 50.0
+    servo_rate: Annotated[float, Range(gt=0, note="Hz; none: every physics step")] | None = 100.0
+    threads: Annotated[int, Range(ge=0, note="0: all CPUs")] = 0
+    timestep: Annotated[float, Range(gt=0, note="s")] | None = None
+    max_block: Annotated[int, Range(ge=1)] = 64
     backend: Literal["cpu", "mjx"] = "cpu"
 
-    def __post_init__(self) -> None:
-        _positive("t_end", self.t_end)
-        if not (math.isfinite(self.ramp_time) and self.ramp_time >= 0):
-            raise ValueError(f"ramp_time must be finite and >= 0, got {self.ramp_time}")
-        _positive("control_rate", self.control_rate)
-        if self.servo_rate is not None:
-            _positive("servo_rate", self.servo_rate, " (None: every physics step)")
-        if self.threads < 0:
-            raise ValueError(f"threads must be >= 0 (0: all CPUs), got {self.threads}")
-        if self.timestep is not None:
-            _positive("timestep", self.timestep)
-        if self.max_block < 1:
-            raise ValueError(f"max_block must be >= 1, got {self.max_block}")
 
     def control_steps(self, timestep: float) -> int:
         """Physics steps between two updates of the hooks' commands (at least 1)."""

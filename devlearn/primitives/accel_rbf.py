@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
+from ..options import Range
 from ..registry import primitives
 from .base import Primitive
 
@@ -32,17 +34,10 @@ from .base import Primitive
 class AccelRBFOptions:
     """Options of ``accel-rbf`` (see the module docstring)."""
 
-    n_basis: int = 5
-    duration: float = 0.5
-    weight_scale: float = 1.0
+    n_basis: Annotated[int, Range(ge=1)] = 5
+    duration: Annotated[float, Range(gt=0, note="s")] = 0.5
+    weight_scale: Annotated[float, Range(gt=0)] = 1.0
 
-    def __post_init__(self) -> None:
-        if self.n_basis < 1:
-            raise ValueError(f"n_basis must be >= 1, got {self.n_basis}")
-        for name in ("duration", "weight_scale"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v}")
 
 
 def position_basis(times: np.ndarray, n_basis: int, duration: float) -> np.ndarray:

@@ -44,11 +44,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 
 from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
+from ..options import Range
 from ..registry import primitives
 from .base import Primitive
 
@@ -57,24 +58,16 @@ from .base import Primitive
 class DMPOptions:
     """Options of ``dmp`` (see the module docstring for each one's reason)."""
 
-    n_basis: int = 5
-    duration: float = 0.5
-    alpha: float = 25.0
-    beta: float | None = None  # None: alpha / 4 (critical damping)
-    alpha_x: float = 4.6
+    n_basis: Annotated[int, Range(ge=1)] = 5
+    duration: Annotated[float, Range(gt=0, note="s")] = 0.5
+    alpha: Annotated[float, Range(gt=0)] = 25.0
+    # None: alpha / 4 (critical damping)
+    beta: Annotated[float, Range(gt=0, note="none: alpha / 4, critical damping")] | None = None
+    alpha_x: Annotated[float, Range(gt=0)] = 4.6
     goal: Literal["neutral", "learned"] = "neutral"
-    weight_scale: float = 1.0
-    dt: float = 0.001
+    weight_scale: Annotated[float, Range(gt=0)] = 1.0
+    dt: Annotated[float, Range(gt=0, note="s")] = 0.001
 
-    def __post_init__(self) -> None:
-        if self.n_basis < 1:
-            raise ValueError(f"n_basis must be >= 1, got {self.n_basis}")
-        for name in ("duration", "alpha", "alpha_x", "weight_scale", "dt"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v}")
-        if self.beta is not None and not (math.isfinite(self.beta) and self.beta > 0):
-            raise ValueError(f"beta must be finite and > 0, got {self.beta}")
 
     @property
     def beta_value(self) -> float:

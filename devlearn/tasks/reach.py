@@ -31,11 +31,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 
 from ..evaluation import Status
+from ..options import Range
 from ..oracles.hooks import Scored, Stepped, TaskMonitor, Window
 from ..oracles.reach_cost import proximal_weights
 from ..registry import tasks
@@ -54,18 +55,11 @@ class ReachOptions:
 
     end_effector: str = "end_effector"
     target: str = "target"
-    distance_weight: float = 100.0
-    acceleration_weight: float = 1e-5
-    sample_time: float = 0.02
+    distance_weight: Annotated[float, Range(ge=0)] = 100.0
+    acceleration_weight: Annotated[float, Range(ge=0)] = 1e-5
+    sample_time: Annotated[float, Range(gt=0, note="s")] = 0.02
     limit_rule: Literal["fail", "ignore"] = "fail"
 
-    def __post_init__(self) -> None:
-        for name in ("distance_weight", "acceleration_weight"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {v}")
-        if not (math.isfinite(self.sample_time) and self.sample_time > 0):
-            raise ValueError(f"sample_time must be finite and > 0 s, got {self.sample_time}")
 
 
 @dataclass(frozen=True)

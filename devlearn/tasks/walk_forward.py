@@ -23,12 +23,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..evaluation import Status
+from ..options import Range
 from ..oracles.hooks import DIVERGED, RAN_OUT, Scored, Stepped, TaskMonitor, Window
 from ..registry import tasks
 from .base import ModelBuild, ModelFacts, Task, need
@@ -49,14 +50,9 @@ class WalkForwardOptions:
     whether the robot was falling then, so a lunge at ``t_end`` does not pass for walking; 0 turns
     the check off."""
 
-    fall_fraction: float = 0.6
-    settle_time: float = 0.5
+    fall_fraction: Annotated[float, Range(gt=0, lt=1)] = 0.6
+    settle_time: Annotated[float, Range(ge=0, note="s; 0: no check")] = 0.5
 
-    def __post_init__(self) -> None:
-        if not (0.0 < self.fall_fraction < 1.0):
-            raise ValueError(f"fall_fraction must lie in (0, 1), got {self.fall_fraction}")
-        if not (math.isfinite(self.settle_time) and self.settle_time >= 0):
-            raise ValueError(f"settle_time must be finite and >= 0, got {self.settle_time}")
 
 
 @tasks.register("walk-forward")
