@@ -53,17 +53,9 @@ class TrolleyParams:
     max_speed: float = 0.2
     pull: float = 1.0
 
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.gain) and self.gain >= 0):
-            raise ConfigError("trolley gain", f"must be finite and >= 0, got {self.gain!r}")
-        if not math.isfinite(self.speed):
-            raise ConfigError("trolley speed", f"must be finite, got {self.speed!r}")
+    def __post_init__(self) -> None:  # the others are options, with their ranges (TrolleyOptions)
         if not (math.isfinite(self.rate) and self.rate > 0):
             raise ConfigError("trolley rate", f"must be finite and > 0, got {self.rate!r}")
-        if not (math.isfinite(self.max_speed) and self.max_speed > 0):
-            raise ConfigError("trolley max_speed", f"must be finite and > 0, got {self.max_speed!r}")
-        if not 0.0 <= self.pull <= 1.0:
-            raise ConfigError("trolley_pull", f"must lie in [0, 1] (1: the full lead, 0: follow only), got {self.pull!r}")
 
 
 class TrolleyController:

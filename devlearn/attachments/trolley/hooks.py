@@ -87,11 +87,7 @@ class GripParams:
     support_limit: float = float("inf")  # fraction of the weight the handle may bear, smoothed
     support_tau: float = 0.5  # s, time constant of that smoothing
 
-    def __post_init__(self) -> None:
-        if not self.strength > 0:
-            raise ValueError(f"grip_strength must be > 0 (inf: the hands never let go), got {self.strength}")
-        if not self.support_limit > 0:
-            raise ValueError(f"support_limit must be > 0 (inf: never let go), got {self.support_limit}")
+    def __post_init__(self) -> None:  # strength and support_limit are options, with their ranges
         if not (math.isfinite(self.support_tau) and self.support_tau > 0):
             raise ValueError(f"support_tau must be finite and > 0, got {self.support_tau}")
 
@@ -105,11 +101,7 @@ class WithdrawParams:
     time: float = float("inf")  # s into the rollout
     distance: float = float("inf")  # m the whole-body CoM has moved forward
 
-    def __post_init__(self) -> None:
-        if not self.time >= 0:
-            raise ValueError(f"withdraw_time must be >= 0 s (inf: never), got {self.time}")
-        if not self.distance >= 0:
-            raise ValueError(f"withdraw_distance must be >= 0 m (inf: never), got {self.distance}")
+    def __post_init__(self) -> None:  # time and distance are options, with their ranges
         timed = math.isfinite(self.time) or math.isfinite(self.distance)
         if self.mode == "absent" and self.withdraw != "none":
             raise ValueError(f"withdraw={self.withdraw!r} needs trolley_mode='hold': an absent trolley "

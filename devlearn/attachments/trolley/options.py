@@ -17,8 +17,9 @@ never leads). The defaults leave every rollout as it was, bit for bit.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
+from ...options import Range
 from .controller import TrolleyParams
 from .hooks import GripParams, WithdrawParams
 
@@ -29,16 +30,16 @@ _TROLLEY = TrolleyParams()
 class TrolleyOptions:
     """The trolley's options (see the module docstring); each hook's parameters check their own."""
 
-    trolley_gain: float = _TROLLEY.gain
-    trolley_speed: float = _TROLLEY.speed
-    trolley_max_speed: float = _TROLLEY.max_speed
-    grip_strength: float = float("inf")
-    support_limit: float = 0.15
+    trolley_gain: Annotated[float, Range(ge=0)] = _TROLLEY.gain
+    trolley_speed: Annotated[float, Range(note="m/s")] = _TROLLEY.speed
+    trolley_max_speed: Annotated[float, Range(gt=0, note="m/s")] = _TROLLEY.max_speed
+    grip_strength: Annotated[float, Range(gt=0, finite=False, note="N on one hand; inf: the hands never let go")] = float("inf")
+    support_limit: Annotated[float, Range(gt=0, finite=False, note="inf: never let go")] = 0.15
     trolley_mode: Literal["hold", "absent"] = "hold"
     withdraw: Literal["none", "release", "unpowered"] = "none"
-    withdraw_time: float = float("inf")
-    withdraw_distance: float = float("inf")
-    trolley_pull: float = 1.0
+    withdraw_time: Annotated[float, Range(ge=0, finite=False, note="s; inf: never")] = float("inf")
+    withdraw_distance: Annotated[float, Range(ge=0, finite=False, note="m; inf: never")] = float("inf")
+    trolley_pull: Annotated[float, Range(ge=0, le=1, note="1: the full lead, 0: follow only")] = 1.0
 
     def __post_init__(self) -> None:
         self.trolley_params(_TROLLEY.rate)
