@@ -63,3 +63,8 @@ def test_plugin_options_are_strict(plugin_path, tmp_path):
     assert res.returncode == 2
     assert "accepted: batch_size, sigma0" in res.stderr
     assert not (tmp_path / "r").exists()
+    res = _devlearn(["run", "--oracle", "synthetic", "--schedule", "step", "--schedule-opt", "every=0",
+                     "--iterations", "2", "--out", str(tmp_path / "r")], plugin_path)  # a plugin's declared range
+    assert res.returncode == 2
+    assert "schedule 'step' option 'every': must be >= 1 (iterations), got 0" in res.stderr
+    assert not (tmp_path / "r").exists()

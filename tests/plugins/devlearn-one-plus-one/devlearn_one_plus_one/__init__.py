@@ -1,23 +1,20 @@
 """A (1+lambda) evolution strategy with the 1/5th success rule, kept inside the growing box."""
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
 from devlearn.box import Box
 from devlearn.optimizers import Feedback, Optimizer
+from devlearn.options import Range
 
 
 @dataclass(frozen=True)
 class OnePlusOneOptions:
-    batch_size: int = 10
-    sigma0: float = 0.2  # initial step, as a fraction of each parameter's box width
-
-    def __post_init__(self):
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if not 0 < self.sigma0 <= 1:
-            raise ValueError(f"sigma0 must be in (0, 1], got {self.sigma0}")
+    batch_size: Annotated[int, Range(ge=1)] = 10
+    # initial step, as a fraction of each parameter's box width
+    sigma0: Annotated[float, Range(gt=0, le=1)] = 0.2
 
 
 class OnePlusOne(Optimizer):

@@ -1,20 +1,16 @@
 """A staircase maturational clock: psi jumps by `size` every `every` iterations."""
 
 from dataclasses import dataclass
+from typing import Annotated
 
+from devlearn.options import Range
 from devlearn.schedules import IterationSummary, Schedule
 
 
 @dataclass(frozen=True)
 class StepOptions:
-    every: int = 50
-    size: float = 1.0
-
-    def __post_init__(self):
-        if self.every < 1:
-            raise ValueError(f"every must be >= 1, got {self.every}")
-        if self.size < 0:
-            raise ValueError(f"size must be >= 0, got {self.size}")
+    every: Annotated[int, Range(ge=1, note="iterations")] = 50
+    size: Annotated[float, Range(ge=0)] = 1.0
 
 
 class StepSchedule(Schedule):
