@@ -8,7 +8,8 @@ import pytest
 from scipy import stats
 
 from devlearn.report import inference as inf
-from devlearn.report.inference import mann_whitney
+from devlearn.report.inference import mann_whitney, planner, power, ranks
+from devlearn.report.stats import holm
 
 INF = math.inf
 
@@ -61,7 +62,7 @@ def test_no_ties_agrees_with_scipy_exact():
         # the counted distribution (used by the power functions) gives the same p as scipy
         sizes = (1,) * (n + m)
         obs2 = int(np.rint(2 * stats.rankdata(np.concatenate([x, y]))[:n].sum()))
-        assert inf._exact_p(sizes, n, obs2) == pytest.approx(ref.pvalue)
+        assert ranks._exact_p(sizes, n, obs2) == pytest.approx(ref.pvalue)
 
 
 def test_monte_carlo_floor_and_reproducibility():
@@ -140,7 +141,7 @@ def test_power_matches_the_verified_facts_at_5_vs_5():
 def test_power_is_that_of_the_very_test():
     # the rejection region used by the power functions decides as mann_whitney itself does
     n_a, n_b, level = 6, 7, 0.05 / 2
-    u_crit = inf._critical_u(n_a, n_b, level)
+    u_crit = power._critical_u(n_a, n_b, level)
     rng = np.random.default_rng(8)
     for _ in range(100):
         x, y = rng.normal(1.2, 1, n_a), rng.normal(0, 1, n_b)
@@ -207,7 +208,7 @@ def test_declared_tests_holm_within_families_tost_power_and_verdicts():
     again = inf.declared_tests(rows, rng=np.random.default_rng(0), n_resamples=999, n_sim=2000)
     assert t.equals(again)
     final = t[t["family"] == "final"]
-    np.testing.assert_allclose(final["p_holm"], inf.holm(final["p"]))  # Holm over the family's 3, not all 4
+    np.testing.assert_allclose(final["p_holm"], holm(final["p"]))  # Holm over the family's 3, not all 4
     assert (final["family_size"] == 3).all() and (t.loc[3, "family_size"] == 1)
     assert t.loc[0, "p"] == pytest.approx(2 / 252) and t.loc[0, "p_holm"] == pytest.approx(3 * 2 / 252)
     assert t.loc[0, "better"] == "cma" and t.loc[0, "verdict"].startswith("cma > pgpe: cma better (Holm p 0.024")
@@ -281,7 +282,7 @@ def test_cd_diagram_writes_a_png(tmp_path):
 def test_planner_simulates_the_very_test():
     rng = np.random.default_rng(14)
     xs, ys = rng.choice([-INF, 0.1, 0.2, 0.3], (150, 6)), rng.choice([-INF, 0.0, 0.15], (150, 6))
-    ours = inf._batch_significant(xs, ys, 0.05, +1, inf.PLANNER_EXACT_SPLITS)
+    ours = planner._batch_significant(xs, ys, 0.05, +1, inf.PLANNER_EXACT_SPLITS)
     ref = [(r.p < 0.05 and r.U > 18) for r in (mann_whitney(x, y) for x, y in zip(xs, ys))]
     assert list(ours) == ref and 0 < ours.mean() < 1
 
