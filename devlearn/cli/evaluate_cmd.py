@@ -16,7 +16,7 @@ from ..storage import dumps
 from .common import add_component_args, opts
 
 EXAMPLE = """example:
-  devlearn evaluate --params models/acroban/gaits/walk.json   # the hand-tuned gait on Acroban: about 0.5 m
+  devlearn evaluate --params models/acroban/gaits/walk.json   # the hand-tuned gait on Acroban: 0.64 m
   devlearn evaluate --params runs/quickstart                  # a run's best gait
   devlearn evaluate --oracle synthetic --neutral"""
 

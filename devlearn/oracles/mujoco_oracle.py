@@ -256,7 +256,7 @@ def _joints_option(options: Any) -> str:
 
 @oracles.register("mjcf")
 class MjcfOracle(MujocoOracle):
-    """Any MJCF robot with a joint table (option joints=PATH/joints.toml): CPG gaits in MuJoCo."""
+    """Any MJCF robot with a joint table (option joints=PATH/joints.toml): its table's primitive (the CPG by default) in MuJoCo."""
 
     name = "mjcf"
     own_options = (TableOption,)
