@@ -138,3 +138,23 @@ def test_the_arm_cases_campaign_is_the_studys_grid():
     batches = {o.name: o.options.get("batch_size", o.options.get("popsize")) for o in c.optimizers}
     assert set(batches.values()) == {20}  # equal batches as well as equal budgets
     assert [s.name for s in c.schedules] == ["linear"] and c.schedules[0].options["rate"] * 100 == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("name", ["arm_cases.toml", "arm_cases_2017.toml"])
+def test_the_quick_profile_runs_the_real_arm_at_a_tiny_budget(name, tmp_path):
+    """``--profile quick`` is the study's smallest real run: its grid on the arm oracle itself (the
+    smoke profile's synthetic stand-in says nothing of the arm), one seed, 420 rollouts, the clock
+    paced so that psi still reaches 4 at the last of the 20 learning iterations."""
+    from pathlib import Path
+
+    from devlearn.campaign import load_campaign
+    from devlearn.run import run
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / name
+    full, quick = load_campaign(path), load_campaign(path, profile="quick")
+    assert quick.oracle == "arm" and quick.oracle_options == full.oracle_options
+    assert quick.cases == full.cases and [o.label for o in quick.optimizers] == [o.label for o in full.optimizers]
+    assert quick.seeds == (0,) and quick.evaluations == 420 and quick.n_runs == 20
+    spec = next(s for s in quick.runs() if s.optimizer == "pi2" and s.case == "case1")
+    summary = run(spec.config, tmp_path / "run").summary()
+    assert summary["complete"] and summary["evaluations"] == 420 and summary["psi_final"] == pytest.approx(4.0)
