@@ -8,6 +8,8 @@ Every error a user can cause is one line that the CLI prints as is:
   exits with status 1, since the fault is in the data, not in the command.
 * :class:`InUseError` -- another devlearn process holds the directory; the CLI exits with status 1,
   since the same command succeeds unchanged once that process is done.
+* :class:`Terminated` -- SIGTERM, a ``KeyboardInterrupt`` raised by the CLI's handler, so a run
+  stops as it does on Ctrl-C; the CLI exits with status 143 (Ctrl-C: 130).
 * :class:`FirstBatchFailed` -- the oracle could evaluate no candidate of a run's first batch; and
   :class:`OptimizerFailed` -- a third-party optimizer failed inside its own code in a way devlearn
   knows. Both exit with status 1: the input was well formed, the task or a library is at fault.
@@ -87,6 +89,17 @@ class OptimizerFailed(DevlearnError):
 
 class PluginError(DevlearnError):
     """A third-party plugin advertised through an entry point failed to load."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised by the CLI's handler where the process is (:mod:`devlearn.cli`): a
+    KeyboardInterrupt, so everything that ends a run cleanly on Ctrl-C does so on ``kill`` too."""
+
+
+def stopped(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """(the word, the exit status) of a command stopped from outside: ``interrupted``, 130 for
+    Ctrl-C; ``terminated (SIGTERM)``, 143 for ``kill`` (the shells' 128 + the signal's number)."""
+    return ("terminated (SIGTERM)", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
 
 
 class DevlearnWarning(UserWarning):

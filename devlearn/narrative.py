@@ -1,7 +1,8 @@
 """A run's outcome in plain words: what a person should read after ``devlearn run``.
 
 The JSON summary on stdout is for programs. These few lines on stderr are for the person who
-typed the command: the best in the oracle's unit beside what the neutral posture scores (and what
+typed the command: the best, named and in its unit as the oracle reads it (:mod:`devlearn.score`:
+a walk's distance, an arm's reach cost), beside what the neutral posture scores (and what
 a robot's helpers say of it: the trolley, how much of it is its lead), the final psi and the joints
 it released, the failures by name, and one sentence saying whether the run learned anything. A
 run that stays at the neutral posture's score must say so: a number alone (``0.0148``) does not
@@ -19,25 +20,12 @@ import numpy as np
 from .evaluation import is_failure
 from .maturation import MotorSpace
 from .oracles.base import Oracle
+from .score import ScoreReading, format_value
 
 OUTCOME_PREFIX = "devlearn: outcome: "  # how ``devlearn run`` prefixes these lines on stderr
 PROGRESS_SCALES = 0.05  # a run "learned" when its best beats the neutral posture by this many fitness scales
 
 _OTHER_ENDS = {"diverged": "diverged", "error": "failed (the oracle raised or returned NaN)"}
-
-
-def format_value(value: float, unit: str) -> str:
-    """``0.0148, "m"`` -> ``"1.5 cm"``; other units as ``3 significant digits + unit``."""
-    if not math.isfinite(value):
-        return "none"
-    if unit == "m" and abs(value) < 1.0:
-        return f"{_unsigned_zero(f'{value * 100:.1f}')} cm"
-    return _unsigned_zero(f"{value:.3g}") + (f" {unit}" if unit else "")
-
-
-def _unsigned_zero(text: str) -> str:
-    """``-0.0`` -> ``0.0``: a value that rounds to zero has no sign worth printing."""
-    return text[1:] if text.startswith("-") and float(text) == 0 else text
 
 
 def neutral_score(oracle: Oracle) -> float:
@@ -70,7 +58,7 @@ def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral:
     posture's score when already known (else it is evaluated: one rollout). ``best_metrics``, the
     metrics of the best's record, add each attachment's lines about it beside the best (the
     trolley's: how much of the distance is its lead)."""
-    unit = oracle.fitness_unit
+    reading = oracle.reading
     best = summary.get("best_fitness")
     best = math.nan if best is None else float(best)
     ref = neutral_score(oracle) if neutral is None else neutral
@@ -78,7 +66,7 @@ def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral:
     n_open, n_groups, frozen, lo, hi = released_groups(motor_space, psi) if math.isfinite(psi) else (0, 0, [], 0, 0)
     counts: dict[str, int] = summary.get("status_counts", {})
     total = sum(counts.values())
-    lines = [f"best {format_value(best, unit)}; the neutral posture scores {format_value(ref, unit)}"]
+    lines = [f"best {reading.text(best)}; the neutral posture scores {reading.amount(reading.value(ref))}"]
     if best_metrics:
         from .registry import attachments
 
@@ -92,23 +80,29 @@ def describe(summary: dict, oracle: Oracle, motor_space: MotorSpace, *, neutral:
     failed = [f"{n:,} {w}" for w, n in counts.items() if is_failure(w)]  # the task's words: "fell"
     failed += [f"{counts[s]:,} {_OTHER_ENDS[s]}" for s in _OTHER_ENDS if counts.get(s)]
     lines.append(f"of {total:,} evaluations: " + (", ".join(failed) if failed else "none failed"))
-    lines.append(verdict(best, ref, oracle.fitness_scale, unit, n_open, n_groups, frozen, summary.get("best_note", "")))
+    lines.append(verdict(best, ref, oracle.fitness_scale, reading, n_open, n_groups, frozen, summary.get("best_note", "")))
     return lines
 
 
-def verdict(best: float, ref: float, scale: float, unit: str, n_open: int, n_groups: int,
+def verdict(best: float, ref: float, scale: float, reading: ScoreReading, n_open: int, n_groups: int,
             frozen: Sequence[str], best_note: str = "") -> str:
-    """One plain sentence: did the run learn, and if not, the likeliest reason the record shows."""
+    """One plain sentence: did the run learn, and if not, the likeliest reason the record shows.
+    ``best`` and ``ref`` are fitnesses (higher is better); ``reading`` says them as the oracle's
+    quantity, so a cost's sentence says it went lower."""
     if not math.isfinite(best):
         return f"nothing to show: {best_note or 'no evaluation succeeded'}"
     margin = PROGRESS_SCALES * scale
     if math.isfinite(ref) and best - ref <= margin:
         why = (f"the clock opened only {n_open} of {n_groups} release groups" if frozen
                else "although every joint was released")
-        return (f"no progress beyond the neutral posture (less than {format_value(margin, unit)} better): {why}")
-    if math.isfinite(ref) and ref > 0:
-        return f"learned: the best scores {best / ref:.1f} times what the neutral posture scores"
-    return f"learned: the best beats the neutral posture by {format_value(best - ref, unit)}"
+        return (f"no progress beyond the neutral posture (less than {reading.amount(margin)} better): {why}")
+    if not math.isfinite(ref):
+        return f"the best {reading.text(best)}; the neutral posture could not be scored to compare it with"
+    if reading.value(ref) > 0:
+        times = reading.value(best) / reading.value(ref)
+        return f"learned: the best {reading.name} is {times:.{1 if times >= 1 else 2}f} times the neutral posture's"
+    return (f"learned: the best {reading.name} is {reading.amount(best - ref)} {reading.better} than the neutral "
+            "posture's")
 
 
 __all__ = ["OUTCOME_PREFIX", "PROGRESS_SCALES", "describe", "format_value", "neutral_score", "released_groups", "verdict"]

@@ -19,7 +19,6 @@ from typing import Any, Callable
 from . import registry
 from .curricula.base import Curriculum
 from .errors import ConfigError
-from .evaluation import Status
 from .executors import cap_workers, make_executor
 from .loop import Budget, DevelopmentalLoop, IterationRecord, LoopState, prepare_workers
 from .maturation import MotorSpace, check_mode, get_case
@@ -288,6 +287,8 @@ def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: 
     )
     bar = _progress(comps, state, progress, desc=progress_desc or f"{config.optimizer}/{config.case}",
                     position=progress_position, leave=progress_leave)
+    if resumed and not rd.rewritten:
+        _warn(bar, f"devlearn: {rd.path}: {resumed_at(ck is not None, state, comps.budget)}")
     t0 = time.perf_counter()
     try:
         for rec in loop.iterate():
@@ -298,8 +299,7 @@ def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: 
             rd.save_checkpoint({"optimizer": loop.optimizer, "schedule": loop.schedule, "state": loop.state,
                                 "curriculum": loop.curriculum}, cursor)
             if bar is not None:
-                bar.update(rec.iteration, best=rec.best_fitness, psi=rec.psi_next, falls=rec.fall_rate,
-                           fell=any(r.status is Status.FAILED for r in rec.results))
+                bar.update(rec.iteration, best=rec.best_fitness, psi=rec.psi_next, falls=rec.fall_rate)
             held = loop.schedule.held  # say it when the clock stalls, then every 50 stalled iterations
             if rec.clock_note and (held in (1, 10) or held % 50 == 0):
                 _warn(bar, f"devlearn: iteration {rec.iteration}: {rec.clock_note}")
@@ -314,6 +314,17 @@ def _run_locked(config: RunConfig, comps: Components, rd: RunDirectory, resume: 
 
     finalize(rd, config, loop.state, wall_time=loop.state.wall_time)
     return rd
+
+
+def resumed_at(checkpointed: bool, state: LoopState, budget: Budget) -> str:
+    """Where a resumed run goes on, in the progress line's numbering: ``resumed at iteration 7/30,
+    after 380 evaluations`` (``380 of 2,020`` under a rollout budget): a person who resumes sees
+    that the work done is kept; a run stopped before its first checkpoint starts again at iteration 0."""
+    if not checkpointed:
+        return "resumed with no checkpoint yet (stopped during iteration 0): starting again at iteration 0"
+    of = f"/{budget.iterations}" if budget.iterations is not None else ""
+    spent = f"{state.evaluations:,}" + (f" of {budget.evaluations:,}" if budget.evaluations is not None else "")
+    return f"resumed at iteration {state.next_iteration}{of}, after {spent} evaluations"
 
 
 def _warn(bar, message: str) -> None:
@@ -331,8 +342,8 @@ def _progress(comps, state: LoopState, progress: bool | str, *, desc: str, posit
     mode: Mode = auto_mode() if progress is True else "bar" if progress == "bar" else "lines"  # run() checked it
     budget: Budget = comps.budget
     total = budget.iterations + 1 if budget.iterations is not None else None
-    return Progress(total, state.next_iteration, mode=mode, desc=desc, unit=comps.oracle.fitness_unit,
-                    position=position, leave=leave)
+    return Progress(total, state.next_iteration, mode=mode, desc=desc, reading=comps.oracle.reading,
+                    failure=comps.oracle.failure, position=position, leave=leave)
 
 
 __all__ = ["RunConfig", "RunDirectory", "build", "check_config", "run"]

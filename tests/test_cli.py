@@ -131,3 +131,43 @@ def test_list_into_a_closed_pipe_is_quiet():
                           text=True)
     assert proc.stdout.startswith("optimizers:")
     assert "BrokenPipeError" not in proc.stderr
+
+
+def test_run_uses_the_oracles_own_clock_when_none_is_named(tmp_path, capsys):
+    """``--schedule`` left out: the arm runs the linear clock it declares (the gradient clock reads a
+    slope in body sizes, which the arm's cost has not), recorded in the manifest like a named one;
+    a named clock still wins."""
+    def schedule(extra, name):
+        code, _, err = _run(["run", "--oracle", "arm", "--iterations", "2", "--workers", "1", "--no-progress",
+                             "--out", str(tmp_path / name), *extra], capsys)
+        assert code == 0, err
+        return json.loads((tmp_path / name / "manifest.json").read_text())["config"]["schedule"]
+
+    assert schedule([], "default") == "linear"
+    assert schedule(["--schedule", "gradient"], "named") == "gradient"
+
+
+def test_run_help_names_every_builtin_oracles_own_clock(capsys):
+    """The help's default stays true to what the oracles declare."""
+    from devlearn import registry
+
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "default: the oracle's own, gradient" in help_text
+    for entry in registry.oracles.entries():
+        if entry.origin == "builtin" and entry.obj.default_schedule != "gradient":
+            assert f"{entry.obj.default_schedule} for {entry.name}" in help_text
+
+
+def test_the_evaluate_example_states_what_the_example_gait_walks(capsys):
+    """``devlearn evaluate --help``'s example says how far walk.json goes; it must be what it goes."""
+    import re
+
+    from devlearn.cli.evaluate_cmd import EXAMPLE
+    from devlearn.joints import models_dir
+
+    claimed = float(re.search(r"walk\.json .*: ([0-9.]+) m", EXAMPLE).group(1))
+    code, out, err = _run(["evaluate", "--params", str(models_dir() / "acroban" / "gaits" / "walk.json")], capsys)
+    assert code == 0, err
+    assert round(json.loads(out)["fitness"], 2) == claimed

@@ -352,3 +352,32 @@ def test_report_allow_incomplete_with_no_whole_run_names_the_damage(done, capsys
     line = one_line(err)
     assert code == 1 and "none of its 2 runs is whole" in line and "changed since it was sealed" in line, line
     assert "run devlearn campaign first" not in line
+
+
+def test_sigterm_of_a_campaign_exits_143_with_one_line(tmp_path):
+    """``kill`` of a campaign stops it as Ctrl-C does (its runs checkpointed), says so in one line
+    with how to resume, and exits 143, the shells' 128 + SIGTERM."""
+    import signal
+    import subprocess
+    import sys
+
+    spec = tmp_path / "long.toml"
+    spec.write_text(CAMPAIGN.replace("iterations = 2", "iterations = 100000").replace('cases = ["case1", "case2"]',
+                                                                                     'cases = ["case1"]'))
+    out = tmp_path / "c"
+    p = subprocess.Popen([sys.executable, "-m", "devlearn", "campaign", str(spec), "--out", str(out), "--workers", "1"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob("runs/*/checkpoint.pkl")) and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.1)
+        assert list(out.glob("runs/*/checkpoint.pkl")), p.stderr.read() if p.poll() is not None else "no checkpoint"
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(timeout=60) == 143
+        err = p.stderr.read()
+        assert err.splitlines()[-1] == ("devlearn: campaign terminated (SIGTERM) after 0 new runs; rerun the same "
+                                        "command to resume"), err
+        assert "Traceback" not in err
+    finally:
+        if p.poll() is None:
+            p.kill()

@@ -92,7 +92,7 @@ def test_the_outcome_lines_say_how_much_of_the_best_is_the_trolleys():
     summary = {"best_fitness": 0.64, "psi_final": 1.0, "status_counts": {"ok": 10}}
     lines = describe(summary, oracle, space, neutral=0.014, best_metrics={"trolley_travel": 0.615,
                                                                          "beyond_lead": 0.2796, "hand_pull": 0.56})
-    assert lines[0].startswith("best 64.0 cm") and "beyond its lead" in lines[1]
+    assert lines[0].startswith("best distance walked 64.0 cm") and "beyond its lead" in lines[1]
     assert not any("trolley" in s for s in describe(summary, oracle, space, neutral=0.014))
 
 

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import DamagedError, DevlearnError, InUseError
+from ..errors import DamagedError, DevlearnError, InUseError, stopped
 from ..executors import DaskExecutor, cap_workers, make_executor
 from ..run import run
 from ..rundir import BEST, CHECKPOINT, LOG, MANIFEST, SUMMARY, RunDirectory
@@ -57,7 +57,12 @@ from .spec import MAX_RUNS, Campaign, Execution, RunSpec
 
 
 class CampaignInterrupted(DevlearnError):
-    """The campaign was stopped (Ctrl-C) after checkpointing its running runs."""
+    """The campaign was stopped (Ctrl-C, or SIGTERM) after checkpointing its running runs;
+    ``exit_status`` is the CLI's: 130 for Ctrl-C, 143 for SIGTERM (:func:`devlearn.errors.stopped`)."""
+
+    def __init__(self, message: str, exit_status: int = 130):
+        super().__init__(message)
+        self.exit_status = exit_status
 
 
 class _Stop(Exception):
@@ -228,9 +233,10 @@ def _reevaluate(cd: CampaignDirectory, reevaluation: Reevaluation, executor: Exe
         done = reevaluate_campaign(cd.path, reevaluation, executor=executor, chunks=chunks,
                                    on_run=None if bar is None else lambda _run, _outcome: bar.update(1))
         return done.to_json()
-    except KeyboardInterrupt:
-        raise CampaignInterrupted("campaign interrupted while re-evaluating its runs; rerun the same command to "
-                                  "resume") from None
+    except KeyboardInterrupt as exc:
+        word, code = stopped(exc)
+        raise CampaignInterrupted(f"campaign {word} while re-evaluating its runs; rerun the same command to "
+                                  "resume", code) from None
     except InUseError as exc:
         return {"error": str(exc)}
     finally:
@@ -350,13 +356,14 @@ def _run_grid(campaign: Campaign, cd: CampaignDirectory, execution: Execution, p
             done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             for f in done:
                 f.result()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         stop.set()
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
+        word, code = stopped(exc)
         raise CampaignInterrupted(
-            f"campaign interrupted after {len(result.completed)} new runs; rerun the same command to resume"
+            f"campaign {word} after {len(result.completed)} new runs; rerun the same command to resume", code
         ) from None
     except BaseException:  # a run's thread died of something no run catches: stop the others at a checkpoint
         stop.set()

@@ -4,6 +4,11 @@ exposing ``add_parser(subparsers)`` and ``main(args) -> int``.
 No traceback reaches the user: bad input exits 2 and a damaged file, a directory in use by another
 devlearn process, an OS error or an internal fault exits 1, each with one line. ``--debug`` (or
 ``DEVLEARN_DEBUG=1``) lets the exception through, traceback and all, for a bug report.
+
+Stopped from outside, a command says so in one line and how to continue: Ctrl-C (SIGINT) exits 130,
+``kill`` (SIGTERM: a scheduler's time limit, ``systemctl stop``) exits 143, the shells' 128 + signal.
+SIGTERM is turned into :class:`Terminated`, a ``KeyboardInterrupt``, so that a run or campaign stops
+at the same places and cleans up the same way for both, its checkpoint intact.
 """
 
 from __future__ import annotations
@@ -11,14 +16,53 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 
-from ..errors import RERUN_RUN, ConfigError, DamagedError, DevlearnError, DevlearnWarning, PluginError, one_line, os_error_line
+from ..errors import (
+    RERUN_RUN,
+    ConfigError,
+    DamagedError,
+    DevlearnError,
+    DevlearnWarning,
+    PluginError,
+    Terminated,
+    one_line,
+    os_error_line,
+    stopped,
+)
 
 # Sub-command modules, in the order ``devlearn --help`` lists them.
 COMMANDS = ("list", "run", "evaluate", "campaign", "reevaluate", "report", "export", "plan", "render")
 DEBUG_ENV = "DEVLEARN_DEBUG"
+
+
+@contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """While the command runs, SIGTERM raises :class:`Terminated` in this process (the one that set
+    the handler: a worker forked with it dies as SIGTERM asks); the previous handler afterwards.
+    Outside the main thread (a command run from a library's thread) signals cannot be set: nothing changes."""
+    owner = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() != owner:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -73,14 +117,16 @@ def main(argv: list[str] | None = None) -> int:
     previous = warnings.showwarning
     warnings.showwarning = _show_warning
     try:
-        return int(args.func(args) or 0)
+        with sigterm_raises():
+            return int(args.func(args) or 0)
     except BrokenPipeError:  # e.g. `devlearn list | head`: the reader left, nothing to report
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print(f"devlearn: interrupted; rerun {_rerun(args)} to continue", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (Terminated)
+        word, code = stopped(exc)
+        print(f"devlearn: {word}; rerun {_rerun(args)} to continue", file=sys.stderr)
+        return code
     except Exception as exc:  # noqa: BLE001 - every error becomes one line; --debug lets it through
         if debug:
             raise

@@ -100,7 +100,7 @@ def main(args) -> int:
                               source_text=text, max_runs=args.max_runs, track=track)
     except CampaignInterrupted as exc:
         print(f"devlearn: {exc}", file=sys.stderr)
-        return 130
+        return exc.exit_status
     print(json.dumps({"campaign": campaign.name, "profile": campaign.profile, **result.to_json()}, indent=2))
     reevaluation_error = result.reevaluation is not None and "error" in result.reevaluation
     if reevaluation_error:

@@ -8,7 +8,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError
+from ..errors import ConfigError, stopped
 from .common import opts
 
 EXAMPLE = """example:
@@ -143,9 +143,10 @@ def main(args) -> int:
                                          on_run=None if bar is None else lambda _run, _outcome: bar.update(1))
         else:
             result = reevaluate_one(path, reevaluation, out=args.out, executor=executor, chunks=workers)
-    except KeyboardInterrupt:  # the tables written so far are whole: a rerun keeps them
-        print("devlearn: interrupted; rerun the same command to resume", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # the tables written so far are whole: a rerun keeps them
+        word, code = stopped(exc)
+        print(f"devlearn: {word}; rerun the same command to resume", file=sys.stderr)
+        return code
     finally:
         if bar is not None:
             bar.close()

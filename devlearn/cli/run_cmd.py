@@ -35,7 +35,9 @@ def add_parser(sub) -> None:
     p.add_argument("--optimizer", default="hill-climber", help="optimizer name (see devlearn list)")
     p.add_argument("--optimizer-opt", action="append", metavar="KEY=VALUE", default=[],
                    help="optimizer option (repeatable)")
-    p.add_argument("--schedule", default="gradient", help="maturational clock (see devlearn list)")
+    p.add_argument("--schedule", default=None,
+                   help="maturational clock (see devlearn list; default: the oracle's own, gradient, the paper's; "
+                        "linear for arm, whose cost has no scale the gradient clock could read)")
     p.add_argument("--schedule-opt", action="append", metavar="KEY=VALUE", default=[],
                    help="schedule option (repeatable)")
     p.add_argument("--objective", action="append", metavar="NAME", default=[],
@@ -110,6 +112,17 @@ def best_metrics(rd) -> dict:
     return {} if best.get("fallen") else dict(best.get("metrics") or {})
 
 
+def schedule_of(args) -> str:
+    """``--schedule``, or the oracle's declared default (:attr:`Oracle.default_schedule`): a clock
+    that suits its fitness (the gradient clock reads a walk's slope in body sizes; the arm's cost
+    has no such scale), recorded in the manifest like a named one."""
+    if args.schedule is not None:
+        return args.schedule
+    from ..registry import oracles
+
+    return oracles.get(args.oracle).default_schedule
+
+
 def main(args) -> int:
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
@@ -118,7 +131,7 @@ def main(args) -> int:
     if iterations is None and args.evaluations is None:
         iterations = 300
     config = RunConfig(
-        oracle=args.oracle, optimizer=args.optimizer, schedule=args.schedule, case=args.case,
+        oracle=args.oracle, optimizer=args.optimizer, schedule=schedule_of(args), case=args.case,
         iterations=iterations, evaluations=args.evaluations, seed=args.seed,
         oracle_options=backend_options(args.backend, opts(args.oracle_opt, "--oracle-opt"), args.oracle),
         optimizer_options=opts(args.optimizer_opt, "--optimizer-opt"),

@@ -66,6 +66,7 @@ from ..maturation import ParameterLayout
 from ..memory import check_arrays
 from ..primitives import build_primitive
 from ..registry import oracles
+from ..score import ScoreReading
 from .base import Oracle
 from .reach_cost import reach_cost
 
@@ -180,6 +181,8 @@ class ArmOracle(Oracle):
     fitness_unit = ""  # the cost mixes a squared distance (in arm lengths) and an acceleration term
     score_name = "minus the reach cost"
     failure = LEFT_RANGE
+    default_schedule = "linear"  # the gradient clock reads a slope in body sizes; the arm's cost has none
+    reading = ScoreReading("reach cost", negated=True)  # lines print the cost itself, lower being better
 
     def __init__(self, options=None):
         super().__init__(options)

@@ -27,6 +27,7 @@ import numpy as np
 from ..evaluation import Evaluation
 from ..maturation import ParameterLayout
 from ..options import build_options, options_as_dict
+from ..score import ScoreReading
 
 
 class Oracle(ABC):
@@ -37,6 +38,7 @@ class Oracle(ABC):
     fitness_unit: ClassVar[str] = ""  # the fitness's unit as people read it ("m" for a distance); "" when it has none
     score_name: ClassVar[str] = "fitness"  # what the fitness measures, in words ("distance walked")
     failure: ClassVar[str] = "failed"  # the word of an evaluation its task's failure rule ended ("fell")
+    default_schedule: ClassVar[str] = "gradient"  # the clock ``devlearn run`` uses when none is named
     options: Any  # an instance of options_class(); subclasses narrow the type
 
     def __init__(self, options: Any = None):
@@ -68,6 +70,13 @@ class Oracle(ABC):
         read fitness in it -- the gradient clock's progress, the default fall penalty
         (:data:`~devlearn.outcome.FALL_PENALTY_SCALES` of them). A walking oracle declares the
         robot's standing CoM height, so distances are read in body sizes."""
+
+    @property
+    def reading(self) -> ScoreReading:
+        """How progress and outcome lines print this oracle's fitness (:mod:`devlearn.score`): by
+        default as ``score_name`` in ``fitness_unit``; an oracle whose fitness is minus a cost
+        declares the cost instead, so a line says what it measures and which way is better."""
+        return ScoreReading(self.score_name, self.fitness_unit)
 
     @property
     def metric_names(self) -> tuple[str, ...] | None:

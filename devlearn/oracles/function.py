@@ -52,6 +52,7 @@ from ..errors import ConfigError, one_line
 from ..evaluation import Evaluation, Status
 from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
 from ..registry import oracles
+from ..score import ScoreReading
 from ..testfunctions import FUNCTIONS, get_function
 from .base import Oracle
 
@@ -160,6 +161,11 @@ class FunctionOracle(Oracle):
         state = dict(self.__dict__)
         state["_fun"] = None
         return state
+
+    @property
+    def reading(self) -> ScoreReading:
+        """Lines print the function's value, lower being better (the fitness is minus it)."""
+        return ScoreReading(f"{self.options.function} value", negated=True)
 
     @property
     def layout(self) -> CoordinateLayout:  # type: ignore[override]  # plays the ParameterLayout's part

@@ -40,6 +40,7 @@ from ..maturation import ParameterLayout
 from ..options import compose_options
 from ..primitives import build_primitive
 from ..registry import oracles
+from ..score import ScoreReading
 from ..seeding import evaluation_seeds
 from .base import Oracle
 from .noise import NoiseOptions
@@ -115,6 +116,11 @@ class MujocoOracle(Oracle):
     def score_name(self) -> str:  # type: ignore[override]
         """What the fitness measures, in the task's words ("distance walked")."""
         return task_class(self.table).score_name
+
+    @property
+    def reading(self) -> ScoreReading:
+        """The task's reading of the score (a walk's distance in m, a reach's cost)."""
+        return task_class(self.table).score_reading()
 
     @property
     def failure(self) -> str:  # type: ignore[override]
@@ -256,7 +262,7 @@ def _joints_option(options: Any) -> str:
 
 @oracles.register("mjcf")
 class MjcfOracle(MujocoOracle):
-    """Any MJCF robot with a joint table (option joints=PATH/joints.toml): its table's primitive (the CPG by default) in MuJoCo."""
+    """Any MJCF robot with a joint table (option joints=PATH/joints.toml): its table's primitive in MuJoCo."""
 
     name = "mjcf"
     own_options = (TableOption,)

@@ -68,6 +68,8 @@ class SyntheticOracle(Oracle):
     Options = SyntheticOptions
     name = "synthetic"
     fitness_unit = "m"  # a distance, standing in for the walk
+    score_name = "distance walked"  # the walk's, which it stands in for
+    failure = "fell"  # the word its records carry
     options: SyntheticOptions
 
     def __init__(self, options=None):

@@ -9,6 +9,7 @@ here the stepping core (:mod:`devlearn.oracles.stepping`) runs a block of simula
 * **its score and the score's unit**: ``score_name`` and ``unit`` say what the fitness is (higher
   is better, as every oracle's), and the bound task's ``fitness_scale`` is one characteristic
   amount of it, the unit the clock and the default failure penalty read fitness in;
+  Lines print it as its :class:`~devlearn.score.ScoreReading` (``reading``: a reach prints its cost);
 * **its failure rule and the failure's word** (``failure``): a walk "fell", a reach "left its
   range"; a failed evaluation is recorded with that word (:class:`~devlearn.evaluation.Status`);
 * **its metrics** (``metric_names``), declared so an objective naming another is refused before a run.
@@ -27,6 +28,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from ..errors import ConfigError
+from ..score import ScoreReading
 
 if TYPE_CHECKING:
     import mujoco
@@ -173,10 +175,17 @@ class Task(ABC):
     score_name: ClassVar[str]  # what the fitness measures, in words: "distance walked"
     unit: ClassVar[str]  # the fitness's unit ("m")
     failure: ClassVar[str]  # the status word of an evaluation the failure rule ended ("fell")
+    reading: ClassVar[ScoreReading | None] = None  # how lines print the score; None: score_name in unit
     metric_names: ClassVar[tuple[str, ...]]
 
     def __init__(self, options: Any):
         self.options = options
+
+    @classmethod
+    def score_reading(cls) -> ScoreReading:
+        """How progress and outcome lines print this task's score: its ``reading`` when it declares
+        one (a cost: minus the fitness), else ``score_name`` in ``unit``."""
+        return cls.reading if cls.reading is not None else ScoreReading(cls.score_name, cls.unit)
 
     def extra_steps(self, timestep: float) -> int:
         """Physics steps simulated after ``t_end``, not scored (a settle check); none by default."""

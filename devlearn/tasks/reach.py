@@ -39,6 +39,7 @@ from ..evaluation import Evaluation, Status
 from ..oracles.hooks import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor, Window
 from ..oracles.reach_cost import proximal_weights
 from ..registry import tasks
+from ..score import ScoreReading
 from .base import ModelBuild, ModelFacts, Task, need
 
 HIT_LIMIT = "hit a joint limit"
@@ -97,6 +98,7 @@ class ReachTask(Task):
     score_name = "minus the reach cost"
     unit = ""  # a squared distance in arm lengths plus an acceleration term
     failure = HIT_LIMIT
+    reading = ScoreReading("reach cost", negated=True)  # lines print the cost itself, lower being better
     metric_names = METRICS
     options: ReachOptions
 
