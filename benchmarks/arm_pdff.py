@@ -289,8 +289,12 @@ def _axes(curves: dict, magnitude: bool):
 
     opts = list(dict.fromkeys(o for _, o in curves))
     arms = list(dict.fromkeys(a for a, _ in curves))
+    from matplotlib.ticker import MaxNLocator
+
     fig, axes = plt.subplots(len(opts), len(arms), figsize=(5.4 * len(arms), 4.2 * len(opts)), dpi=100,
                              squeeze=False, sharey=not magnitude)
+    for ax in axes.flat:  # the x axis counts updates: integer ticks only
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     return plt, fig, axes, opts, arms
 
 

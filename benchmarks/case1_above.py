@@ -28,6 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
@@ -98,6 +99,7 @@ def figure(rows: list[dict], path: Path) -> None:
         axes[1].axhline(m, color="k", lw=0.5, ls=":")
     axes[2].set_ylabel("rollouts that fell\n(10-iteration mean)")
     axes[2].set_xlabel("iteration")
+    axes[2].xaxis.set_major_locator(MaxNLocator(integer=True))  # shared x: every panel's ticks; no iteration 0.5
     axes[0].legend(fontsize=9, loc="upper left")
     axes[0].set_title("Case 1 under the gradient clock, opened below and above the amplitude threshold\n"
                       "(one line per seed)")

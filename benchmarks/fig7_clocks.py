@@ -22,7 +22,10 @@ sizes; :mod:`devlearn.report.stats`):
 * ``clock``: each case, one clock against another, in the same order.
 
 Figures: one per clock, the best so far against the iteration per case and order (median line,
-and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median from 5 on).
+and a band: the min-max range under 5 seeds, a bootstrap 95 % CI of the median from 5 on). A cell
+whose every rollout fell has no best to draw: its legend entry says so (``every rollout fell``)
+rather than naming a line that is not there, and one in which some runs never stood says how many.
+The iteration axis has integer ticks only: an iteration 0.5 does not exist.
 
     python benchmarks/fig7_clocks.py --campaign gradient/paper=benchmarks/results/fig7_paper_acroban/campaign \\
         --campaign gradient/paper=out/fig7-s34 --campaign linear/paper=out/ooc-paper \\
@@ -42,6 +45,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 if __package__ in (None, ""):  # run as a file (python benchmarks/X.py): the checkout on the path, as python -m gives
     sys.path[0] = str(Path(__file__).resolve().parents[1])
@@ -165,7 +169,26 @@ def _holm(p: pd.Series) -> np.ndarray:
     return holm(p.to_numpy(float))
 
 
+def legend_label(case: str, order: str, cell: pd.DataFrame, band: str | None) -> str:
+    """The legend entry of a cell: its runs and band, or that every rollout of it fell (no best, so
+    no line), or how many of its runs had every rollout fall (no best to pool in the median)."""
+    fell = int((cell["best"].to_numpy(float) == FELL).sum())
+    n = len(cell)
+    if fell == n:
+        return f"{case} {order} (n={n}, every rollout fell)"
+    fallen = f", every rollout fell in {fell} of {n} runs" if fell else ""
+    return f"{case} {order} (n={n}, band: {band or 'none'}{fallen})"
+
+
 def figure(runs: pd.DataFrame, clock: str, path: Path) -> None:
+    fig = draw(runs, clock)
+    fig.savefig(path.with_suffix(".png"), dpi=200, bbox_inches="tight")
+    fig.savefig(path.with_suffix(".svg"), bbox_inches="tight", metadata={"Date": None})
+    plt.close(fig)
+
+
+def draw(runs: pd.DataFrame, clock: str):
+    """The figure of one clock (module docstring), not yet saved."""
     g = runs[runs["clock"] == clock]
     fig, ax = plt.subplots(figsize=(8, 5))
     rng = np.random.default_rng(0)
@@ -175,18 +198,16 @@ def figure(runs: pd.DataFrame, clock: str, path: Path) -> None:
         curves = np.vstack([c for c in cell["curve"]])
         med, lo, hi, kind = median_band(curves, rng)
         x = np.arange(curves.shape[1])
-        ax.plot(x, med, styles.get(order, ":"), color=colours[case], lw=1.8,
-                label=f"{case} {order} (n={len(cell)}, band: {kind or 'none'})")
+        ax.plot(x, med, styles.get(order, ":"), color=colours[case], lw=1.8, label=legend_label(case, order, cell, kind))
         if kind:
             ax.fill_between(x, lo, hi, color=colours[case], alpha=0.12, lw=0)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("iteration")
     ax.set_ylabel("best distance so far (m)")
     ax.set_title(f"Fig. 7 under the {clock} clock")
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-    fig.savefig(path.with_suffix(".png"), dpi=200, bbox_inches="tight")
-    fig.savefig(path.with_suffix(".svg"), bbox_inches="tight", metadata={"Date": None})
-    plt.close(fig)
+    return fig
 
 
 def main() -> None:

@@ -63,3 +63,36 @@ def test_two_clocks_in_one_order_are_tested_case_by_case(tmp_path, fig7_clocks):
     clock = fig7_clocks.tests(runs).query("family == 'clock'")
     assert len(clock) == 1 and clock.iloc[0]["clock"] == "gradient vs linear"
     assert clock.iloc[0]["A12"] == 0.0  # every linear run beats every gradient run
+
+
+def _fallen(path: Path, case: str, seeds: list[int], n_iterations: int) -> Path:
+    """Runs in which every rollout fell: no best (summary None), no best-so-far curve (NaN)."""
+    for seed in seeds:
+        rd = path / "runs" / f"hill-climber__linear__{case}__seed{seed}"
+        rd.mkdir(parents=True)
+        (rd / "manifest.json").write_text(json.dumps({"config": {"case": case, "seed": seed}}))
+        (rd / "summary.json").write_text(json.dumps({"best_fitness": None, "fall_rate": 1.0, "psi_final": 4.0}))
+        pd.DataFrame({"iteration": range(n_iterations), "best_fitness": [float("nan")] * n_iterations}).to_parquet(
+            rd / "iterations.parquet")
+    return path
+
+
+def test_the_legend_says_where_every_rollout_fell_and_the_iterations_are_whole(tmp_path, fig7_clocks):
+    """A cell with no line to draw says why in its legend entry (it named a line that was not
+    there); a cell where some runs never stood says how many; the iteration axis ticks integers only."""
+    import matplotlib.pyplot as plt
+
+    runs = pd.concat([fig7_clocks.load_runs("linear/paper", _campaign(tmp_path / "c1", "case1", [0, 1], [0.0, 0.1, 0.2])),
+                      fig7_clocks.load_runs("linear/paper", _fallen(tmp_path / "none", "none", [0, 1], 3)),
+                      fig7_clocks.load_runs("linear/paper", _fallen(tmp_path / "c3", "case3", [1], 3)),
+                      fig7_clocks.load_runs("linear/paper", _campaign(tmp_path / "c3b", "case3", [0], [0.0, 0.1, 0.3]))],
+                     ignore_index=True)
+    fig = fig7_clocks.draw(runs, "linear")
+    (ax,) = fig.axes
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "none paper (n=2, every rollout fell)" in labels
+    assert "case1 paper (n=2, band: range)" in labels
+    assert "case3 paper (n=2, band: range, every rollout fell in 1 of 2 runs)" in labels
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert len(ticks) >= 2 and all(float(t).is_integer() for t in ticks), ticks  # 2 iterations: 0, 1, 2, not 0.25
+    plt.close(fig)

@@ -171,3 +171,13 @@ def test_median_band_is_a_range_under_five_runs_and_the_bootstrap_from_five():
     assert kind1 == "" and np.isnan(lo1).all() and np.isnan(hi1).all()
     _, lo_inf, _, _ = median_band(np.array([[-np.inf], [0.2], [0.4]]), rng)
     assert lo_inf[0] == -np.inf  # a run that never stood is the bottom of the range
+
+
+def test_count_axes_tick_whole_numbers(campaigns, tmp_path, drawn):
+    """Iterations and rollouts are counts: a 2-iteration campaign's axes tick 0, 1, 2, never 0.5."""
+    make_report(campaigns / "two", tmp_path / "r", formats=("md",), n_resamples=200)
+    for name in ("best_vs_iteration", "fall_rate", "psi", "released_joints", "best_vs_rollouts"):
+        for ax in _panels(drawn[name]):
+            lo, hi = ax.get_xlim()
+            ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
+            assert len(ticks) >= 2 and all(float(t).is_integer() for t in ticks), (name, ticks)

@@ -153,6 +153,8 @@ def panel_figure(
             ax.set_ylabel(ylabel)
         if logx and not nothing:
             ax.set_xscale("log")
+        elif not logx:  # x counts iterations or rollouts: integer ticks only (no iteration 0.5)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         if ylim is not None:
             ax.set_ylim(*ylim)
         ax.grid(True, alpha=0.3)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import MaxNLocator
 
 from .data import CampaignData
 from .document import Document, Figure, Heading, Paragraph
@@ -72,6 +73,7 @@ def exploration_figure(table: pd.DataFrame, path: Path, algorithms: list[str], c
                 ax.set_ylabel(f"{alg}\nshare of exploration", fontsize=9)
             if r == len(algorithms) - 1:
                 ax.set_xlabel("update (iteration)")
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # no update 0.5
             ax.grid(True, alpha=0.3)
     names = [f"joint {j}" for j in range(1, n_joints + 1)]  # joint-table order: the records carry no names
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0.5, n_joints + 0.5))
