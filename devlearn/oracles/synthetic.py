@@ -37,6 +37,7 @@ from ..joints import JointTable, acroban_joints
 from ..maturation import ParameterLayout
 from ..primitives import KEYPOINTS, PERIOD, PHASE
 from ..registry import oracles
+from ..score import ScoreReading
 from .base import Oracle
 
 
@@ -68,8 +69,9 @@ class SyntheticOracle(Oracle):
     Options = SyntheticOptions
     name = "synthetic"
     fitness_unit = "m"  # a distance, standing in for the walk
-    score_name = "distance walked"  # the walk's, which it stands in for
     failure = "fell"  # the word its records carry
+    # lines read it as the walk it stands in for; its score_name stays "fitness", which names its exports
+    reading = ScoreReading("distance walked", "m")
     options: SyntheticOptions
 
     def __init__(self, options=None):
