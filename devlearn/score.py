@@ -56,7 +56,10 @@ class ScoreReading:
 
     def fixed(self, fitness: float, digits: int = 3) -> str:
         """The named quantity with a fixed number of decimals, for progress lines that redraw:
-        ``"distance walked 0.100 m"``, ``"reach cost 36.001"``."""
+        ``"distance walked 0.100 m"``, ``"reach cost 36.001"``; ``"distance walked none"`` before any
+        record ended ok (no best yet)."""
+        if not math.isfinite(fitness):
+            return f"{self.name} none"
         return f"{self.name} {self.value(fitness):.{digits}f}" + (f" {self.unit}" if self.unit else "")
 
     @property

@@ -182,3 +182,11 @@ def test_sigterm_says_so_and_how_to_resume_and_the_resumed_run_says_where(tmp_pa
     iteration = int(line.split("resumed at iteration ")[1].split("/")[0])
     evaluations = int(line.split(", after ")[1].split(" evaluations")[0].replace(",", ""))
     assert iteration >= 1 and evaluations == 10 + 5 * (iteration - 1)
+
+
+def test_a_progress_line_before_any_best_says_none():
+    """An iteration in which nothing ended ok yet has no best: the line says so, not "nan m"."""
+    out = io.StringIO()
+    p = Progress(1, 0, mode="lines", desc="hc/none", reading=WALK, failure="fell", stream=out)
+    p.update(0, best=math.nan, psi=0.0, falls=1.0)
+    assert out.getvalue() == "hc/none: iteration 0/0, best distance walked none, psi 0.00, fell 100%\n"
