@@ -333,7 +333,7 @@ class DevelopmentalLoop:
         st.evaluations += len(x)
         fall_rate = float(np.mean([s is not Status.OK for s in status]))
         summary = IterationSummary(it, st.evaluations, len(x), batch_max, st.best_fitness, fall_rate,
-                                   self.fitness_scale, status_counts(status))
+                                   self.fitness_scale, status_counts(r.outcome for r in results))  # the task's words
         psi_next = self.schedule.update(summary)
         st.next_iteration = it + 1
         rec = IterationRecord(

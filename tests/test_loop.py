@@ -251,3 +251,15 @@ def test_the_runs_best_is_the_lowest_loss_and_the_batchs_figure_is_its_furthest(
     saved = json.loads((rd.path / "best.json").read_text())
     assert saved["params"] == best["params"] and saved["loss"] == best["loss"]
     assert rd.summary()["best_fitness"] == best["fitness"] and rd.summary()["fallen_best_fitness"] is None
+
+
+def test_a_held_clock_names_the_tasks_failure_word(monkeypatch):
+    """The clock's note counts the iteration's records in their own words ("5 fell"), as the
+    outcome lines do, never the status class ("5 failed") a walk's reader does not say."""
+    from devlearn.evaluation import Evaluation, Status
+
+    loop = _loop(iterations=2)
+    monkeypatch.setattr(loop.oracle, "evaluate", lambda x, seeds: [
+        Evaluation(0.01, Status.FAILED, 1.0, {}, failure="fell") for _ in range(len(x))])
+    rec = loop.step()
+    assert rec.clock_note.startswith(f"no rollout stood ({len(rec.results)} fell)"), rec.clock_note

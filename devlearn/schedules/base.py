@@ -35,7 +35,7 @@ class IterationSummary:
     best_fitness: float
     fall_rate: float  # share of the iteration's candidates that did not end ok (fell, diverged or error)
     fitness_scale: float = math.nan  # the oracle's unit of competence (Oracle.fitness_scale); NaN: none declared
-    status_counts: tuple[tuple[str, int], ...] = ()  # (status, count) of the statuses that occurred
+    status_counts: tuple[tuple[str, int], ...] = ()  # (word, count) of the records' words that occurred ("fell")
 
 
 def _no_competence(counts: tuple[tuple[str, int], ...]) -> str:
