@@ -67,6 +67,7 @@ from ..memory import check_arrays
 from ..options import options_as_dict
 from ..primitives import build_primitive, choose_primitive, refuse_primitive_keys
 from ..registry import oracles
+from ..score import ScoreReading
 from .base import Oracle
 from .reach_cost import reach_cost
 
@@ -181,6 +182,8 @@ class ArmOracle(Oracle):
     fitness_unit = ""  # the cost mixes a squared distance (in arm lengths) and an acceleration term
     score_name = "minus the reach cost"
     failure = LEFT_RANGE
+    default_schedule = "linear"  # the gradient clock reads a slope in body sizes; the arm's cost has none
+    reading = ScoreReading("reach cost", negated=True)  # lines print the cost itself, lower being better
 
     def __init__(self, options=None):
         own = {f.name for f in dataclasses.fields(ArmOptions)}

@@ -54,6 +54,7 @@ from ..evaluation import Evaluation, Status
 from ..memory import BYTES_PER_LAYOUT_PARAMETER, check_arrays
 from ..options import Range
 from ..registry import oracles
+from ..score import ScoreReading
 from ..testfunctions import FUNCTIONS, get_function
 from .base import Oracle
 
@@ -158,6 +159,11 @@ class FunctionOracle(Oracle):
         state = dict(self.__dict__)
         state["_fun"] = None
         return state
+
+    @property
+    def reading(self) -> ScoreReading:
+        """Lines print the function's value, lower being better (the fitness is minus it)."""
+        return ScoreReading(f"{self.options.function} value", negated=True)
 
     @property
     def layout(self) -> CoordinateLayout:  # type: ignore[override]  # plays the ParameterLayout's part

@@ -39,6 +39,7 @@ from ..maturation import ParameterLayout
 from ..options import Range
 from ..primitives import KEYPOINTS, PERIOD, PHASE
 from ..registry import oracles
+from ..score import ScoreReading
 from .base import Oracle
 
 
@@ -63,6 +64,9 @@ class SyntheticOracle(Oracle):
     Options = SyntheticOptions
     name = "synthetic"
     fitness_unit = "m"  # a distance, standing in for the walk
+    failure = "fell"  # the word its records carry
+    # lines read it as the walk it stands in for; its score_name stays "fitness", which names its exports
+    reading = ScoreReading("distance walked", "m")
     options: SyntheticOptions
 
     def __init__(self, options=None):

@@ -40,6 +40,7 @@ from ..options import Range
 from ..oracles.hooks import Scored, Stepped, TaskMonitor, Window
 from ..oracles.reach_cost import proximal_weights
 from ..registry import tasks
+from ..score import ScoreReading
 from .base import ModelBuild, ModelFacts, Task, need
 
 HIT_LIMIT = "hit a joint limit"
@@ -90,6 +91,7 @@ class ReachTask(Task):
     score_name = "minus the reach cost"
     unit = ""  # a squared distance in arm lengths plus an acceleration term
     failure = HIT_LIMIT
+    reading = ScoreReading("reach cost", negated=True)  # lines print the cost itself, lower being better
     metric_names = METRICS
     options: ReachOptions
 
