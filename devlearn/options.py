@@ -91,7 +91,11 @@ def _range_of(tp: Any) -> tuple[Range | None, bool, bool]:
     applies to a tuple's items, and whether the number is an integer."""
     if get_origin(tp) is Annotated:
         rule = next((m for m in tp.__metadata__ if isinstance(m, Range)), None)
-        return rule, False, get_args(tp)[0] is int
+        base = get_args(tp)[0]
+        if rule is not None and base not in (int, float):  # a declaration's mistake, not the user's
+            raise TypeError(f"Range declares a number's range, not {base!r}'s: put it on the items, "
+                            "tuple[Annotated[float, Range(...)], ...]")
+        return rule, False, base is int
     if get_origin(tp) in (typing.Union, types.UnionType):
         for arg in get_args(tp):
             found = _range_of(arg)

@@ -58,9 +58,9 @@ def test_a_physics_step_longer_than_the_rollout_is_refused(capsys):
     ("link_lengths=" + ",".join(["1e308"] * 10), "option 'link_lengths': the link lengths it gives overflow"),
     ("link_ratio=1e308", "option 'link_ratio': the link lengths it gives overflow"),
     ("target=nan,0.5", "target must be two finite numbers (x, y), got (nan, 0.5)"),
-    ("link_lengths=1,inf,1,1,1,1,1,1,1,1", "link_lengths must be finite positive numbers"),
-    ("distance_weight=inf", "distance_weight must be finite and >= 0, got inf"),
-    ("acceleration_weight=nan", "acceleration_weight must be finite and >= 0, got nan"),
+    ("link_lengths=1,inf,1,1,1,1,1,1,1,1", "option 'link_lengths': must be finite and > 0"),
+    ("distance_weight=inf", "option 'distance_weight': must be finite and >= 0, got inf"),
+    ("acceleration_weight=nan", "option 'acceleration_weight': must be finite and >= 0, got nan"),
 ])
 def test_a_non_finite_arm_option_is_blamed_on_itself(capsys, option, expect, tmp_path):
     line = refused(capsys, "arm", option, tmp_path=tmp_path)

@@ -104,3 +104,12 @@ def test_the_converted_components_declare_their_ranges():
     ids = {p.id for p in _declared_options()}
     assert {"schedule:linear", "schedule:gradient", "schedule:competence-progress", "schedule:fixed",
             "oracle:synthetic", "oracle:function", "curriculum:trolley-withdrawal", "curriculum:trolley-fading"} <= ids
+
+
+def test_a_range_on_a_tuple_is_a_declaration_mistake():
+    @dataclass(frozen=True)
+    class Wrong:
+        lengths: Annotated[tuple[float, ...], Range(gt=0)] | None = None
+
+    with pytest.raises(TypeError, match="put it on the items"):
+        build_options(Wrong, {"lengths": "1,2"}, owner="w")

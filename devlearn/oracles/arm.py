@@ -55,7 +55,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 
@@ -64,7 +64,7 @@ from ..evaluation import Evaluation, Status
 from ..joints import JointTable, models_dir
 from ..maturation import ParameterLayout
 from ..memory import check_arrays
-from ..options import options_as_dict
+from ..options import Range, options_as_dict
 from ..primitives import build_primitive, choose_primitive, refuse_primitive_keys
 from ..registry import oracles
 from ..score import ScoreReading
@@ -83,44 +83,32 @@ class ArmOptions:
 
     joints: str | None = None  # a joint table (TOML); None: models/arm/joints.toml
     morphology: Morphology = "human"
-    link_ratio: float = 0.6
-    link_lengths: tuple[float, ...] | None = None
+    link_ratio: Annotated[float, Range(gt=0)] = 0.6
+    link_lengths: tuple[Annotated[float, Range(gt=0)], ...] | None = None
     primitive: str | None = None  # None: the joint table's [primitive]
     primitive_options: dict[str, Any] = field(default_factory=dict)  # replace the table's when primitive is set
     target: tuple[float, float] = (0.5, 0.5)
     via_time: float | None = None  # s; None: the end of the horizon
-    horizon: float = 0.6
-    dt: float = 0.02
-    distance_weight: float = 100.0
-    acceleration_weight: float = 1e-5
+    horizon: Annotated[float, Range(gt=0, note="s")] = 0.6
+    dt: Annotated[float, Range(gt=0, note="s")] = 0.02
+    distance_weight: Annotated[float, Range(ge=0)] = 100.0
+    acceleration_weight: Annotated[float, Range(ge=0)] = 1e-5
     joint_limits: Literal["fail", "ignore"] = "fail"
-    limit_weight: float = 0.0  # the code's costs_lim weight is 1 (reach_cost's docstring); 0: not computed
-    n_joints: int | None = None  # None: the joint table's; else its first n joints, extended by its last
+    # the code's costs_lim weight is 1 (reach_cost's docstring); 0: not computed
+    limit_weight: Annotated[float, Range(ge=0)] = 0.0
+    # None: the joint table's; else its first n joints, extended by its last
+    n_joints: Annotated[int, Range(ge=1)] | None = None
 
-    def __post_init__(self) -> None:
-        # each number is checked by name: a NaN left here would surface later as another field's error
-        if not (math.isfinite(self.link_ratio) and self.link_ratio > 0):
-            raise ValueError(f"link_ratio must be finite and > 0, got {self.link_ratio}")
+    def __post_init__(self) -> None:  # each number's own range is declared on its field, checked by name first
         if len(self.target) != 2 or not all(math.isfinite(v) for v in self.target):
             raise ValueError(f"target must be two finite numbers (x, y), got {self.target}")
-        for name in ("horizon", "dt"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v}")
         if not self.dt < self.horizon:
             raise ValueError(f"dt must be shorter than the horizon ({self.horizon:g} s), got dt = {self.dt:g} s: a "
                              "movement needs samples to compare")
         if self.via_time is not None and not (0 <= self.via_time <= self.horizon):
             raise ValueError(f"via_time must lie in [0, horizon = {self.horizon}], got {self.via_time}")
-        for name in ("distance_weight", "acceleration_weight", "limit_weight"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {v}")
-        if self.n_joints is not None and self.n_joints < 1:
-            raise ValueError(f"n_joints must be >= 1, got {self.n_joints}")
-        if self.link_lengths is not None and (not self.link_lengths or not all(
-                math.isfinite(v) and v > 0 for v in self.link_lengths)):
-            raise ValueError(f"link_lengths must be finite positive numbers, got {self.link_lengths}")
+        if self.link_lengths is not None and not self.link_lengths:
+            raise ValueError("link_lengths must list one length per link, got none")
 
 
 BYTES_PER_SAMPLE_JOINT = 80  # a candidate's arrays per sample and joint: angles, kinematics, cost (measured 67 B)
