@@ -35,7 +35,7 @@
     contacts cost more than the robot itself); the driven wheels are a velocity servo on the x slide
     with a force limit, lateral wheel friction a damper on y and yaw. The controller that sets the
     wheel velocity, Vel = k [d(t0) - d(t)] + Vtarget, runs from the rollout loop
-    (devlearn/oracles/trolley.py): in MJCF every actuator or tendon would also push back on the
+    (devlearn/attachments/trolley/controller.py): in MJCF every actuator or tendon would also push back on the
     robot. The hands hold the handle through `connect` constraints (ball joints); force sensors on
     the grips (added by the oracle) measure the hand forces.
   * Collisions: capsules and boxes, feet as boxes; robot-floor contacts for every segment (a fall
