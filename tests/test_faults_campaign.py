@@ -10,39 +10,15 @@ import shutil
 import time
 
 import pytest
+from campaign_cli import CAMPAIGN, cli
 
 from devlearn.campaign import load_campaign, run_campaign
-from devlearn.cli import main
 from devlearn.narrative import OUTCOME_PREFIX
 from devlearn.storage import JsonlLog
-
-CAMPAIGN = """
-[campaign]
-name = "faults"
-
-[grid]
-oracle = "synthetic"
-cases = ["case1", "case2"]
-seeds = 1
-iterations = 2
-
-[[grid.optimizers]]
-name = "hill-climber"
-options = { initial_samples = 6, batch_size = 3 }
-
-[[grid.schedules]]
-name = "gradient"
-"""
 
 
 class Crash(BaseException):
     """A simulated kill: nothing in devlearn catches it."""
-
-
-def cli(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def one_line(err: str) -> str:

@@ -8,38 +8,13 @@ import shutil
 
 import pandas as pd
 import pytest
+from campaign_cli import CAMPAIGN, cli
 
 from devlearn.campaign.kept import regenerated_difference, shared_column_difference
-from devlearn.cli import main
 from devlearn.results import parquet_bytes
 from devlearn.rundir import file_seal
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-
-CAMPAIGN = """
-[campaign]
-name = "old-copies"
-
-[grid]
-oracle = "synthetic"
-cases = ["case1", "case2"]
-seeds = 1
-iterations = 2
-
-[[grid.optimizers]]
-name = "hill-climber"
-options = { initial_samples = 6, batch_size = 3 }
-
-[[grid.schedules]]
-name = "gradient"
-"""
-
-
-def cli(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
 
 @pytest.fixture
 def tools(monkeypatch):
