@@ -38,7 +38,7 @@ since a campaign file is a declaration):
   ``reeval:noise`` (the ranking under noise). The comparison with the source's noise-free case-1
   cells cannot be a test inside one campaign (another campaign, another directory, runs of another
   grid): reading the rank order at 2,000 noise-free against the rank order under noise is
-  descriptive, and a results page says so.
+  descriptive, and a page that reads them side by side says so.
 
 Both keep the source's ``[execution]`` and its ``smoke`` profile (the synthetic oracle, restricted
 to the three optimizers), so ``devlearn campaign FILE --profile smoke`` checks them in seconds.
@@ -54,6 +54,7 @@ import dataclasses
 import math
 import re
 import sys
+import textwrap
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -191,25 +192,34 @@ def choose_leaders(source: Source) -> Leaders:
     [(_, _, result, why)] = friedman_results(only, frame, labels, source.analysis.alpha)
     if result is None:
         raise _refuse("CAMPAIGN_DIR", f"{source.path}: the Friedman test {first.name!r} could not run: {why}")
-    ranks = result.mean_ranks
-    order = source.optimizer_order
-    sign = -1.0 if first.metric.better == "higher" else 1.0
     medians: dict[str, float] = {}
-    for label in ranks.index:
+    for label in result.mean_ranks.index:
         v = frame.loc[frame["optimizer"] == label, first.metric.name].to_numpy(dtype=float)
         v = v[~np.isnan(v)]
-        medians[label] = float(np.median(v)) if len(v) else math.nan
+        medians[str(label)] = float(np.median(v)) if len(v) else math.nan
+    labels_ranked = rank_leaders(result.mean_ranks, result.n_blocks, medians, source.optimizer_order,
+                                 higher_is_better=first.metric.better == "higher")
+    if HILL_CLIMBER not in result.mean_ranks.index or len(labels_ranked) < N_LEADERS:
+        raise _refuse("CAMPAIGN_DIR", f"{source.path}: the Friedman test ranks {', '.join(result.mean_ranks.index)}: "
+                      f"it needs the {HILL_CLIMBER} and {N_LEADERS} others")
+    return Leaders(tuple(labels_ranked[:N_LEADERS]), result.mean_ranks, medians, result.n_blocks, result.p)
+
+
+def rank_leaders(mean_ranks: pd.Series, n_blocks: int, medians: Mapping[str, float], order: Sequence[str], *,
+                 higher_is_better: bool = True) -> list[str]:
+    """Every optimizer but the hill-climber, best first by the rule: the lowest mean rank, then the
+    better median of the measure (a NaN median last), then the campaign's optimizer order. Mean
+    ranks are compared as rank sums (midranks make them multiples of 1/2), so a tie is exact and
+    not a matter of float rounding."""
+    sign = -1.0 if higher_is_better else 1.0
 
     def key(label: str) -> tuple[int, float, int]:
-        rank_sum = round(2 * float(ranks[label]) * result.n_blocks)  # midranks: sums are multiples of 1/2, exact
-        med = medians[label]
-        return rank_sum, (math.inf if math.isnan(med) else sign * med), order.index(label) if label in order else len(order)
+        rank_sum = round(2 * float(mean_ranks[label]) * n_blocks)
+        med = medians.get(label, math.nan)
+        return (rank_sum, math.inf if math.isnan(med) else sign * med,
+                list(order).index(label) if label in order else len(order))
 
-    candidates = sorted((str(x) for x in ranks.index if x != HILL_CLIMBER), key=key)
-    if HILL_CLIMBER not in ranks.index or len(candidates) < N_LEADERS:
-        raise _refuse("CAMPAIGN_DIR", f"{source.path}: the Friedman test ranks {', '.join(ranks.index)}: "
-                      f"it needs the {HILL_CLIMBER} and {N_LEADERS} others")
-    return Leaders(tuple(candidates[:N_LEADERS]), ranks, medians, result.n_blocks, result.p)
+    return sorted((str(x) for x in mean_ranks.index if x != HILL_CLIMBER), key=key)
 
 
 # -- the TOML a declaration is written in -----------------------------------------------------------------
@@ -318,7 +328,8 @@ def _provenance_text(source: Source, leaders: Leaders) -> str:
             f"two optimizers other than the {HILL_CLIMBER} with the lowest mean rank on its first declared\n"
             f"Friedman test ({first.name}: {first.metric.name}, blocks = case x seed); ties by the median of\n"
             f"{first.metric.name} over all its runs, then the campaign's optimizer order.\n"
-            f"Mean ranks (1 = best) over {leaders.n_blocks} blocks, Friedman p {leaders.p:.3g}: {_ranks_text(leaders)}.\n"
+            + textwrap.fill(f"Mean ranks (1 = best) over {leaders.n_blocks} blocks, Friedman p {leaders.p:.3g}: "
+                            f"{_ranks_text(leaders)}.", 100) + "\n"
             f"Leaders: {', '.join(leaders.labels)}.")
 
 
@@ -400,7 +411,7 @@ def noise_toml(source: Source, leaders: Leaders) -> str:
             f"one family of 4 tests (5 seeds a side: Holm over 4 can pass); a Friedman test ranks the three on\n"
             f"reeval:noise over the {len(NOISE_CASES) * SEEDS} seeds. Against the source's noise-free case-1 cells no test is\n"
             f"possible inside one campaign: the rank order at {n0:,} noise-free against the rank order under noise is\n"
-            f"a descriptive reading, and the results page says so.\n\n"
+            f"a descriptive reading, and a page that reads them side by side says so.\n\n"
             f"  devlearn campaign benchmarks/{NOISE_FILE} --profile smoke --out out/noise-smoke   # seconds\n"
             f"  devlearn campaign benchmarks/{NOISE_FILE} --out out/noise --parallel-runs 2\n"
             f"  devlearn reevaluate out/noise && devlearn report out/noise\n\n"
