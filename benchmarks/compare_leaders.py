@@ -251,8 +251,19 @@ def _table(header: str, items: Mapping[str, Any]) -> list[str]:
     return [header, *(f"{toml_key(k)} = {toml_value(v)}" for k, v in items.items()), ""]
 
 
-def _comment(text: str) -> list[str]:
-    return [f"# {line}".rstrip() for line in text.splitlines()]
+def _comment(text: str, width: int = 100) -> list[str]:
+    """``text`` as comment lines: each paragraph (blank-line separated) refilled to ``width``, except
+    the lines of a paragraph that starts with two spaces (commands), kept as they are."""
+    out: list[str] = []
+    for para in text.split("\n\n"):
+        if out:
+            out.append("#")
+        if para.startswith("  "):
+            out += [f"# {line}".rstrip() for line in para.splitlines()]
+        else:
+            out += [f"# {line}" for line in textwrap.wrap(" ".join(para.split()), width - 2, break_on_hyphens=False,
+                                                              break_long_words=False)]
+    return out
 
 
 def _source_optimizers(source: Source, labels: Sequence[str]) -> list[dict[str, Any]]:
@@ -322,15 +333,22 @@ def _ranks_text(leaders: Leaders) -> str:
 
 def _provenance_text(source: Source, leaders: Leaders) -> str:
     first = source.analysis.friedman[0]
-    return (f"Written by benchmarks/compare_leaders.py from the finished campaign {source.path} ({SOURCE_NAME},\n"
+    return (f"\n\nWritten by benchmarks/compare_leaders.py from the finished campaign {source.path} ({SOURCE_NAME},\n"
             f"profile {source.record.get('profile')}, {len(source.record['runs'])} runs, devlearn commit {source.commit}).\n"
             f"The rule, fixed on 2026-12-22 before any of that campaign's results was read: the leaders are the\n"
             f"two optimizers other than the {HILL_CLIMBER} with the lowest mean rank on its first declared\n"
             f"Friedman test ({first.name}: {first.metric.name}, blocks = case x seed); ties by the median of\n"
             f"{first.metric.name} over all its runs, then the campaign's optimizer order.\n"
-            + textwrap.fill(f"Mean ranks (1 = best) over {leaders.n_blocks} blocks, Friedman p {leaders.p:.3g}: "
-                            f"{_ranks_text(leaders)}.", 100) + "\n"
-            f"Leaders: {', '.join(leaders.labels)}.")
+            f"Mean ranks (1 = best) over {leaders.n_blocks} blocks, Friedman p {leaders.p:.3g}: "
+            f"{_ranks_text(leaders)}.\n"
+            f"Leaders: {', '.join(leaders.labels)}.\n\n")
+
+
+def _cost(source: Source, rollouts: int) -> str:
+    """The rollouts a grid spends beside the source's: its cost in the source's units (a rollout of
+    the same oracle costs about the same whatever the optimizer)."""
+    theirs = len(source.record["runs"]) * int(source.record["grid"].get("evaluations") or 0)
+    return f"{rollouts:,} rollouts" + (f", {rollouts / theirs:.2f} times the source's {theirs:,}" if theirs else "")
 
 
 def _optimizer_sides(leaders: Leaders) -> tuple[dict, dict]:
@@ -344,10 +362,12 @@ def leaders_toml(source: Source, leaders: Leaders) -> str:
     psi_end = rate0 * n0
     rate = psi_end / LEADERS_EVALUATIONS
     labels = [HILL_CLIMBER, *leaders.labels]
+    n_runs = len(labels) * len(LEADERS_CASES) * SEEDS
     head = (f"The leaders at the paper's budget, follow-up (3) of {SOURCE_NAME}.toml: does its ranking at\n"
             f"{n0:,} rollouts hold at {LEADERS_EVALUATIONS:,}? The {HILL_CLIMBER} and the two leaders, with the source's\n"
-            f"names, labels and options, on {', '.join(LEADERS_CASES)}, {SEEDS} seeds, {LEADERS_EVALUATIONS:,} rollouts per run.\n"
-            f"{_provenance_text(source, leaders)}\n\n"
+            f"names, labels and options, on {', '.join(LEADERS_CASES)}, {SEEDS} seeds, "
+            f"{LEADERS_EVALUATIONS:,} rollouts per run.\n"
+            f"{_provenance_text(source, leaders)}"
             f"The clock: linear per rollout. The source ran rate {rate0:g} x {n0:,} rollouts = psi {psi_end:g} at its\n"
             f"budget's end; here rate = {psi_end:g} / {LEADERS_EVALUATIONS:,} = {rate!r}, so psi = rate x rollouts\n"
             f"reaches {psi_end:g} at the {LEADERS_EVALUATIONS:,}th rollout, as it did at the {n0:,}th there.\n\n"
@@ -359,8 +379,7 @@ def leaders_toml(source: Source, leaders: Leaders) -> str:
             f"  devlearn campaign benchmarks/{LEADERS_FILE} --profile smoke --out out/leaders-smoke   # seconds\n"
             f"  devlearn campaign benchmarks/{LEADERS_FILE} --out out/leaders --parallel-runs 2\n"
             f"  devlearn reevaluate out/leaders && devlearn report out/leaders\n\n"
-            f"{len(labels) * len(LEADERS_CASES) * SEEDS} runs, {len(labels) * len(LEADERS_CASES) * SEEDS * LEADERS_EVALUATIONS:,} "
-            f"rollouts: about as many as the source's 200 runs (about 5 h on 2 cores).")
+            f"{n_runs} runs, {_cost(source, n_runs * LEADERS_EVALUATIONS)}.")
     a, b = _optimizer_sides(leaders)
     lines = [*_comment(head), "",
              *_table("[campaign]", {"name": "compare_leaders", "description":
@@ -406,7 +425,7 @@ def noise_toml(source: Source, leaders: Leaders) -> str:
             f"with the source's names, labels and options, on {', '.join(NOISE_CASES)}, {SEEDS} seeds, {n0:,} rollouts and the\n"
             f"source's clock (linear per rollout, rate {schedule['options']['rate']!r}), every learning rollout under the\n"
             f"source's re-evaluation condition {NOISE_CONDITION!r} (its oracle options as the grid's, keyed by the rollout).\n"
-            f"{_provenance_text(source, leaders)}\n\n"
+            f"{_provenance_text(source, leaders)}"
             f"Declared before the first run: each leader against the {HILL_CLIMBER} on reeval:noise and fall_share,\n"
             f"one family of 4 tests (5 seeds a side: Holm over 4 can pass); a Friedman test ranks the three on\n"
             f"reeval:noise over the {len(NOISE_CASES) * SEEDS} seeds. Against the source's noise-free case-1 cells no test is\n"
@@ -415,8 +434,7 @@ def noise_toml(source: Source, leaders: Leaders) -> str:
             f"  devlearn campaign benchmarks/{NOISE_FILE} --profile smoke --out out/noise-smoke   # seconds\n"
             f"  devlearn campaign benchmarks/{NOISE_FILE} --out out/noise --parallel-runs 2\n"
             f"  devlearn reevaluate out/noise && devlearn report out/noise\n\n"
-            f"{len(labels) * len(NOISE_CASES) * SEEDS} runs, {len(labels) * len(NOISE_CASES) * SEEDS * n0:,} rollouts: "
-            "about half an hour on 2 cores.")
+            f"{len(labels) * len(NOISE_CASES) * SEEDS} runs, {_cost(source, len(labels) * len(NOISE_CASES) * SEEDS * n0)}.")
     a, b = _optimizer_sides(leaders)
     lines = [*_comment(head), "",
              *_table("[campaign]", {"name": "compare_noise", "description":

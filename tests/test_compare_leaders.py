@@ -197,6 +197,22 @@ def test_refuses_a_missing_reevaluation(source, tmp_path, capsys):
     _one_line_refusal(capsys, [str(copy), "--any-profile", "--out-dir", str(tmp_path)], "missing")
 
 
+def test_reads_a_reevaluation_made_elsewhere_under_the_declaration_alone(source, written, tmp_path, capsys):
+    copy = _copy(source, tmp_path)
+    shutil.move(copy / "reevaluation", tmp_path / "elsewhere")
+    out = tmp_path / "out"
+    out.mkdir()
+    assert cl.main([str(copy), "--reevaluation", str(tmp_path / "elsewhere"), "--any-profile", "--out-dir", str(out)]) == 0
+    assert (out / cl.LEADERS_FILE).read_text().split("[campaign]")[1] == (written / cl.LEADERS_FILE).read_text().split(
+        "[campaign]")[1]
+    sidecar = next((tmp_path / "elsewhere").glob("*.json"))
+    meta = json.loads(sidecar.read_text())
+    meta["declaration_hash"] = "0" * 16  # a table made under another declaration
+    sidecar.write_text(json.dumps(meta))
+    _one_line_refusal(capsys, [str(copy), "--reevaluation", str(tmp_path / "elsewhere"), "--any-profile",
+                               "--out-dir", str(tmp_path), "--force"], "another declaration")
+
+
 def test_refuses_another_campaign_and_a_smoke_source(source, tmp_path, capsys):
     _one_line_refusal(capsys, [str(source), "--out-dir", str(tmp_path)], "profile 'smoke'", "--any-profile")
     copy = _copy(source, tmp_path)
