@@ -128,23 +128,19 @@ class Leaders:
     p: float
 
 
-def _refuse(field: str, problem: str, accepted: str | None = None) -> ConfigError:
-    return ConfigError(field, problem, accepted)
-
-
 def read_source(path: Path, reevaluation_dir: Path | None = None, *, any_profile: bool = False) -> Source:
     """The finished campaign at ``path`` and its re-evaluation (``reevaluation_dir``, default
     ``path/reevaluation``), or one :class:`ConfigError` saying why it cannot be the rule's source
     (module docstring)."""
     if not (path / CAMPAIGN_FILE).is_file():
-        raise _refuse("CAMPAIGN_DIR", f"{path} holds no {CAMPAIGN_FILE}", f"a finished {SOURCE_NAME} campaign directory")
+        raise ConfigError("CAMPAIGN_DIR", f"{path} holds no {CAMPAIGN_FILE}", f"a finished {SOURCE_NAME} campaign directory")
     cd = CampaignDirectory(path)
     record = cd.record()
     if record.get("name") != SOURCE_NAME:
-        raise _refuse("CAMPAIGN_DIR", f"{path} is campaign {record.get('name')!r}, not {SOURCE_NAME!r}",
+        raise ConfigError("CAMPAIGN_DIR", f"{path} is campaign {record.get('name')!r}, not {SOURCE_NAME!r}",
                       f"a directory written by devlearn campaign benchmarks/{SOURCE_NAME}.toml")
     if record.get("profile") != DEFAULT_PROFILE and not any_profile:
-        raise _refuse("CAMPAIGN_DIR", f"{path} ran profile {record.get('profile')!r}, not the file's own grid "
+        raise ConfigError("CAMPAIGN_DIR", f"{path} ran profile {record.get('profile')!r}, not the file's own grid "
                       f"({DEFAULT_PROFILE!r}): its leaders are not the campaign's",
                       "the full campaign's directory, or --any-profile to check the machinery")
     runs = record.get("runs")
@@ -152,16 +148,16 @@ def read_source(path: Path, reevaluation_dir: Path | None = None, *, any_profile
         raise DamagedError(path / CAMPAIGN_FILE, "has no list of the grid's runs", "restore it from a backup")
     check = cd.verify(runs)
     if check.bad:
-        raise _refuse("CAMPAIGN_DIR", f"{path} is not finished: {len(check.bad)} of {len(runs)} runs are missing, "
+        raise ConfigError("CAMPAIGN_DIR", f"{path} is not finished: {len(check.bad)} of {len(runs)} runs are missing, "
                       f"unfinished or damaged: {runs_line(check.bad)}",
                       "finish it (rerun the same devlearn campaign command), then run this again")
     analysis = analysis_from_record(record)
     if analysis is None or analysis.reevaluation is None or not analysis.friedman:
-        raise _refuse("CAMPAIGN_DIR", f"{path} declares no Friedman test or no re-evaluation",
+        raise ConfigError("CAMPAIGN_DIR", f"{path} declares no Friedman test or no re-evaluation",
                       f"a {SOURCE_NAME} campaign as its file declares it")
     first = analysis.friedman[0]
     if (first.name, first.metric.name, first.treatments) != FRIEDMAN or first.only:
-        raise _refuse("CAMPAIGN_DIR", f"{path}'s first declared Friedman test is {first.name!r} on "
+        raise ConfigError("CAMPAIGN_DIR", f"{path}'s first declared Friedman test is {first.name!r} on "
                       f"{first.metric.name} over {first.treatments}, not the rule's {FRIEDMAN[0]!r} on "
                       f"{FRIEDMAN[1]} over {FRIEDMAN[2]}")
     where = reevaluation_dir if reevaluation_dir is not None else path / OUT_DIR
@@ -172,7 +168,7 @@ def read_source(path: Path, reevaluation_dir: Path | None = None, *, any_profile
     have = set() if table.empty else set(table.loc[table["condition"] == condition, "run_id"].astype(str))
     lacking = [r for r in runs if r not in have]
     if lacking:
-        raise _refuse("--reevaluation", f"the re-evaluation under {condition!r} is missing in {where} for "
+        raise ConfigError("--reevaluation", f"the re-evaluation under {condition!r} is missing in {where} for "
                       f"{len(lacking)} of {len(runs)} runs ({', '.join(lacking[:3])}{' ...' if len(lacking) > 3 else ''})",
                       f"devlearn reevaluate {path}" + (f" --out {where}" if reevaluation_dir is not None else ""))
     text = record.get("source_text")
@@ -191,7 +187,7 @@ def choose_leaders(source: Source) -> Leaders:
     only = dataclasses.replace(source.analysis, friedman=(first,))
     [(_, _, result, why)] = friedman_results(only, frame, labels, source.analysis.alpha)
     if result is None:
-        raise _refuse("CAMPAIGN_DIR", f"{source.path}: the Friedman test {first.name!r} could not run: {why}")
+        raise ConfigError("CAMPAIGN_DIR", f"{source.path}: the Friedman test {first.name!r} could not run: {why}")
     medians: dict[str, float] = {}
     for label in result.mean_ranks.index:
         v = frame.loc[frame["optimizer"] == label, first.metric.name].to_numpy(dtype=float)
@@ -200,7 +196,7 @@ def choose_leaders(source: Source) -> Leaders:
     labels_ranked = rank_leaders(result.mean_ranks, result.n_blocks, medians, source.optimizer_order,
                                  higher_is_better=first.metric.better == "higher")
     if HILL_CLIMBER not in result.mean_ranks.index or len(labels_ranked) < N_LEADERS:
-        raise _refuse("CAMPAIGN_DIR", f"{source.path}: the Friedman test ranks {', '.join(result.mean_ranks.index)}: "
+        raise ConfigError("CAMPAIGN_DIR", f"{source.path}: the Friedman test ranks {', '.join(result.mean_ranks.index)}: "
                       f"it needs the {HILL_CLIMBER} and {N_LEADERS} others")
     return Leaders(tuple(labels_ranked[:N_LEADERS]), result.mean_ranks, medians, result.n_blocks, result.p)
 
@@ -274,7 +270,7 @@ def _source_optimizers(source: Source, labels: Sequence[str]) -> list[dict[str, 
         by_label[str(label)] = item
     for label in labels:
         if label not in by_label:
-            raise _refuse("CAMPAIGN_DIR", f"{source.path}: its campaign file lists no optimizer labelled {label!r}")
+            raise ConfigError("CAMPAIGN_DIR", f"{source.path}: its campaign file lists no optimizer labelled {label!r}")
     return [by_label[label] for label in labels]
 
 
@@ -411,7 +407,7 @@ def noise_options(source: Source) -> dict[str, Any]:
     for c in source.declared_reevaluation.conditions:
         if c.label == NOISE_CONDITION:
             return dict(c.oracle_options)
-    raise _refuse("CAMPAIGN_DIR", f"{source.path} declares no re-evaluation condition {NOISE_CONDITION!r}")
+    raise ConfigError("CAMPAIGN_DIR", f"{source.path} declares no re-evaluation condition {NOISE_CONDITION!r}")
 
 
 def noise_toml(source: Source, leaders: Leaders) -> str:
@@ -457,7 +453,7 @@ def write_declarations(files: Mapping[Path, str], force: bool) -> None:
     a campaign file is a declaration, and overwriting one silently would rewrite what was declared."""
     there = [str(p) for p in files if p.exists()]
     if there and not force:
-        raise _refuse("--out-dir", f"{', '.join(there)} already exist(s): a campaign file is a declaration",
+        raise ConfigError("--out-dir", f"{', '.join(there)} already exist(s): a campaign file is a declaration",
                       "--force to replace it, or another --out-dir")
     for path, text in files.items():
         atomic_write_bytes(path, text.encode())
