@@ -181,3 +181,22 @@ def test_count_axes_tick_whole_numbers(campaigns, tmp_path, drawn):
             lo, hi = ax.get_xlim()
             ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
             assert len(ticks) >= 2 and all(float(t).is_integer() for t in ticks), (name, ticks)
+
+
+def test_a_line_whose_median_run_never_stood_says_so_in_the_legend(tmp_path):
+    # every rollout of the median run failed: its best is -inf and nothing can be drawn, so the
+    # legend says why the line is missing instead of naming a line that is not there
+    x = np.array([0.0, 1.0, 2.0])
+    stood = Series("p", "case1", x, np.array([0.1, 0.2, 0.3]), *[np.full(3, np.nan)] * 2, 3)
+    fell = Series("p", "case2", x, np.full(3, -np.inf), *[np.full(3, np.nan)] * 2, 3)
+    kept = {}
+    real = figures._write_figure
+    figures._write_figure = lambda fig, path: (kept.setdefault("fig", fig), real(fig, path))
+    try:
+        figures.panel_figure([stood, fell], tmp_path / "b.png", panels=["p"], lines=["case1", "case2"],
+                             xlabel="iteration", ylabel="best (m)", title="t", band=False)
+    finally:
+        figures._write_figure = real
+    (ax,) = _panels(kept["fig"])
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "case1 (n=3)", "case2 (n=3, no line: the median run has no value, every rollout of it failed)"]

@@ -95,6 +95,8 @@ def _legend_label(line: str, s: Series, reached: bool) -> str:
         extra.append(f"band: {s.band}")
     if reached and not np.any(np.nan_to_num(s.median) > 0):
         extra.append("reached none")
+    elif not reached and len(s.median) and not np.isfinite(s.median).any():
+        extra.append("no line: the median run has no value, every rollout of it failed")  # -inf: nothing stood
     return f"{line} ({', '.join(extra)})"
 
 
