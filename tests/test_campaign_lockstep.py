@@ -63,3 +63,46 @@ def test_a_gathered_campaign_keeps_the_records_of_a_serial_one(tmp_path, monkeyp
     assert len(runs) == 3
     for run in runs:
         assert (tmp_path / "gather" / "runs" / run.name / "log.jsonl").read_bytes() == (run / "log.jsonl").read_bytes()
+
+
+def test_a_member_that_submits_a_second_late_still_joins_the_block():
+    # the default linger is a safety timeout: a run busy with its optimizer or its checkpoint for a
+    # moment must not leave the others to go alone as a stray small block (a new MJX compilation)
+    ex = GatheringExecutor()
+    ready = threading.Barrier(2)
+    got: dict[int, list] = {}
+
+    def member(k: int, delay: float) -> None:
+        with ex.taking_part():
+            ready.wait()
+            threading.Event().wait(delay)
+            got[k] = ex.submit(_rows, "o", np.full((2, 1), float(k)), [f"s{k}"] * 2).result(timeout=20)
+
+    threads = [threading.Thread(target=member, args=(0, 0.0)), threading.Thread(target=member, args=(1, 1.0))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    ex.shutdown()
+    assert ex.blocks == [4]
+    assert got[1] == [("o", 1.0, "s1")] * 2
+
+
+def test_a_member_that_ends_does_not_keep_the_others_waiting():
+    ex = GatheringExecutor()  # the default, long linger
+    joined, leaving = threading.Event(), threading.Event()
+
+    def leaver() -> None:
+        with ex.taking_part():
+            joined.set()
+            leaving.wait(5)
+
+    t = threading.Thread(target=leaver)
+    with ex.taking_part():
+        t.start()
+        assert joined.wait(5)
+        fut = ex.submit(_rows, "o", np.zeros((1, 1)), ["a"])
+        leaving.set()  # it ends without a call: the queued call goes at once, not after the linger
+        assert fut.result(timeout=5) == [("o", 0.0, "a")]
+    t.join()
+    ex.shutdown()

@@ -4,9 +4,13 @@ A batched backend (``backend="mjx"``) is worth a GPU only with thousands of worl
 run's batch is 30. The campaign already drives ``parallel_runs`` runs in threads that share one
 executor, and each run submits its batch as one row-wise call ``fn(oracle, params, seeds)`` (one
 record per row, in order) and waits for it. :class:`GatheringExecutor` holds those calls until
-every run taking part has one queued, or ``linger`` seconds have passed since the first (a run
-that is writing its checkpoint or has just ended must not stall the rest), then makes one call per
-oracle -- the rows of every run concatenated -- and hands each run its own rows back.
+every run taking part has one queued, or ``linger`` seconds have passed since the first, then
+makes one call per oracle -- the rows of every run concatenated -- and hands each run its own rows
+back. The linger is a safety timeout, not a schedule (default :data:`LINGER`, 30 s): a run that
+has just ended or failed leaves at once (:meth:`GatheringExecutor.taking_part`), and one that is
+telling its optimizer or writing its checkpoint submits its next batch within a second or so, so
+waiting for it costs little. A short linger would instead send the runs that came first as a stray
+small block: on MJX a new block size is a new compilation, and a small block wastes the device.
 
 Records do not change on the CPU oracle: a candidate's record depends on its parameters and seed
 only, whatever the block. On MJX a record depends in its round-off on the block it was stepped in
@@ -53,11 +57,14 @@ def _oracle_key(fn: Callable[..., Any], oracle: Any) -> tuple:
     return (fn, type(oracle), repr(getattr(oracle, "options", id(oracle))))
 
 
+LINGER = 30.0  # s: the longest a queued call waits for the other runs' (the module docstring)
+
+
 class GatheringExecutor(Executor):
     """Gathers the row-wise calls of the runs taking part (:meth:`taking_part`) into one call per
     oracle (see the module docstring). The gathered call runs in the executor's own thread."""
 
-    def __init__(self, linger: float = 0.2):
+    def __init__(self, linger: float = LINGER):
         if not linger >= 0:
             raise ValueError(f"linger must be >= 0 s, got {linger}")
         self.linger = linger
