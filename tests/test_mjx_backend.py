@@ -22,8 +22,11 @@ from devlearn.evaluation import Status
 from devlearn.maturation import MotorSpace, get_case
 from devlearn.oracles.acroban import AcrobanOracle
 from devlearn.oracles.hooks import Hook
+from devlearn.oracles.mjx.backend import program, run_padded
 from devlearn.oracles.mjx.device import DeviceOutput, _fall, _trolley, bucket
 from devlearn.oracles.mjx.replay import score
+from devlearn.oracles.mjx.scoring import records
+from devlearn.oracles.mjx.targets import device_curve
 from devlearn.oracles.stepping import step_batch
 
 T_END = 0.5  # s: long enough for the trolley's drive and the hands' forces to act, short to compile and run
@@ -47,8 +50,18 @@ def test_a_backend_outside_the_choices_is_refused():
         AcrobanOracle({"t_end": 0.1, "backend": "warp"})
 
 
-def test_blocks_are_padded_to_powers_of_two():
-    assert [bucket(n) for n in (1, 8, 9, 30, 64, 65, 1500)] == [8, 8, 16, 32, 64, 128, 2048]
+def test_blocks_are_padded_to_a_ladder_of_powers_of_two_and_the_sizes_between():
+    sizes = [bucket(n) for n in (1, 8, 9, 12, 13, 30, 64, 65, 97, 1500, 10_000)]
+    assert sizes == [8, 8, 12, 12, 16, 32, 64, 96, 128, 1536, 12288]
+    assert all(bucket(n) < 1.5 * n for n in range(9, 5000))  # never more than a third of padding
+
+
+def test_the_largest_block_is_a_size_of_the_ladder_and_a_block_of_it_is_not_padded():
+    # a campaign whose blocks are max_block rows (10,000, say) compiles that size and pads nothing
+    assert [bucket(n, largest=10_000) for n in (10_000, 9_000, 5_000, 3, 1808)] == [10_000, 10_000, 6144, 8, 2048]
+    assert bucket(3, largest=4) == 4
+    with pytest.raises(ValueError, match="larger than the largest"):
+        bucket(65, largest=64)
 
 
 def _standing_output(robot, n: int) -> DeviceOutput:
@@ -190,12 +203,12 @@ def paired():
     x = np.random.default_rng(0).uniform(box.low, box.up, size=(4, cpu.layout.dim))
     x[0] = box.neutral
     seeds = [np.random.SeedSequence(i) for i in range(len(x))]
-    return cpu.evaluate(x, seeds), mjx.evaluate(x, seeds), cpu
+    return cpu.evaluate(x, seeds), mjx.evaluate(x, seeds), cpu, mjx, x
 
 
 @pytest.mark.slow
 def test_mjx_records_match_the_cpu_oracle(paired):
-    cpu, mjx, oracle = paired
+    cpu, mjx, oracle, _, _ = paired
     assert len(mjx) == len(cpu)
     for a, b in zip(cpu, mjx):
         assert b.status is a.status and b.sim_time == pytest.approx(a.sim_time)
@@ -209,6 +222,30 @@ def test_mjx_records_match_the_cpu_oracle(paired):
         assert b.metrics["trolley_travel"] == pytest.approx(a.metrics["trolley_travel"], abs=5e-4)
         assert b.metrics["beyond_lead"] == pytest.approx(a.metrics["beyond_lead"], abs=5e-4)
         assert b.metrics["hand_pull"] == pytest.approx(a.metrics["hand_pull"], abs=0.05)
+
+
+@pytest.mark.slow
+def test_a_warm_program_compiles_nothing_more_for_blocks_of_its_size(paired):
+    # the CPG's targets are computed on the device: the 4 gaits went as parameters, one program
+    # for their block of 8; blocks of 3 and 7 rows pad to 8 and reuse it, and give the same records
+    _, records, _, mjx, x = paired
+    prog = program(mjx.compiled)
+    assert prog.compilations == 1
+    seeds = [np.random.SeedSequence(i) for i in range(len(x))]
+    again = mjx.evaluate(x[:3], seeds[:3]) + mjx.evaluate(np.vstack([x, x[:3]]), seeds + seeds[:3])[:4]
+    assert prog.compilations == 1
+    for a, b in zip(records[:3] + records, again):
+        assert b.status is a.status and b.fitness == pytest.approx(a.fitness, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_dense_targets_from_the_host_give_the_records_of_the_device_curve(paired):
+    # a primitive without a device port ships its targets dense: the same gaits that way (one more
+    # compilation) give the records the device's own CPG gave, to float32 round-off
+    _, records, _, mjx, x = paired
+    dense = score(mjx.compiled, run_padded(program(mjx.compiled), mjx.targets(x), mjx.options.max_block))
+    for a, b in zip(records, dense):
+        assert b.status is a.status and b.fitness == pytest.approx(a.fitness, abs=5e-5)
 
 
 @pytest.mark.slow
@@ -237,3 +274,53 @@ def test_the_trolley_is_withdrawn_on_mjx_as_on_the_cpu(withdraw):
         assert b.metrics["trolley_travel"] == pytest.approx(a.metrics["trolley_travel"], abs=5e-4)
         assert b.metrics["hand_force"] == pytest.approx(a.metrics["hand_force"], rel=0.05, abs=0.05)
     assert not math.isnan(a.metrics["trolley_free_at"])  # the withdrawal happened in these rollouts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("options", [{}, {"withdraw": "release", "withdraw_time": 0.5}])
+def test_the_device_scores_a_block_as_the_hosts_hooks_score_its_trace(options):
+    # mjx_scoring "device" (the default where the robot has the port) against "trace": the same
+    # gaits on the same device, reduced in the program or scored on the host from every step's
+    # sensors; standing, a fall, a hand that lets go, the trolley withdrawn
+    _mjx_installed()
+    oracle = AcrobanOracle({"t_end": 2.0, "backend": "mjx", **options})
+    robot = oracle.compiled
+    rng = np.random.default_rng(2024)
+    falls = np.vstack([MotorSpace(oracle.layout, get_case(c)).box(p).uniform(rng, 6)
+                       for c, p in (("case2", 0.0), ("case3", 3.0), ("case4", 2.0))])[[0, 13]]
+    x = np.vstack([oracle.layout.neutral(), falls])
+    n = len(x)
+    prog, curve = program(robot), device_curve(oracle.primitive)
+    block = np.vstack([x, np.repeat(x[:1], bucket(n) - n, axis=0)])
+    trace = score(robot, prog.run_params(block, curve, scored=False))[:n]
+    device = records(robot, prog.run_params(block, curve, scored=True).rows(n))
+    assert "fell" in [r.outcome for r in trace]
+    for a, b in zip(trace, device):
+        assert b.outcome == a.outcome and b.sim_time == a.sim_time
+        assert b.fitness == pytest.approx(a.fitness, abs=1e-6)
+        assert set(b.metrics) == set(a.metrics)
+        for name, value in a.metrics.items():  # float32 sums on the device, float64 on the host
+            if isinstance(value, float) and math.isnan(value):
+                assert math.isnan(b.metrics[name]), name
+            else:
+                assert b.metrics[name] == pytest.approx(value, rel=1e-4, abs=1e-6), name
+
+
+def test_device_scoring_for_a_robot_without_the_port_is_one_config_error_line():
+    # jax-free: the reaching arm's task has no device scoring; "auto" would score its trace on the
+    # host, an explicit "device" is refused where the oracle is built, before JAX is looked for
+    from devlearn import registry
+    from devlearn.joints import models_dir
+
+    arm = str(models_dir() / "arm" / "joints.toml")
+    with pytest.raises(ConfigError) as err:
+        registry.oracles.get("mjcf")({"joints": arm, "t_end": 0.3, "task": "reach", "backend": "mjx",
+                                      "mjx_scoring": "device"})
+    message = str(err.value)
+    assert "\n" not in message and "mjx_scoring='device'" in message and "the task Reach has no device scoring" in message
+
+
+def test_the_walk_with_its_trolley_is_scored_on_the_device():
+    from devlearn.oracles.mjx.scoring import supported
+
+    assert supported(AcrobanOracle({"t_end": 0.2}).compiled) is None

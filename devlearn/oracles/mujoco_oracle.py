@@ -93,7 +93,7 @@ class MujocoOracle(Oracle):
         if self.options.backend == "mjx":  # a missing JAX, or what MJX cannot run, fails here too
             from .mjx.device import check_supported
 
-            check_supported(self.compiled)
+            check_supported(self.compiled, self.options.mjx_scoring)
 
     def _build_primitive(self) -> tuple[str, Primitive]:
         """The run's primitive, by name (:func:`~devlearn.primitives.choose_primitive`: its ``primitive``
@@ -213,20 +213,22 @@ class MujocoOracle(Oracle):
                 results[i] = Evaluation(math.nan, Status.ERROR, 0.0, {"error": str(exc)})
         for a in range(0, len(runnable), self.options.max_block):
             rows = runnable[a:a + self.options.max_block]
-            records = self._rollout(self.targets(x[rows]), [seeds[i] for i in rows])
+            records = self._rollout(x[rows], [seeds[i] for i in rows])
             for i, rec in zip(rows, records):
                 results[i] = rec
         assert all(r is not None for r in results)
         return results  # type: ignore[return-value]
 
-    def _rollout(self, targets: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
-        """The records of a block of servo targets on the options' backend (MJX runs no noise:
-        refused when the oracle is built)."""
+    def _rollout(self, params: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> list[Evaluation]:
+        """The records of a block of candidates on the options' backend. MJX runs no noise (refused
+        when the oracle is built) and computes the targets itself where the primitive has a device
+        port (:mod:`.mjx.targets`): a block then ships its parameters, not (n, n_steps, J) targets."""
         if self.options.backend == "mjx":
-            from .mjx.backend import rollout
+            from .mjx.backend import rollout_params
 
-            return rollout(self.compiled, targets)
-        return self.compiled.rollout(targets, seeds=seeds)[0]
+            return rollout_params(self.compiled, self.primitive, params, self.targets, self.options.max_block,
+                                  self.options.mjx_scoring)
+        return self.compiled.rollout(self.targets(params), seeds=seeds)[0]
 
     def replay(self, params: np.ndarray,
                seed: np.random.SeedSequence | None = None) -> tuple[Evaluation, np.ndarray]:

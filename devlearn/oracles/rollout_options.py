@@ -19,6 +19,12 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   'devlearn[mjx]'``), in float32 unless JAX's x64 is on, so its records are close to, never equal
   to, the CPU's: the option is part of the oracle's options, so a campaign cannot mix the two. A
   GPU wants blocks of thousands: raise ``max_block`` with it.
+* ``mjx_scoring = "auto"``: on MJX, where the scores are reduced. ``"device"``: in the program
+  (:mod:`devlearn.oracles.mjx.scoring`), a few numbers per world come back instead of every step's
+  sensors (0.52 MB per Acroban rollout); the walk, with the trolley or nothing, has the port.
+  ``"trace"``: every step's sensors come back and the robot's own hooks score them on the host,
+  the reference, for debugging. ``"auto"``: ``"device"`` where the robot has the port, else
+  ``"trace"``. The two agree to float32 summation (``tests/test_mjx_backend.py``).
 
 Which task scores the rollout and which primitive drives the joints are options of the run too
 (:class:`RobotChoice`), over the joint table's ``[task]`` and ``[primitive]``.
@@ -49,6 +55,7 @@ class RolloutOptions:
     timestep: Annotated[float, Range(gt=0, note="s")] | None = None
     max_block: Annotated[int, Range(ge=1)] = 64
     backend: Literal["cpu", "mjx"] = "cpu"
+    mjx_scoring: Literal["auto", "device", "trace"] = "auto"
 
 
     def control_steps(self, timestep: float) -> int:

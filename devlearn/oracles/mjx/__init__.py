@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
+from pathlib import Path
 
 from ...errors import ConfigError
 
@@ -50,3 +52,32 @@ def require_gpu() -> None:
         raise ConfigError("--backend gpu", f"JAX finds no GPU (its devices: {found})",
                           "a machine with a GPU and JAX's CUDA wheels (pip install 'jax[cuda12]'), or --backend mjx "
                           "to run MJX on this machine's CPU")
+
+
+def cache_dir() -> Path:
+    """Where JAX keeps the compiled device programs between processes: ``JAX_COMPILATION_CACHE_DIR``
+    when the user set it (JAX's own variable), else ``devlearn/jax`` under the user's cache
+    (``XDG_CACHE_HOME``, by default ``~/.cache``)."""
+    own = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    if own:
+        return Path(own)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "devlearn" / "jax"
+
+
+def use_compilation_cache() -> Path:
+    """Turn on JAX's persistent compilation cache in :func:`cache_dir`, before the first program
+    compiles: compiling Acroban's program costs minutes on a CPU and tens of seconds on a GPU, and
+    without the cache every process, every worker and every campaign resumed compiles it again.
+    The programs compile in seconds or more, over JAX's default threshold of 1 s, so every one
+    is kept; a directory that cannot be made is one ConfigError line."""
+    import jax
+
+    path = cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError("JAX_COMPILATION_CACHE_DIR", f"cannot make {path} ({exc.strerror})",
+                          "a writable directory for the compiled device programs") from None
+    if jax.config.jax_compilation_cache_dir != str(path):
+        jax.config.update("jax_compilation_cache_dir", str(path))
+    return path

@@ -4,7 +4,12 @@
 targets (n, n_steps, J) in, one :class:`~devlearn.evaluation.Evaluation` per row out. Rules:
 
 * a block is padded to :func:`~.device.bucket` rows (copies of its first row, whose records are
-  dropped): every distinct batch size is a compilation of the program (tens of seconds);
+  dropped): every distinct batch size is a compilation of the program (tens of seconds), so the
+  sizes are a fixed ladder (:func:`~.device.bucket`: powers of two and the sizes between them, up
+  to the oracle's ``max_block``), and a campaign whose blocks are ``max_block`` rows pads none;
+* a primitive with a device port (:func:`~.targets.device_curve`: the Bézier CPG) ships its
+  parameters and the program computes the targets (:func:`rollout_params`); another primitive's
+  targets are computed on the host and ship dense (:func:`rollout`);
 * the program is kept per process and robot (:data:`_KEEP` of them), as the compiled robot is:
   the loop ships a fresh copy of the oracle with every batch.
 """
@@ -12,14 +17,18 @@ targets (n, n_steps, J) in, one :class:`~devlearn.evaluation.Evaluation` per row
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 
 from ...evaluation import Evaluation
+from ...primitives.base import Primitive
 from ..rollout import CompiledRobot
-from . import require
+from . import require, use_compilation_cache
 from .device import DeviceOutput, DeviceProgram, bucket
 from .replay import score
+from .scoring import DeviceScore, records
+from .targets import device_curve
 
 _PROGRAMS: OrderedDict[int, tuple[CompiledRobot, DeviceProgram]] = OrderedDict()
 _KEEP = 4  # programs kept per process: each holds its compiled functions and device buffers
@@ -33,6 +42,7 @@ def program(robot: CompiledRobot) -> DeviceProgram:
     if hit is not None and hit[0] is robot:
         _PROGRAMS.move_to_end(key)
         return hit[1]
+    use_compilation_cache()
     prog = DeviceProgram(robot)
     _PROGRAMS[key] = (robot, prog)
     while len(_PROGRAMS) > _KEEP:
@@ -40,19 +50,47 @@ def program(robot: CompiledRobot) -> DeviceProgram:
     return prog
 
 
-def run_padded(prog: DeviceProgram, targets: np.ndarray) -> DeviceOutput:
-    """The device's output for ``targets`` (n, n_steps, J), stepped as a block padded to its bucket."""
-    n = targets.shape[0]
-    size = bucket(n)
-    if size > n:
-        targets = np.concatenate([targets, np.repeat(targets[:1], size - n, axis=0)])
-    out = prog.run(targets)
+def _pad(rows: np.ndarray, largest: int | None) -> np.ndarray:
+    """``rows`` padded with copies of its first row to its bucket (whose records are dropped)."""
+    n = rows.shape[0]
+    size = bucket(n, largest=largest)
+    return np.concatenate([rows, np.repeat(rows[:1], size - n, axis=0)]) if size > n else rows
+
+
+def _cut(out: DeviceOutput, n: int) -> DeviceOutput:
     return DeviceOutput(out.sensors0[:n], out.sensors[:n], out.final[:n], out.released_step[:n])
 
 
-def rollout(robot: CompiledRobot, targets: np.ndarray) -> list[Evaluation]:
-    """One record per row of ``targets`` (n, n_steps, J), stepped by MJX and scored by the robot's hooks."""
+def run_padded(prog: DeviceProgram, targets: np.ndarray, largest: int | None = None) -> DeviceOutput:
+    """The device's output for ``targets`` (n, n_steps, J), stepped as a block padded to its bucket."""
+    return _cut(prog.run(_pad(targets, largest)), targets.shape[0])
+
+
+def rollout(robot: CompiledRobot, targets: np.ndarray, largest: int | None = None) -> list[Evaluation]:
+    """One record per row of ``targets`` (n, n_steps, J), stepped by MJX and scored by the robot's
+    hooks; ``largest`` is the oracle's ``max_block``, the top of the ladder of block sizes."""
     n_servos = len(robot.servo_actuators)
     if targets.shape[1:] != (robot.n_steps, n_servos):
         raise ValueError(f"targets must be (n, {robot.n_steps}, {n_servos}), got {targets.shape}")
-    return score(robot, run_padded(program(robot), targets))
+    return score(robot, run_padded(program(robot), targets, largest))
+
+
+def rollout_params(robot: CompiledRobot, primitive: Primitive, params: np.ndarray,
+                   targets: Callable[[np.ndarray], np.ndarray], largest: int | None = None,
+                   scoring: str = "auto") -> list[Evaluation]:
+    """One record per row of the primitive parameters ``params`` (n, P): targets computed on the
+    device when the primitive has a device port, else ``targets(params)`` on the host, shipped
+    dense; scored on the device or from the trace on the host, as ``scoring`` (the oracle's
+    ``mjx_scoring``) says."""
+    prog = program(robot)
+    scored = scoring == "device" or (scoring == "auto" and prog.scorable)
+    curve = device_curve(primitive)
+    p = np.atleast_2d(np.asarray(params, dtype=float))
+    n = p.shape[0]
+    if curve is None:
+        out = prog.run(_pad(targets(p), largest), scored)
+    else:
+        out = prog.run_params(_pad(p, largest), curve, scored)
+    if isinstance(out, DeviceScore):
+        return records(robot, out.rows(n))
+    return score(robot, _cut(out, n))
