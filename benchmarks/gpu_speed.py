@@ -12,8 +12,8 @@ size, the paper's single run and the 5-case x 10-seed Fig. 7 campaign.
    device masks a fallen world, it does not skip it.
 3. Projections from those timings, beside the CPU's: the paper's run (200 rollouts, then 300
    iterations of 30, sequential: blocks of 256 and 32) and the Fig. 7 campaign of 50 runs stepped
-   in lockstep (iteration 0: 50 x 200 = 10,000 in a block of 16,384; then 300 iterations of
-   50 x 30 = 1,500 in a block of 2,048), and the same 50 runs one after the other (no lockstep).
+   in lockstep (iteration 0: 50 x 200 = 10,000 in a block of 12,288; then 300 iterations of
+   50 x 30 = 1,500 in a block of 1,536: ``bucket``'s ladder), and the same 50 runs one after the other (no lockstep).
    Each block size a projection needs and ``--sizes`` lacks is left out, said so.
 
 ``--impl jax warp`` times MJX's MuJoCo Warp implementation beside its JAX one (needs mujoco-warp
@@ -21,7 +21,7 @@ matching the installed mujoco; otherwise that line says why it did not run). ``-
 starting new sizes once the run has taken that long, so a lent machine's time is not overrun; the
 lines are printed as they come.
 
-    python benchmarks/gpu_speed.py [--sizes 32 256 2048 16384] [--impl jax] [--end-to-end] [--out FILE]
+    python benchmarks/gpu_speed.py [--sizes 32 256 1536 12288] [--impl jax] [--end-to-end] [--out FILE]
 """
 
 from __future__ import annotations
@@ -88,7 +88,8 @@ def _projections(rep: Report, impl: str, device_s: dict[tuple[str, int], float],
     rows = (("the paper's run (9,200 rollouts, 301 sequential batches)", one, cpu_run),
             (f"Fig. 7, {CAMPAIGN_RUNS} runs one after the other", None if one is None else CAMPAIGN_RUNS * one,
              CAMPAIGN_RUNS * cpu_run),
-            (f"Fig. 7, {CAMPAIGN_RUNS} runs in lockstep (blocks of 16,384 then 2,048)", lock, CAMPAIGN_RUNS * cpu_run))
+            (f"Fig. 7, {CAMPAIGN_RUNS} runs in lockstep (blocks of {_block_of(10_000):,} then {_block_of(1_500):,})", lock,
+             CAMPAIGN_RUNS * cpu_run))
     for what, s, c in rows:
         rep.say(f"{impl}: {what}: " + (f"{s / 60:.1f} min on the device vs {c / 60:.1f} min on this host's CPUs "
                                        f"({c / s:.1f}x)" if s is not None else "needs a block size --sizes lacks"))
@@ -96,7 +97,7 @@ def _projections(rep: Report, impl: str, device_s: dict[tuple[str, int], float],
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 256, 2048, 16384],
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 256, 1536, 12288],
                     help="batch sizes (add 64 128 512 1024 4096 8192 for the whole curve)")
     ap.add_argument("--impl", nargs="+", default=["jax"], choices=["jax", "warp"])
     ap.add_argument("--repeat", type=int, default=2)
