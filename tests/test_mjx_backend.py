@@ -324,3 +324,26 @@ def test_the_walk_with_its_trolley_is_scored_on_the_device():
     from devlearn.oracles.mjx.scoring import supported
 
     assert supported(AcrobanOracle({"t_end": 0.2}).compiled) is None
+
+
+def test_mjx_solver_settings_are_refused_on_the_cpu_backend_and_collected_for_mjx():
+    from devlearn.oracles.rollout_options import RolloutOptions
+
+    with pytest.raises(ConfigError) as err:
+        AcrobanOracle({"t_end": 0.1, "mjx_ls_iterations": 4})
+    assert "\n" not in str(err.value) and "mjx_ls_iterations" in str(err.value) and "backend='mjx'" in str(err.value)
+    options = RolloutOptions(backend="mjx", mjx_iterations=6, mjx_tolerance=1e-6)
+    assert options.mjx_solver == {"iterations": 6, "tolerance": 1e-6}
+    assert RolloutOptions().mjx_solver == {}
+
+
+@pytest.mark.slow
+def test_a_program_with_its_own_solver_settings_leaves_the_robots_model_alone():
+    _mjx_installed()
+    robot = AcrobanOracle({"t_end": 0.2, "backend": "mjx"}).compiled
+    light = program(robot, {"iterations": 4, "ls_iterations": 6, "tolerance": 1e-6})
+    assert (light.solver["iterations"], light.solver["ls_iterations"], light.solver["tolerance"]) == (4, 6, 1e-6)
+    assert (robot.model.opt.iterations, robot.model.opt.ls_iterations) == (50, 20)
+    assert program(robot) is not light and program(robot).solver["iterations"] == 50
+    with pytest.raises(ConfigError, match="unknown option 'iteration'"):
+        program(robot, {"iteration": 4})

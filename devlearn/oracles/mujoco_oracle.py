@@ -227,7 +227,7 @@ class MujocoOracle(Oracle):
             from .mjx.backend import rollout_params
 
             return rollout_params(self.compiled, self.primitive, params, self.targets, self.options.max_block,
-                                  self.options.mjx_scoring)
+                                  self.options.mjx_scoring, self.options.part(RolloutOptions).mjx_solver)
         return self.compiled.rollout(self.targets(params), seeds=seeds)[0]
 
     def replay(self, params: np.ndarray,

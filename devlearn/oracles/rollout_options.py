@@ -25,6 +25,12 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   ``"trace"``: every step's sensors come back and the robot's own hooks score them on the host,
   the reference, for debugging. ``"auto"``: ``"device"`` where the robot has the port, else
   ``"trace"``. The two agree to float32 summation (``tests/test_mjx_backend.py``).
+* ``mjx_iterations``, ``mjx_ls_iterations``, ``mjx_tolerance``: MJX's solver settings for a batch
+  (None: the model's, the CPU's own, 50, 20 and 1e-8). Under ``vmap`` a block pays for its slowest
+  world's Newton iterations and for every line-search step of each, so fewer of both and a
+  tolerance float32 can resolve are cheaper; ``benchmarks/mjx_solver.py`` measures each setting's
+  time and its records against the CPU oracle's own sensitivity. MJX only: set with
+  ``backend="cpu"`` they are refused, one line.
 
 Which task scores the rollout and which primitive drives the joints are options of the run too
 (:class:`RobotChoice`), over the joint table's ``[task]`` and ``[primitive]``.
@@ -56,6 +62,27 @@ class RolloutOptions:
     max_block: Annotated[int, Range(ge=1)] = 64
     backend: Literal["cpu", "mjx"] = "cpu"
     mjx_scoring: Literal["auto", "device", "trace"] = "auto"
+    mjx_iterations: Annotated[int, Range(ge=1)] | None = None
+    mjx_ls_iterations: Annotated[int, Range(ge=1)] | None = None
+    mjx_tolerance: Annotated[float, Range(gt=0)] | None = None
+
+    def __post_init__(self) -> None:
+        """MJX's solver settings are refused on the CPU backend, where they would do nothing."""
+        if self.backend != "mjx":
+            given = [name for name in ("mjx_iterations", "mjx_ls_iterations", "mjx_tolerance")
+                     if getattr(self, name) is not None]
+            if given:
+                from ..errors import ConfigError
+
+                raise ConfigError(f"oracle option '{given[0]}'", "sets MJX's solver, but the backend is "
+                                  f"{self.backend!r}", "backend='mjx' with it, or leave it unset")
+
+    @property
+    def mjx_solver(self) -> dict[str, float]:
+        """The solver settings MJX's program overrides (:class:`~devlearn.oracles.mjx.device.DeviceProgram`)."""
+        given = {"iterations": self.mjx_iterations, "ls_iterations": self.mjx_ls_iterations,
+                 "tolerance": self.mjx_tolerance}
+        return {k: v for k, v in given.items() if v is not None}
 
 
     def control_steps(self, timestep: float) -> int:

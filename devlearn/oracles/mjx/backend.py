@@ -17,7 +17,7 @@ targets (n, n_steps, J) in, one :class:`~devlearn.evaluation.Evaluation` per row
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -30,20 +30,22 @@ from .replay import score
 from .scoring import DeviceScore, records
 from .targets import device_curve
 
-_PROGRAMS: OrderedDict[int, tuple[CompiledRobot, DeviceProgram]] = OrderedDict()
+_PROGRAMS: OrderedDict[tuple, tuple[CompiledRobot, DeviceProgram]] = OrderedDict()
 _KEEP = 4  # programs kept per process: each holds its compiled functions and device buffers
 
 
-def program(robot: CompiledRobot) -> DeviceProgram:
-    """The device program of ``robot`` in this process, built on first use."""
+def program(robot: CompiledRobot, solver: Mapping[str, float] | None = None) -> DeviceProgram:
+    """The device program of ``robot`` with the solver settings ``solver`` in this process, built
+    on first use."""
     require()
-    key = id(robot)  # the entry holds the robot, so its id is not reused while the entry lives
+    settings = tuple(sorted((solver or {}).items()))
+    key = (id(robot), settings)  # the entry holds the robot, so its id is not reused while the entry lives
     hit = _PROGRAMS.get(key)
     if hit is not None and hit[0] is robot:
         _PROGRAMS.move_to_end(key)
         return hit[1]
     use_compilation_cache()
-    prog = DeviceProgram(robot)
+    prog = DeviceProgram(robot, solver=dict(settings) or None)
     _PROGRAMS[key] = (robot, prog)
     while len(_PROGRAMS) > _KEEP:
         _PROGRAMS.popitem(last=False)
@@ -77,12 +79,12 @@ def rollout(robot: CompiledRobot, targets: np.ndarray, largest: int | None = Non
 
 def rollout_params(robot: CompiledRobot, primitive: Primitive, params: np.ndarray,
                    targets: Callable[[np.ndarray], np.ndarray], largest: int | None = None,
-                   scoring: str = "auto") -> list[Evaluation]:
+                   scoring: str = "auto", solver: Mapping[str, float] | None = None) -> list[Evaluation]:
     """One record per row of the primitive parameters ``params`` (n, P): targets computed on the
     device when the primitive has a device port, else ``targets(params)`` on the host, shipped
     dense; scored on the device or from the trace on the host, as ``scoring`` (the oracle's
-    ``mjx_scoring``) says."""
-    prog = program(robot)
+    ``mjx_scoring``) says; ``solver`` the oracle's MJX solver settings."""
+    prog = program(robot, solver)
     scored = scoring == "device" or (scoring == "auto" and prog.scorable)
     curve = device_curve(primitive)
     p = np.atleast_2d(np.asarray(params, dtype=float))
