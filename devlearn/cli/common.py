@@ -11,7 +11,7 @@ DEFAULT_ORACLE = "acroban"  # the main job; every command defaults to it
 BACKENDS = ("cpu", "mjx", "gpu")
 GPU_BLOCK = 16384  # worlds per MJX block on a GPU: the largest block benchmarks/gpu_speed.py measures
 BACKEND_HELP = ("where the rollouts step: cpu (MuJoCo's own batch, the reference), mjx (MJX on JAX's default "
-                "device), gpu (MJX on a GPU, refused where JAX finds none, in blocks of 16,384 worlds)")
+                "device), gpu (MJX on a GPU, refused where JAX finds none, in blocks of up to 16,384 worlds)")
 
 
 def add_component_args(p: argparse.ArgumentParser) -> None:
