@@ -13,8 +13,9 @@ process, said so, at the budget whatever is running (a compilation cannot be int
 3. **a solver variant** at the first size: the program with ``--solver`` (default 6 Newton and 6
    line-search iterations, tolerance 1e-6, a float32-sensible one) against the model's own
    settings: its time, and what it changes in the same block's distances and falls;
-4. **end to end** at the first size, timed in parts: the host's preparation, the device (targets and
-   stepping), the transfer back, and the host's scoring (``mjx/replay.py``);
+4. **end to end** at the first size, as the oracle runs a block by default, timed in parts: the
+   host's preparation, the device (targets, stepping and scoring: ``mjx/scoring.py``), the transfer
+   back (its bytes), and the host's records, beside what the targets would cost on the host;
 5. **equivalence**: ``--gaits`` known gaits (the kept best gaits of ``fig7_clocks``) inside a block
    of the first size, against the CPU oracle: falls on each side, and the distance differences of
    the gaits that stand on both.
@@ -137,12 +138,12 @@ def throughput(rep: Report, budget: Budget, oracle: AcrobanOracle, prog, sizes: 
             continue
         x = np.resize(base, (size, base.shape[1]))
         t = time.perf_counter()
-        jax.block_until_ready(prog.launch_params(x, curve))
+        jax.block_until_ready(prog.launch_params(x, curve, scored=prog.scorable))
         first = time.perf_counter() - t
         best = math.inf
         for _ in range(repeat):
             t = time.perf_counter()
-            jax.block_until_ready(prog.launch_params(x, curve))
+            jax.block_until_ready(prog.launch_params(x, curve, scored=prog.scorable))
             best = min(best, time.perf_counter() - t)
         best_s[size] = best
         rate = size * prog.n_steps / best
@@ -160,6 +161,16 @@ def _distances(records) -> tuple[np.ndarray, np.ndarray]:
     return fit, fell
 
 
+def _records(oracle: AcrobanOracle, prog, x: np.ndarray, curve: tuple) -> list:
+    """The records of the block ``x`` as the oracle makes them by default: scored on the device
+    where the robot has the port (mjx_scoring "auto"), else from the trace on the host."""
+    from devlearn.oracles.mjx.replay import score
+    from devlearn.oracles.mjx.scoring import records
+
+    out = prog.run_params(x, curve, scored=prog.scorable)
+    return records(oracle.compiled, out) if prog.scorable else score(oracle.compiled, out)
+
+
 def _spread(diff_mm: np.ndarray) -> str:
     if not diff_mm.size:
         return "none stands on both"
@@ -171,16 +182,15 @@ def solver_variant(rep: Report, oracle: AcrobanOracle, prog, size: int, solver: 
     import jax
 
     from devlearn.oracles.mjx.device import DeviceProgram
-    from devlearn.oracles.mjx.replay import score
 
     x = _random_gaits(oracle, size, seed=2)
     variant = DeviceProgram(oracle.compiled, solver=solver)
-    jax.block_until_ready(variant.launch_params(x, curve))  # compiles the variant (the model's is warm)
+    jax.block_until_ready(variant.launch_params(x, curve, scored=variant.scorable))  # compiles (the model's is warm)
     out = {}
     for label, p in (("model's", prog), ("variant", variant)):
         t = time.perf_counter()
-        run = p.run_params(x, curve)
-        out[label] = (time.perf_counter() - t, p.solver, _distances(score(oracle.compiled, run)))
+        recs = _records(oracle, p, x, curve)
+        out[label] = (time.perf_counter() - t, p.solver, _distances(recs))
     (t0, s0, (f0, fell0)), (t1, s1, (f1, fell1)) = out["model's"], out["variant"]
     both = ~fell0 & ~fell1
     diff = np.abs(f1[both] - f0[both]) * 1000
@@ -190,33 +200,34 @@ def solver_variant(rep: Report, oracle: AcrobanOracle, prog, size: int, solver: 
 
 
 def end_to_end(rep: Report, oracle: AcrobanOracle, prog, size: int, curve: tuple) -> None:
-    """One block of ``size`` as the oracle runs it, in parts (the program warm at that size)."""
+    """One block of ``size`` as the oracle runs it by default, in parts (the program warm at that size)."""
     import jax
 
     from devlearn.oracles.mjx.replay import score
+    from devlearn.oracles.mjx.scoring import records
 
     x = _random_gaits(oracle, size, seed=3)
     t0 = time.perf_counter()
     p = np.asarray(oracle.layout.validate(x), dtype=np.float32)
     t1 = time.perf_counter()
-    arrays = jax.block_until_ready(prog.launch_params(p, curve))
+    arrays = jax.block_until_ready(prog.launch_params(p, curve, scored=prog.scorable))
     t2 = time.perf_counter()
     out = prog.fetch(arrays)
     t3 = time.perf_counter()
-    score(oracle.compiled, out)
+    records(oracle.compiled, out) if prog.scorable else score(oracle.compiled, out)
     t4 = time.perf_counter()
+    back = sum(np.asarray(a).nbytes for a in jax.tree_util.tree_leaves(arrays))
     t5 = time.perf_counter()
     oracle.targets(x[:32])  # what the host would spend on the targets without the device's curve
-    host_targets = (time.perf_counter() - t5) / 32 * size
-    rep.say(f"end to end, a block of {size}: host preparation {t1 - t0:.3f} s, device (targets and stepping) "
-            f"{t2 - t1:.3f} s, transfer {t3 - t2:.3f} s ({out.sensors.nbytes / 1e6:,.0f} MB of sensors), host scoring "
-            f"{t4 - t3:.3f} s; total {t4 - t0:.3f} s (targets on the host would have added {host_targets:.2f} s)")
+    host_targets = (time.perf_counter() - t5) / min(32, size) * size
+    rep.say(f"end to end, a block of {size} ({'scored on the device' if prog.scorable else 'scored on the host'}): "
+            f"host preparation {t1 - t0:.4f} s, device (targets, stepping, scoring) {t2 - t1:.3f} s, transfer back "
+            f"{t3 - t2:.4f} s ({back / 1e6:,.3f} MB), host records {t4 - t3:.4f} s; total {t4 - t0:.3f} s (the targets "
+            f"on the host would have cost {host_targets:.4f} s more)")
 
 
 def equivalence(rep: Report, mjx: AcrobanOracle, prog, size: int, n: int, curve: tuple) -> None:
     """``n`` known gaits inside a block of ``size`` on the device, against the CPU oracle."""
-    from devlearn.oracles.mjx.replay import score
-
     t_end = mjx.options.t_end
     cpu = AcrobanOracle({"t_end": t_end, "threads": 1})
     gaits, names = known_gaits(n, cpu.layout.dim)
@@ -225,7 +236,7 @@ def equivalence(rep: Report, mjx: AcrobanOracle, prog, size: int, n: int, curve:
         return
     block = np.resize(_random_gaits(cpu, 64, seed=4), (size, cpu.layout.dim))
     block[:len(gaits)] = gaits
-    dev = score(mjx.compiled, prog.run_params(block, curve))[:len(gaits)]
+    dev = _records(mjx, prog, block, curve)[:len(gaits)]
     ref = cpu.evaluate(gaits, [np.random.SeedSequence(i) for i in range(len(gaits))])
     (fd, felld), (fc, fellc) = _distances(dev), _distances(ref)
     both = ~felld & ~fellc
