@@ -10,9 +10,10 @@ process, said so, at the budget whatever is running (a compilation cannot be int
    ``--t-end`` rollouts (0.5 s): set-up, the first call (compilation and one block), then the best
    of ``--repeat`` blocks, in world-steps/s and as a multiple of one core. Targets are computed on
    the device from the parameters (``mjx/targets.py``);
-3. **a solver variant** at the first size: the program with ``--solver`` (default 6 Newton and 6
-   line-search iterations, tolerance 1e-6, a float32-sensible one) against the model's own
-   settings: its time, and what it changes in the same block's distances and falls;
+3. **a solver variant** at the first size: the program with ``--solver`` (default the model's own
+   settings, the CPU's: 50 Newton and 20 line-search iterations, tolerance 1e-8) against the
+   oracle's default (``MJX_SOLVER``: 4, 4 and 1e-5, chosen on JAX's CPU by ``mjx_solver.py``): what
+   the default saves on this device, and what it changes in the same block's distances and falls;
 4. **end to end** at the first size, as the oracle runs a block by default, timed in parts: the
    host's preparation, the device (targets, stepping and scoring: ``mjx/scoring.py``), the transfer
    back (its bytes), and the host's records, beside what the targets would cost on the host;
@@ -51,7 +52,7 @@ from devlearn.oracles.acroban import AcrobanOracle
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN_GAITS = ROOT / "benchmarks" / "results" / "fig7_clocks" / "campaigns"
-LIGHT_SOLVER = {"iterations": 6, "ls_iterations": 6, "tolerance": 1e-6}
+MODEL_SOLVER = {"iterations": 50, "ls_iterations": 20, "tolerance": 1e-8}  # the model's own, the CPU's
 
 
 class Budget:
@@ -116,9 +117,10 @@ def cpu_core(rep: Report, t_end: float, n: int) -> float:
 def device_program(rep: Report, oracle: AcrobanOracle):
     """The oracle's device program, built (and timed) once for every stage."""
     from devlearn.oracles.mjx.backend import program
+    from devlearn.oracles.rollout_options import RolloutOptions
 
     t = time.perf_counter()
-    prog = program(oracle.compiled)  # turns on the persistent compilation cache first
+    prog = program(oracle.compiled, oracle.options.part(RolloutOptions).mjx_solver)  # the cache turned on first
     rep.say(f"set-up (the model put on the device, the initial state): {time.perf_counter() - t:.1f} s")
     return prog
 
@@ -178,24 +180,25 @@ def _spread(diff_mm: np.ndarray) -> str:
 
 
 def solver_variant(rep: Report, oracle: AcrobanOracle, prog, size: int, solver: dict, curve: tuple) -> None:
-    """The same block with the model's solver settings and with ``solver``: time and outcome."""
+    """The same block with the oracle's default solver settings and with ``solver``: time and outcome."""
     import jax
 
     from devlearn.oracles.mjx.device import DeviceProgram
 
     x = _random_gaits(oracle, size, seed=2)
     variant = DeviceProgram(oracle.compiled, solver=solver)
-    jax.block_until_ready(variant.launch_params(x, curve, scored=variant.scorable))  # compiles (the model's is warm)
+    jax.block_until_ready(variant.launch_params(x, curve, scored=variant.scorable))  # compiles (the default is warm)
     out = {}
-    for label, p in (("model's", prog), ("variant", variant)):
+    for label, p in (("default", prog), ("variant", variant)):
         t = time.perf_counter()
         recs = _records(oracle, p, x, curve)
         out[label] = (time.perf_counter() - t, p.solver, _distances(recs))
-    (t0, s0, (f0, fell0)), (t1, s1, (f1, fell1)) = out["model's"], out["variant"]
+    (t0, s0, (f0, fell0)), (t1, s1, (f1, fell1)) = out["default"], out["variant"]
     both = ~fell0 & ~fell1
     diff = np.abs(f1[both] - f0[both]) * 1000
-    rep.say(f"solver: the model's {s0} {t0:.3f} s per block of {size}; the variant {s1} {t1:.3f} s "
-            f"({t0 / t1:.2f}x); falls {int(fell0.sum())} -> {int(fell1.sum())} ({int((fell0 != fell1).sum())} changed); "
+    rep.say(f"solver: the default {s0} {t0:.3f} s per block of {size}; the variant {s1} {t1:.3f} s "
+            f"({t1 / t0:.2f}x the default's time); falls {int(fell0.sum())} -> {int(fell1.sum())} "
+            f"({int((fell0 != fell1).sum())} changed); "
             f"distance change of the {int(both.sum())} standing on both: {_spread(diff)}")
 
 
@@ -255,7 +258,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cpu-n", type=int)
     ap.add_argument("--gaits", type=int)
-    ap.add_argument("--solver", type=json.loads, default=LIGHT_SOLVER, help="a JSON object of solver options")
+    ap.add_argument("--solver", type=json.loads, default=MODEL_SOLVER, help="a JSON object of solver options")
     ap.add_argument("--out")
     args = ap.parse_args()
     sizes = args.sizes or ([8, 16] if args.reduced else [1024, 4096])

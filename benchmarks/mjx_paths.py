@@ -48,12 +48,13 @@ def main() -> None:
     from devlearn.oracles.mjx.replay import score
     from devlearn.oracles.mjx.scoring import records
     from devlearn.oracles.mjx.targets import device_curve
+    from devlearn.oracles.rollout_options import RolloutOptions
 
     oracle = AcrobanOracle({"t_end": args.t_end, "backend": "mjx", "max_block": args.batch})
     robot = oracle.compiled
     box = MotorSpace(oracle.layout, get_case("case1")).box(2.0)
     x = np.random.default_rng(0).uniform(box.low, box.up, size=(args.batch, oracle.layout.dim))
-    prog, curve = program(robot), device_curve(oracle.primitive)
+    prog, curve = program(robot, oracle.options.part(RolloutOptions).mjx_solver), device_curve(oracle.primitive)
     assert curve is not None
     rep.say(f"jax {jax.__version__} on {jax.default_backend()}; a block of {args.batch} rollouts of {args.t_end:g} s "
             f"({robot.n_steps} steps)")

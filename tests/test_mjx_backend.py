@@ -327,14 +327,17 @@ def test_the_walk_with_its_trolley_is_scored_on_the_device():
 
 
 def test_mjx_solver_settings_are_refused_on_the_cpu_backend_and_collected_for_mjx():
-    from devlearn.oracles.rollout_options import RolloutOptions
+    from devlearn.oracles.rollout_options import MJX_SOLVER, RolloutOptions
 
     with pytest.raises(ConfigError) as err:
         AcrobanOracle({"t_end": 0.1, "mjx_ls_iterations": 4})
     assert "\n" not in str(err.value) and "mjx_ls_iterations" in str(err.value) and "backend='mjx'" in str(err.value)
     options = RolloutOptions(backend="mjx", mjx_iterations=6, mjx_tolerance=1e-6)
-    assert options.mjx_solver == {"iterations": 6, "tolerance": 1e-6}
+    assert options.mjx_solver == {"iterations": 6, "ls_iterations": MJX_SOLVER["ls_iterations"], "tolerance": 1e-6}
+    assert RolloutOptions(backend="mjx").mjx_solver == MJX_SOLVER  # the default benchmarks/mjx_solver.py chose
     assert RolloutOptions().mjx_solver == {}
+    model = RolloutOptions(backend="mjx", mjx_iterations=50, mjx_ls_iterations=20, mjx_tolerance=1e-8)
+    assert model.mjx_solver == {"iterations": 50, "ls_iterations": 20, "tolerance": 1e-8}  # the CPU's own, asked for
 
 
 @pytest.mark.slow

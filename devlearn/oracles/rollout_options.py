@@ -26,11 +26,13 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   the reference, for debugging. ``"auto"``: ``"device"`` where the robot has the port, else
   ``"trace"``. The two agree to float32 summation (``tests/test_mjx_backend.py``).
 * ``mjx_iterations``, ``mjx_ls_iterations``, ``mjx_tolerance``: MJX's solver settings for a batch
-  (None: the model's, the CPU's own, 50, 20 and 1e-8). Under ``vmap`` a block pays for its slowest
-  world's Newton iterations and for every line-search step of each, so fewer of both and a
-  tolerance float32 can resolve are cheaper; ``benchmarks/mjx_solver.py`` measures each setting's
-  time and its records against the CPU oracle's own sensitivity. MJX only: set with
-  ``backend="cpu"`` they are refused, one line.
+  (None: :data:`MJX_SOLVER`, 4, 4 and 1e-5, where the model's own, the CPU's, are 50, 20 and
+  1e-8). Under ``vmap`` a block pays for its slowest world's Newton iterations and for every
+  line-search step of each, so fewer of both and a tolerance float32 can resolve are cheaper.
+  ``benchmarks/mjx_solver.py`` chose the default by the rule its docstring fixed before it ran:
+  the cheapest setting whose distance differences against the CPU oracle stay within 1.25 times
+  the model's settings', at half the model's time (``benchmarks/results/gpu.md``). MJX only: set
+  with ``backend="cpu"`` they are refused, one line.
 
 Which task scores the rollout and which primitive drives the joints are options of the run too
 (:class:`RobotChoice`), over the joint table's ``[task]`` and ``[primitive]``.
@@ -47,6 +49,9 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 from ..options import Range
+
+# MJX's solver settings when the options leave them unset (benchmarks/results/gpu.md, "The solver")
+MJX_SOLVER: dict[str, float] = {"iterations": 4, "ls_iterations": 4, "tolerance": 1e-5}
 
 
 @dataclass(frozen=True)
@@ -79,10 +84,14 @@ class RolloutOptions:
 
     @property
     def mjx_solver(self) -> dict[str, float]:
-        """The solver settings MJX's program overrides (:class:`~devlearn.oracles.mjx.device.DeviceProgram`)."""
+        """The solver settings MJX's program overrides in the model's
+        (:class:`~devlearn.oracles.mjx.device.DeviceProgram`): those given, :data:`MJX_SOLVER` for
+        the others; none on the CPU backend."""
+        if self.backend != "mjx":
+            return {}
         given = {"iterations": self.mjx_iterations, "ls_iterations": self.mjx_ls_iterations,
                  "tolerance": self.mjx_tolerance}
-        return {k: v for k, v in given.items() if v is not None}
+        return {**MJX_SOLVER, **{k: v for k, v in given.items() if v is not None}}
 
 
     def control_steps(self, timestep: float) -> int:
