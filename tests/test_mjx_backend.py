@@ -193,6 +193,13 @@ def test_the_device_constants_are_those_the_cpu_hooks_run_on(options):
     assert device_fell.any() and not device_fell.all()
 
 
+def _program_of(oracle):
+    """The device program the oracle's blocks run on: its robot's, with its solver settings."""
+    from devlearn.oracles.rollout_options import RolloutOptions
+
+    return program(oracle.compiled, oracle.options.part(RolloutOptions).mjx_solver)
+
+
 @pytest.fixture(scope="module")
 def paired():
     """The same gaits (the neutral one, and random case-3 gaits at psi 2) through both backends."""
@@ -229,7 +236,7 @@ def test_a_warm_program_compiles_nothing_more_for_blocks_of_its_size(paired):
     # the CPG's targets are computed on the device: the 4 gaits went as parameters, one program
     # for their block of 8; blocks of 3 and 7 rows pad to 8 and reuse it, and give the same records
     _, records, _, mjx, x = paired
-    prog = program(mjx.compiled)
+    prog = _program_of(mjx)
     assert prog.compilations == 1
     seeds = [np.random.SeedSequence(i) for i in range(len(x))]
     again = mjx.evaluate(x[:3], seeds[:3]) + mjx.evaluate(np.vstack([x, x[:3]]), seeds + seeds[:3])[:4]
@@ -243,7 +250,7 @@ def test_dense_targets_from_the_host_give_the_records_of_the_device_curve(paired
     # a primitive without a device port ships its targets dense: the same gaits that way (one more
     # compilation) give the records the device's own CPG gave, to float32 round-off
     _, records, _, mjx, x = paired
-    dense = score(mjx.compiled, run_padded(program(mjx.compiled), mjx.targets(x), mjx.options.max_block))
+    dense = score(mjx.compiled, run_padded(_program_of(mjx), mjx.targets(x), mjx.options.max_block))
     for a, b in zip(records, dense):
         assert b.status is a.status and b.fitness == pytest.approx(a.fitness, abs=5e-5)
 
@@ -290,7 +297,7 @@ def test_the_device_scores_a_block_as_the_hosts_hooks_score_its_trace(options):
                        for c, p in (("case2", 0.0), ("case3", 3.0), ("case4", 2.0))])[[0, 13]]
     x = np.vstack([oracle.layout.neutral(), falls])
     n = len(x)
-    prog, curve = program(robot), device_curve(oracle.primitive)
+    prog, curve = _program_of(oracle), device_curve(oracle.primitive)
     block = np.vstack([x, np.repeat(x[:1], bucket(n) - n, axis=0)])
     trace = score(robot, prog.run_params(block, curve, scored=False))[:n]
     device = records(robot, prog.run_params(block, curve, scored=True).rows(n))

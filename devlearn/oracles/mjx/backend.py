@@ -1,16 +1,16 @@
-"""The MJX backend as the oracle calls it: one device program per robot and process, padded blocks.
+"""The MJX backend as the oracle calls it: one device program per robot, solver settings and process; padded blocks.
 
-:func:`rollout` is :meth:`~devlearn.oracles.rollout.CompiledRobot.rollout`'s counterpart: servo
-targets (n, n_steps, J) in, one :class:`~devlearn.evaluation.Evaluation` per row out. Rules:
+:func:`rollout_params` is :meth:`~devlearn.oracles.rollout.CompiledRobot.rollout`'s counterpart:
+a block of candidates in, one :class:`~devlearn.evaluation.Evaluation` per row out. Rules:
 
 * a block is padded to :func:`~.device.bucket` rows (copies of its first row, whose records are
   dropped): every distinct batch size is a compilation of the program (tens of seconds), so the
   sizes are a fixed ladder (:func:`~.device.bucket`: powers of two and the sizes between them, up
   to the oracle's ``max_block``), and a campaign whose blocks are ``max_block`` rows pads none;
 * a primitive with a device port (:func:`~.targets.device_curve`: the Bézier CPG) ships its
-  parameters and the program computes the targets (:func:`rollout_params`); another primitive's
-  targets are computed on the host and ship dense (:func:`rollout`);
-* the program is kept per process and robot (:data:`_KEEP` of them), as the compiled robot is:
+  parameters and the program computes the targets; another primitive's targets are computed on
+  the host and ship dense;
+* the program is kept per process, robot and solver settings (:data:`_KEEP` of them), as the compiled robot is:
   the loop ships a fresh copy of the oracle with every batch.
 """
 
@@ -66,15 +66,6 @@ def _cut(out: DeviceOutput, n: int) -> DeviceOutput:
 def run_padded(prog: DeviceProgram, targets: np.ndarray, largest: int | None = None) -> DeviceOutput:
     """The device's output for ``targets`` (n, n_steps, J), stepped as a block padded to its bucket."""
     return _cut(prog.run(_pad(targets, largest)), targets.shape[0])
-
-
-def rollout(robot: CompiledRobot, targets: np.ndarray, largest: int | None = None) -> list[Evaluation]:
-    """One record per row of ``targets`` (n, n_steps, J), stepped by MJX and scored by the robot's
-    hooks; ``largest`` is the oracle's ``max_block``, the top of the ladder of block sizes."""
-    n_servos = len(robot.servo_actuators)
-    if targets.shape[1:] != (robot.n_steps, n_servos):
-        raise ValueError(f"targets must be (n, {robot.n_steps}, {n_servos}), got {targets.shape}")
-    return score(robot, run_padded(program(robot), targets, largest))
 
 
 def rollout_params(robot: CompiledRobot, primitive: Primitive, params: np.ndarray,
