@@ -196,7 +196,9 @@ class DeviceProgram:
         self.scorable = supported(robot) is None  # the walk and the trolley: scored on the device if asked
         self._programs: dict[tuple, Any] = {}  # (targets' source, scored on the device) -> jitted program
 
-    def _program(self, key: tuple, table_of: Any, scored: bool) -> Any:
+    def _program(self, key: tuple, make_table: Any, scored: bool) -> Any:
+        """The jitted program of the targets' source ``key``; ``make_table()`` gives the function
+        from a world's input to its table of targets, asked for only when the program is built."""
         import jax
 
         run = self._programs.get((key, scored))
@@ -204,6 +206,8 @@ class DeviceProgram:
             if scored and not self.scorable:
                 raise ConfigError("oracle option mjx_scoring='device'",
                                   f"cannot score this robot on the device: {supported(self.robot)}", "'auto' or 'trace'")
+
+            table_of = make_table()
 
             def world(mx: Any, d: Any, src: Any, index: Any) -> Any:
                 return self._world(mx, d, table_of(src), index, scored)
@@ -216,13 +220,13 @@ class DeviceProgram:
         without waiting for them (what :meth:`fetch` copies; a timing waits on them alone).
         ``scored``: the program scores the worlds itself (:mod:`.scoring`) and returns no trace."""
         t = np.asarray(targets, dtype=self.dtype)
-        return self._program(("dense",), lambda table: table, scored)(self.mx, self.data0, t, self._dense_index)
+        return self._program(("dense",), lambda: lambda table: table, scored)(self.mx, self.data0, t, self._dense_index)
 
     def launch_params(self, params: np.ndarray, curve: tuple[Curve, tuple], scored: bool = False) -> Any:
         """:meth:`launch` for the parameters (n, P) of a primitive whose curve ``curve`` (from
         :func:`~.targets.device_curve`) the program computes itself (:mod:`.targets`)."""
         fn, key = curve
-        run = self._program(key, servo_table(self.robot, fn, self.dtype), scored)
+        run = self._program(key, lambda: servo_table(self.robot, fn, self.dtype), scored)
         return run(self.mx, self.data0, np.asarray(params, dtype=self.dtype), self._hold_index)
 
     def fetch(self, arrays: Any) -> DeviceOutput | DeviceScore:
@@ -286,7 +290,7 @@ class DeviceProgram:
             "withdrawn": jnp.array(False), "unpowered": jnp.array(False),
         }
         x0 = s_init[tr.com] if tr is not None else 0.0
-        red = Reductions(self.robot, n_grips, self.dtype) if scored else None
+        red = Reductions(self.robot, self.dtype) if scored else None
         grips_scored = tuple(tr.grips) if tr is not None and not tr.absent else ()  # GripRelease.window sums none when absent
         if red is not None:
             carry0["sc"] = red.init(s_init)

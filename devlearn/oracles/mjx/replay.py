@@ -16,24 +16,32 @@ import mujoco
 import numpy as np
 
 from ...evaluation import Evaluation
-from ..hooks import DIVERGED, RAN_OUT, Hook, Stepped
+from ..hooks import DIVERGED, RAN_OUT, Hook, Stepped, TaskMonitor
 from ..rollout import CompiledRobot
 from ..stepping import Block, diverged
 from .device import DeviceOutput
+
+
+def started_block(robot: CompiledRobot, sensors0: np.ndarray) -> tuple[Block, TaskMonitor, list[Hook]]:
+    """The robot's hooks (its task's monitor first) in a block started on the initial sensors
+    (n, nsensordata) of a device's worlds. What the hooks write was written on the device, so
+    they write into scratch arrays of the fields' shapes."""
+    m, n = robot.model, sensors0.shape[0]
+    monitor = robot.task.monitor(n)
+    hooks: list[Hook] = [monitor, *(h for r in robot.rigs for h in r.hooks(n, monitor))]
+    bound = {name: np.ones((n, m.neq)) if name == "eq_active" else np.zeros(0)
+             for hook in hooks for name in hook.binds}
+    bound.update({name: np.zeros((n, *getattr(m, name).shape)) for hook in hooks for name in hook.expands})
+    block = Block(robot.stepping, hooks)
+    block.start(sensors0.astype(float), bound)
+    return block, monitor, hooks
 
 
 def score(robot: CompiledRobot, out: DeviceOutput) -> list[Evaluation]:
     """One record per row of ``out``, as :meth:`CompiledRobot.rollout` makes them."""
     st, m = robot.stepping, robot.model
     n = out.sensors.shape[0]
-    monitor = robot.task.monitor(n)
-    hooks: list[Hook] = [monitor, *(h for r in robot.rigs for h in r.hooks(n, monitor))]
-    # what the hooks write was written on the device: scratch arrays of the fields' shapes
-    bound = {name: np.ones((n, m.neq)) if name == "eq_active" else np.zeros(0)
-             for hook in hooks for name in hook.binds}
-    bound.update({name: np.zeros((n, *getattr(m, name).shape)) for hook in hooks for name in hook.expands})
-    block = Block(st, hooks)
-    block.start(out.sensors0.astype(float), bound)
+    block, monitor, hooks = started_block(robot, out.sensors0)
     no_warnings = np.zeros((n, int(mujoco.mjtWarning.mjNWARNING)))  # MJX counts none: the device NaNs the step
     ends = np.array([RAN_OUT] * n, dtype=object)
     steps = np.zeros(n, dtype=int)

@@ -39,7 +39,6 @@ from ...evaluation import Evaluation
 from ...tasks.walk_forward import FELL, WalkForward, WalkMonitor
 from ..hooks import DIVERGED, RAN_OUT, Stepped
 from ..rollout import CompiledRobot
-from ..stepping import Block
 
 ACC = ("energy", "gyro2", "hy", "hz", "hy2", "hz2")  # the walk monitor's integrals, its acc keys
 # the head's moments are summed on the device about its initial position: raw float32 sums of
@@ -88,12 +87,12 @@ class Reductions:
     """The device's side (jnp, traced in the world program of :mod:`.device`): a carry of its own
     and the updates the program calls at each step, window end and withdrawal."""
 
-    def __init__(self, robot: CompiledRobot, n_grips: int, dtype: Any):
+    def __init__(self, robot: CompiledRobot, dtype: Any):
         task = robot.task
         assert isinstance(task, WalkForward)
         self.pr, self.end_step = task.probes, task.end_step
         self.dt = float(robot.model.opt.timestep)
-        self.n_grips, self.dtype = n_grips, dtype
+        self.dtype = dtype
         self.n_steps = robot.n_steps
 
     def init(self, s_init: Any) -> dict:
@@ -180,17 +179,12 @@ class Reductions:
 def records(robot: CompiledRobot, out: DeviceScore) -> list[Evaluation]:
     """One record per world of ``out``: the robot's own hooks, started on the initial sensors and
     given the device's sums, make them (their formulas, not a copy of them)."""
-    st, m = robot.stepping, robot.model
+    from .replay import started_block
+
     n = out.sensors0.shape[0]
-    dt = float(m.opt.timestep)
-    monitor = robot.task.monitor(n)
+    dt = float(robot.model.opt.timestep)
+    block, monitor, hooks = started_block(robot, out.sensors0)
     assert isinstance(monitor, WalkMonitor)
-    hooks = [monitor, *(h for r in robot.rigs for h in r.hooks(n, monitor))]
-    bound = {name: np.ones((n, m.neq)) if name == "eq_active" else np.zeros(0)
-             for hook in hooks for name in hook.binds}
-    bound.update({name: np.zeros((n, *getattr(m, name).shape)) for hook in hooks for name in hook.expands})
-    block = Block(st, hooks)
-    block.start(out.sensors0.astype(float), bound)
     acc = {key: out.acc[:, i].astype(float) for i, key in enumerate(ACC)}
     count, (y0, z0) = out.acc[:, len(ACC)].astype(float), out.head0.astype(float).T
     for raw, sq, h0 in (("hy", "hy2", y0), ("hz", "hz2", z0)):  # the sums about h0 as the raw sums, in float64
