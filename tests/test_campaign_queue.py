@@ -67,3 +67,21 @@ def test_a_queue_it_cannot_run_is_refused_before_any_campaign_starts(tmp_path):
         done = queue(*args, devlearn=exe)
         assert done.returncode == 2 and word in done.stderr, (args, done.stderr)
     assert not (tmp_path / "calls").exists()
+
+
+def test_a_profile_after_the_directory_is_passed_to_its_campaign_only(tmp_path):
+    src = source(tmp_path, "a", "b")
+    done = queue(str(src), str(tmp_path / "out"), "a:x:three-seeds", "b:y", devlearn=fake_devlearn(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "calls").read_text().splitlines() == [
+        f"{src} campaign benchmarks/a.toml --profile three-seeds --out {tmp_path}/out/x --parallel-runs 2 --no-progress",
+        f"{src} campaign benchmarks/b.toml --out {tmp_path}/out/y --parallel-runs 2 --no-progress",
+    ]
+    assert "start a (profile three-seeds)" in done.stdout
+
+
+def test_an_empty_profile_is_refused(tmp_path):
+    src = source(tmp_path, "a")
+    done = queue(str(src), str(tmp_path / "out"), "a:x:", devlearn=fake_devlearn(tmp_path))
+    assert done.returncode == 2 and "a:x:" in done.stderr
+    assert not (tmp_path / "calls").exists()
