@@ -347,6 +347,65 @@ def test_mjx_solver_settings_are_refused_on_the_cpu_backend_and_collected_for_mj
     assert model.mjx_solver == {"iterations": 50, "ls_iterations": 20, "tolerance": 1e-8}  # the CPU's own, asked for
 
 
+def test_mjx_contact_slots_are_refused_on_the_cpu_backend_and_collected_for_mjx():
+    from devlearn.oracles.rollout_options import RolloutOptions
+
+    for name in ("mjx_max_contacts", "mjx_max_geom_pairs"):
+        with pytest.raises(ConfigError) as err:
+            AcrobanOracle({"t_end": 0.1, name: 16})
+        message = str(err.value)
+        assert "\n" not in message and name in message and "contact slots" in message and "backend='mjx'" in message
+    assert RolloutOptions(backend="mjx", mjx_max_contacts=16).mjx_contacts == {"max_contact_points": 16}
+    assert RolloutOptions(backend="mjx", mjx_max_geom_pairs=3).mjx_contacts == {"max_geom_pairs": 3}
+    assert RolloutOptions(backend="mjx").mjx_contacts == {}  # MJX's every candidate, or the model's own numerics
+    assert RolloutOptions().mjx_contacts == {}
+
+
+def test_the_contact_numerics_are_added_or_replace_the_models_own():
+    from devlearn.oracles.mjcf_build import set_numerics
+
+    spec = mujoco.MjSpec.from_file(str(AcrobanOracle({"t_end": 0.1}).table.mjcf))
+    spec.add_numeric(name="max_geom_pairs", data=[7.0, 8.0], size=2)  # a model's own, of another size
+    set_numerics(spec, {"max_contact_points": 16, "max_geom_pairs": 5})
+    model = spec.compile()
+    read = {model.numeric(i).name: model.numeric_data[model.numeric_adr[i]:model.numeric_adr[i] + model.numeric_size[i]]
+            for i in range(model.nnumeric)}
+    assert {k: v.tolist() for k, v in read.items()} == {"max_geom_pairs": [5.0], "max_contact_points": [16.0]}
+
+
+def test_acrobans_contact_slots_are_its_mjcfs_and_the_option_overrides_them():
+    _mjx_installed()
+    from mujoco.mjx._src.collision_driver import make_condim
+
+    def slots(**options):
+        return len(make_condim(AcrobanOracle({"t_end": 0.1, "backend": "mjx", **options}).compiled.model))
+
+    assert slots() == 16  # the MJCF's max_contact_points (models/acroban/acroban.xml)
+    assert slots(mjx_max_contacts=12) == 12
+    assert slots(mjx_max_contacts=1000) == 49  # every candidate: 16 box, 22 capsule, 7 sphere, 4 box-box
+
+
+def test_the_contact_numeric_leaves_the_cpu_records_alone(tmp_path):
+    # MuJoCo's own stepping ignores numerics: Acroban without its MJCF's cap gives the same records
+    from devlearn.maturation import MotorSpace, get_case
+
+    source = AcrobanOracle({"t_end": 1.0}).table
+    (tmp_path / "acroban.xml").write_text(source.mjcf.read_text().replace(
+        '<numeric name="max_contact_points" data="16"/>', ""))
+    (tmp_path / "joints.toml").write_text(source.source.read_text())
+    from devlearn.oracles.mujoco_oracle import MjcfOracle
+
+    with_cap = MjcfOracle({"t_end": 1.0, "joints": str(source.source)})
+    without = MjcfOracle({"t_end": 1.0, "joints": str(tmp_path / "joints.toml")})
+    assert with_cap.compiled.model.nnumeric == 1 and without.compiled.model.nnumeric == 0
+    box = MotorSpace(with_cap.layout, get_case("none")).box(2.0)
+    x = np.random.default_rng(0).uniform(box.low, box.up, size=(4, with_cap.layout.dim))
+    seeds = [np.random.SeedSequence(i) for i in range(4)]
+    a, b = with_cap.evaluate(x, seeds), without.evaluate(x, seeds)
+    assert [repr((r.fitness, r.sim_time, r.status, sorted(r.metrics.items()))) for r in a] == [
+        repr((r.fitness, r.sim_time, r.status, sorted(r.metrics.items()))) for r in b]  # repr: NaN equals NaN
+
+
 @pytest.mark.slow
 def test_a_program_with_its_own_solver_settings_leaves_the_robots_model_alone():
     _mjx_installed()

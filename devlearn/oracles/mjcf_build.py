@@ -4,8 +4,9 @@
 every joint of the table exists and is driven by exactly one position servo whose range does not
 clip the table's. It then asks the table's task (:mod:`devlearn.tasks`) and attachments
 (:mod:`devlearn.attachments`) to add the sensors they read -- so that a user's model needs no
-devlearn-specific element -- compiles, disables MuJoCo's auto-reset so that a blow-up can never
-pass for a valid state, and binds the task and the attachments to the compiled model.
+devlearn-specific element -- sets MJX's contact numerics where the options ask, compiles,
+disables MuJoCo's auto-reset so that a blow-up can never pass for a valid state, and binds the
+task and the attachments to the compiled model.
 """
 
 from __future__ import annotations
@@ -40,6 +41,19 @@ def _default_threads() -> int:
 def _need(cond: bool, where: str, problem: str, accepted=None) -> None:
     if not cond:
         raise ConfigError(where, problem, accepted)
+
+
+def set_numerics(spec: mujoco.MjSpec, values: dict[str, int]) -> None:
+    """Set each MJCF numeric ``name`` of ``values`` to its one value, over the model's own where it
+    has one: MJX reads its contact slots from such numerics (``max_contact_points``,
+    ``max_geom_pairs``), and MuJoCo's own stepping ignores them."""
+    for name, value in values.items():
+        numeric = spec.numeric(name)
+        if numeric is None:
+            spec.add_numeric(name=name, data=[float(value)], size=1)
+        else:
+            numeric.data = [float(value)]
+            numeric.size = 1
 
 
 def servo_schedule(n_steps: int, dt: float, servo_rate: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +111,7 @@ def compile_robot(table: JointTable, options: Any) -> CompiledRobot:
     task.add_sensors(build)
     for att in attachments:
         att.add_sensors(build)
+    set_numerics(spec, rollout.mjx_contacts)
 
     try:
         model = spec.compile()

@@ -33,6 +33,16 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   the cheapest setting whose distance differences against the CPU oracle stay within 1.25 times
   the model's settings', at half the model's time (``benchmarks/results/gpu.md``). MJX only: set
   with ``backend="cpu"`` they are refused, one line.
+* ``mjx_max_contacts``, ``mjx_max_geom_pairs``: MJX's contact slots, its MJCF numerics
+  ``max_contact_points`` (the slots of each contact dimension: the deepest candidates are kept) and
+  ``max_geom_pairs`` (the geom pairs each collision function tests, the nearest first; planes and
+  height fields are never culled). MJX reserves a slot for every candidate contact of every pair
+  that may collide (Acroban: 49, of which about 7 touch) and the solver pays for every slot's
+  constraint rows in every world. None: the model's own numerics (Acroban's MJCF keeps 16), or,
+  without them, MJX's every candidate; a value at or above the candidates' count keeps them all.
+  ``benchmarks/mjx_contacts.py`` counts the contacts Acroban's gaits touch with, the diagnostic
+  Acroban's cap was chosen by (``benchmarks/results/gpu.md``, "Contact slots"). MJX only, as the
+  solver's settings.
 
 Which task scores the rollout and which primitive drives the joints are options of the run too
 (:class:`RobotChoice`), over the joint table's ``[task]`` and ``[primitive]``.
@@ -52,6 +62,8 @@ from ..options import Range
 
 # MJX's solver settings when the options leave them unset (benchmarks/results/gpu.md, "The solver")
 MJX_SOLVER: dict[str, float] = {"iterations": 4, "ls_iterations": 4, "tolerance": 1e-5}
+# the options that set MJX alone, refused on the CPU backend
+MJX_ONLY = ("mjx_iterations", "mjx_ls_iterations", "mjx_tolerance", "mjx_max_contacts", "mjx_max_geom_pairs")
 
 
 @dataclass(frozen=True)
@@ -70,17 +82,28 @@ class RolloutOptions:
     mjx_iterations: Annotated[int, Range(ge=1)] | None = None
     mjx_ls_iterations: Annotated[int, Range(ge=1)] | None = None
     mjx_tolerance: Annotated[float, Range(gt=0)] | None = None
+    mjx_max_contacts: Annotated[int, Range(ge=1)] | None = None
+    mjx_max_geom_pairs: Annotated[int, Range(ge=1)] | None = None
 
     def __post_init__(self) -> None:
-        """MJX's solver settings are refused on the CPU backend, where they would do nothing."""
+        """MJX's solver and contact settings are refused on the CPU backend, where they would do nothing."""
         if self.backend != "mjx":
-            given = [name for name in ("mjx_iterations", "mjx_ls_iterations", "mjx_tolerance")
-                     if getattr(self, name) is not None]
+            given = [name for name in MJX_ONLY if getattr(self, name) is not None]
             if given:
                 from ..errors import ConfigError
 
-                raise ConfigError(f"oracle option '{given[0]}'", "sets MJX's solver, but the backend is "
+                what = "MJX's contact slots" if "contact" in given[0] or "pairs" in given[0] else "MJX's solver"
+                raise ConfigError(f"oracle option '{given[0]}'", f"sets {what}, but the backend is "
                                   f"{self.backend!r}", "backend='mjx' with it, or leave it unset")
+
+    @property
+    def mjx_contacts(self) -> dict[str, int]:
+        """The MJCF numerics of MJX's contact slots that the options set (``max_contact_points``,
+        ``max_geom_pairs``), added to the model when the robot is compiled; none on the CPU backend."""
+        if self.backend != "mjx":
+            return {}
+        given = {"max_contact_points": self.mjx_max_contacts, "max_geom_pairs": self.mjx_max_geom_pairs}
+        return {k: v for k, v in given.items() if v is not None}
 
     @property
     def mjx_solver(self) -> dict[str, float]:

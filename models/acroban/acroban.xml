@@ -48,6 +48,13 @@
     random gaits of every maturation case fall and travel as at 2 ms (no significant difference),
     for half the steps. 5 ms with 5 ms contacts is unstable (a standing robot slides 12 cm);
     5 ms with refsafe's 10 ms contacts shifts every distance by about 1 mm.
+  * MJX's contact slots (read by the MJX backend only; MuJoCo's own stepping ignores numerics): the
+    pairs below give 49 candidate contacts, and MJX reserves a slot and its constraint rows for each
+    in every world. max_contact_points keeps the 16 deepest: at most 10 touch in any of 29,024
+    states of 110 gaits (random gaits of four boxes, falls, learned gaits; benchmarks/mjx_contacts.py),
+    and 1.5 times that, rounded up to a multiple of 4, keeps every touching contact in all of them,
+    for 0.76 of the time per block on JAX's CPU at the same distances (benchmarks/results/gpu.md,
+    "Contact slots"). The oracle option mjx_max_contacts overrides it.
 -->
 <mujoco model="acroban">
   <compiler angle="radian" autolimits="true"/>
@@ -56,6 +63,9 @@
     <flag refsafe="disable"/>
   </option>
   <size memory="4M"/>
+  <custom>
+    <numeric name="max_contact_points" data="16"/>
+  </custom>
   <visual>
     <quality shadowsize="0"/>
     <global offwidth="1280" offheight="960" azimuth="130" elevation="-15"/>
