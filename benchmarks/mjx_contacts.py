@@ -99,7 +99,7 @@ def _states(oracle: AcrobanOracle, x: np.ndarray, every: int) -> tuple[list[np.n
     return out, fell
 
 
-def _touching(model, states: np.ndarray, block: int = 512) -> np.ndarray:
+def touching(model, states: np.ndarray, block: int = 512) -> np.ndarray:
     """The touching contacts (distance below the included margin) of MJX's collision at each state."""
     import jax
     from mujoco import mjx
@@ -210,7 +210,7 @@ def main() -> None:
             f"({args.n} per family, the neutral posture, {len(learned)} learned), {int(sum(fell))} fall on the CPU oracle; "
             f"{len(states):,} states read every {args.every} physics steps ({time.perf_counter() - t:.0f} s)")
     t = time.perf_counter()
-    full = _touching(every, states)
+    full = touching(every, states)
     rep.say(f"MJX's own slots: {slots}; touching contacts counted in {time.perf_counter() - t:.0f} s")
     rep.say("")
     rep.say("| gaits | states | touching: median | p99 | max |")
@@ -226,7 +226,7 @@ def main() -> None:
     for cap in sorted(args.caps):
         capped = AcrobanOracle({"t_end": args.t_end, "backend": "mjx", "mjx_max_contacts": cap}).compiled.model
         assert len(make_condim(capped)) == min(cap, slots)
-        kept = _touching(capped, states)
+        kept = touching(capped, states)
         lost[cap] = int((kept < full).sum())
         rep.say(f"| {cap} | {lost[cap]:,} of {len(full):,} | {int((full - kept).sum()):,} |")
     rule = 4 * math.ceil(1.5 * int(full.max()) / 4)

@@ -53,7 +53,7 @@
     in every world. max_contact_points keeps the 16 deepest: at most 10 touch in any of 29,024
     states of 110 gaits (random gaits of four boxes, falls, learned gaits; benchmarks/mjx_contacts.py),
     and 1.5 times that, rounded up to a multiple of 4, keeps every touching contact in all of them,
-    for 0.76 of the time per block on JAX's CPU at the same distances (benchmarks/results/gpu.md,
+    for 0.76-0.80 of the time per block on JAX's CPU at the same distances (benchmarks/results/gpu.md,
     "Contact slots"). The oracle option mjx_max_contacts overrides it.
 -->
 <mujoco model="acroban">
