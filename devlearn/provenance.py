@@ -40,6 +40,21 @@ def git_commit() -> str | None:
         return None
 
 
+@functools.cache
+def cpu_model() -> str | None:
+    """The CPU's model name (Linux's ``/proc/cpuinfo``, else the platform's word for it, else None).
+
+    Records are exact under one devlearn and one MuJoCo on one CPU model: another model's vector
+    paths round differently in the last digits, and a chaotic rollout grows them."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip() or None
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
 def provenance() -> dict[str, Any]:
     from . import __version__
 
@@ -48,7 +63,8 @@ def provenance() -> dict[str, Any]:
         "git_commit": git_commit(),
         "python": sys.version.split()[0],
         "libraries": {name: _version(name) for name in LIBRARIES},
-        "machine": {"platform": platform.platform(), "processor": platform.machine(), "node": platform.node()},
+        "machine": {"platform": platform.platform(), "processor": platform.machine(), "node": platform.node(),
+                    "cpu": cpu_model()},
     }
 
 

@@ -11,6 +11,7 @@ import pytest
 from campaign_cli import CAMPAIGN, cli
 
 from devlearn.campaign.kept import regenerated_difference, shared_column_difference
+from devlearn.provenance import cpu_model
 from devlearn.results import parquet_bytes
 from devlearn.rundir import file_seal
 
@@ -104,6 +105,7 @@ def test_an_old_copy_whose_kept_value_differs_is_not_reproduced(done, tools, spe
         why = next(iter(result["failed"].values()))
         assert "NotReproducedError" in why and "differs in column psi (by up to 1e-09, relative" in why
         assert "written by devlearn" in why and "MuJoCo" in why
+        assert "one CPU model" in why and f"on {cpu_model() or 'an unrecorded CPU'}" in why  # the rerun's CPU
     assert len(list((old / "verified").glob("*.json"))) == 1
 
 

@@ -85,12 +85,16 @@ class NotReproducedError(DamagedError):
 
 
 def _versions(prov: Any) -> str:
-    """``devlearn 0.1.0 (abc1234), MuJoCo 3.3.0`` from a provenance record."""
+    """``devlearn 0.1.0 (abc1234), MuJoCo 3.3.0 on AMD EPYC`` from a provenance record (``on an
+    unrecorded CPU`` for records written before the CPU model was recorded)."""
     if not isinstance(prov, dict):
         return "unrecorded versions"
     commit, libraries = prov.get("git_commit"), prov.get("libraries")
     mujoco = libraries.get("mujoco", "?") if isinstance(libraries, dict) else "?"
-    return f"devlearn {prov.get('devlearn', '?')}" + (f" ({str(commit)[:7]})" if commit else "") + f", MuJoCo {mujoco}"
+    machine = prov.get("machine")
+    cpu = machine.get("cpu") if isinstance(machine, dict) else None
+    return (f"devlearn {prov.get('devlearn', '?')}" + (f" ({str(commit)[:7]})" if commit else "")
+            + f", MuJoCo {mujoco} on {cpu or 'an unrecorded CPU'}")
 
 
 class CampaignDirectory:
@@ -213,9 +217,9 @@ class CampaignDirectory:
             if why is not None:
                 raise NotReproducedError(
                     self.path / rel, f"regenerated, {why} ({KEPT_FILE})",
-                    "records are exact under one devlearn and MuJoCo, and the kept ones were written by "
-                    f"{_versions(self.record().get('provenance'))}, the rerun by {_versions(provenance())}; "
-                    "regenerate under the kept versions")
+                    "records are exact under one devlearn and MuJoCo on one CPU model, and the kept ones were "
+                    f"written by {_versions(self.record().get('provenance'))}, the rerun by "
+                    f"{_versions(provenance())}; regenerate under the kept versions on that CPU model")
 
     def archived(self, spec: RunSpec) -> bool:
         """A finished run kept as a study's pages keep it: its run directory trimmed to the manifest
