@@ -62,8 +62,10 @@ from ..options import Range
 
 # MJX's solver settings when the options leave them unset (benchmarks/results/gpu.md, "The solver")
 MJX_SOLVER: dict[str, float] = {"iterations": 4, "ls_iterations": 4, "tolerance": 1e-5}
-# the options that set MJX alone, refused on the CPU backend
-MJX_ONLY = ("mjx_iterations", "mjx_ls_iterations", "mjx_tolerance", "mjx_max_contacts", "mjx_max_geom_pairs")
+# the options that set MJX alone, refused on the CPU backend, and what each sets
+MJX_ONLY: dict[str, str] = {"mjx_iterations": "MJX's solver", "mjx_ls_iterations": "MJX's solver",
+                            "mjx_tolerance": "MJX's solver", "mjx_max_contacts": "MJX's contact slots",
+                            "mjx_max_geom_pairs": "MJX's contact slots"}
 
 
 @dataclass(frozen=True)
@@ -92,8 +94,7 @@ class RolloutOptions:
             if given:
                 from ..errors import ConfigError
 
-                what = "MJX's contact slots" if "contact" in given[0] or "pairs" in given[0] else "MJX's solver"
-                raise ConfigError(f"oracle option '{given[0]}'", f"sets {what}, but the backend is "
+                raise ConfigError(f"oracle option '{given[0]}'", f"sets {MJX_ONLY[given[0]]}, but the backend is "
                                   f"{self.backend!r}", "backend='mjx' with it, or leave it unset")
 
     @property
