@@ -121,13 +121,11 @@ def touching(model, states: np.ndarray, block: int = 512) -> np.ndarray:
 
 def _check(rep: Report, cap: int, n: int, t_end: float, block: int, repeat: int, seed: int) -> None:
     """Time a block with and without ``cap`` and read both against the CPU oracle (module docstring)."""
-    import jax
 
-    from benchmarks.mjx_solver import _against, _read
+    from benchmarks.mjx_solver import _against, _read, acceptable, time_and_read
     from benchmarks.mjx_solver import _gaits as _solver_gaits
     from devlearn.oracles.mjx import use_compilation_cache
     from devlearn.oracles.mjx.device import DeviceProgram
-    from devlearn.oracles.mjx.scoring import records
     from devlearn.oracles.mjx.targets import device_curve
     from devlearn.oracles.rollout_options import MJX_SOLVER
 
@@ -154,21 +152,10 @@ def _check(rep: Report, cap: int, n: int, t_end: float, block: int, repeat: int,
         curve = device_curve(oracle.primitive)
         assert curve is not None
         prog = DeviceProgram(oracle.compiled, solver=MJX_SOLVER)
-        t = time.perf_counter()
-        jax.block_until_ready(prog.launch_params(xb[0], curve, scored=True))
-        compile_s = time.perf_counter() - t
-        out, best = [], math.inf
-        for _ in range(repeat):
-            t = time.perf_counter()
-            arrays = [prog.launch_params(b, curve, scored=True) for b in xb]
-            jax.block_until_ready(arrays)
-            best = min(best, (time.perf_counter() - t) / len(xb))
-        for a in arrays:
-            out += records(oracle.compiled, prog.fetch(a))
-        med, p95, flips = _against(ref, _read(out[:n]))
+        compile_s, best, med, p95, flips = time_and_read(prog, oracle.compiled, xb, curve, repeat, n, ref)
         if base is None:
             base = (best, med, p95, flips)
-        ok = med <= 1.25 * base[1] and p95 <= 1.25 * base[2] and flips <= base[3] + 2
+        ok = acceptable(base, med, p95, flips)
         rows = int(prog.data0._impl.efc_J.shape[0]) if hasattr(prog.data0._impl, "efc_J") else -1
         slots = option["mjx_max_contacts"]
         rep.say(f"| {'every candidate' if slots == EVERY else slots} | {rows} | {compile_s:.0f} | {best:.2f} | "

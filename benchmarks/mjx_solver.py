@@ -70,6 +70,35 @@ def _against(ref: tuple[np.ndarray, np.ndarray], other: tuple[np.ndarray, np.nda
     return float(np.median(d)), float(np.percentile(d, 95)), int((fell0 != fell1).sum())
 
 
+def time_and_read(prog, compiled, blocks: np.ndarray, curve, repeat: int, n: int,
+                  ref: tuple[np.ndarray, np.ndarray]) -> tuple[float, float, float, float, int]:
+    """A device program's compilation (s, its first block), its device time per block (s, the best
+    of ``repeat`` passes over ``blocks``), and its first ``n`` records read against the CPU's ``ref``
+    (:func:`_against`)."""
+    import jax
+
+    from devlearn.oracles.mjx.scoring import records
+
+    t = time.perf_counter()
+    jax.block_until_ready(prog.launch_params(blocks[0], curve, scored=True))
+    compile_s = time.perf_counter() - t
+    out, best = [], math.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        arrays = [prog.launch_params(b, curve, scored=True) for b in blocks]
+        jax.block_until_ready(arrays)
+        best = min(best, (time.perf_counter() - t) / len(blocks))
+    for a in arrays:
+        out += records(compiled, prog.fetch(a))
+    return (compile_s, best, *_against(ref, _read(out[:n])))
+
+
+def acceptable(base: tuple[float, float, float, int], median: float, p95: float, flips: int) -> bool:
+    """The rule fixed before any variant ran: median and p95 differences at most 1.25 times the
+    reference setting's (``base``: its time, median, p95, flips), at most 2 falls flipped more."""
+    return median <= 1.25 * base[1] and p95 <= 1.25 * base[2] and flips <= base[3] + 2
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS)
@@ -87,7 +116,6 @@ def main() -> None:
 
     from devlearn.oracles.mjx import use_compilation_cache
     from devlearn.oracles.mjx.device import DeviceProgram
-    from devlearn.oracles.mjx.scoring import records
     from devlearn.oracles.mjx.targets import device_curve
 
     use_compilation_cache()
@@ -114,21 +142,10 @@ def main() -> None:
     base = None
     for variant in args.variants:
         prog = DeviceProgram(mjx.compiled, solver=_parse(variant))
-        t = time.perf_counter()
-        jax.block_until_ready(prog.launch_params(xb[0], curve, scored=True))
-        compile_s = time.perf_counter() - t
-        out, best = [], math.inf
-        for _ in range(args.repeat):
-            t = time.perf_counter()
-            arrays = [prog.launch_params(b, curve, scored=True) for b in xb]
-            jax.block_until_ready(arrays)
-            best = min(best, (time.perf_counter() - t) / len(xb))
-        for a in arrays:
-            out += records(mjx.compiled, prog.fetch(a))
-        med, p95, flips = _against(ref, _read(out[:args.n]))
+        compile_s, best, med, p95, flips = time_and_read(prog, mjx.compiled, xb, curve, args.repeat, args.n, ref)
         if base is None:
             base = (best, med, p95, flips)
-        ok = med <= 1.25 * base[1] and p95 <= 1.25 * base[2] and flips <= base[3] + 2
+        ok = acceptable(base, med, p95, flips)
         s = prog.solver
         rep.say(f"| {s['iterations']}, {s['ls_iterations']}, {s['tolerance']:g} | {compile_s:.0f} | {best:.2f} | "
                 f"{best / base[0]:.2f} | {med:.3f} | {p95:.3f} | {flips} | {'yes' if ok else 'no'} |")
