@@ -12,7 +12,7 @@ process, said so, at the budget whatever is running (a compilation cannot be int
    the device from the parameters (``mjx/targets.py``);
 3. **a solver variant** at the first size: the program with ``--solver`` (default the model's own
    settings, the CPU's: 50 Newton and 20 line-search iterations, tolerance 1e-8) against the
-   oracle's default (``MJX_SOLVER``: 4, 4 and 1e-5, chosen on JAX's CPU by ``mjx_solver.py``): what
+   oracle's default (``MJX_SOLVER``: 6, 6 and 1e-6, chosen on JAX's CPU by ``mjx_solver.py``): what
    the default saves on this device, and what it changes in the same block's distances and falls;
 4. **end to end** at the first size, as the oracle runs a block by default, timed in parts: the
    host's preparation, the device (targets, stepping and scoring: ``mjx/scoring.py``), the transfer

@@ -26,13 +26,14 @@ Rules, each with its reason (measurements behind the numbers: ``benchmarks/resul
   the reference, for debugging. ``"auto"``: ``"device"`` where the robot has the port, else
   ``"trace"``. The two agree to float32 summation (``tests/test_mjx_backend.py``).
 * ``mjx_iterations``, ``mjx_ls_iterations``, ``mjx_tolerance``: MJX's solver settings for a batch
-  (None: :data:`MJX_SOLVER`, 4, 4 and 1e-5, where the model's own, the CPU's, are 50, 20 and
+  (None: :data:`MJX_SOLVER`, 6, 6 and 1e-6, where the model's own, the CPU's, are 50, 20 and
   1e-8). Under ``vmap`` a block pays for its slowest world's Newton iterations and for every
   line-search step of each, so fewer of both and a tolerance float32 can resolve are cheaper.
   ``benchmarks/mjx_solver.py`` chose the default by the rule its docstring fixed before it ran:
   the cheapest setting whose distance differences against the CPU oracle stay within 1.25 times
-  the model's settings', at half the model's time (``benchmarks/results/gpu.md``). MJX only: set
-  with ``backend="cpu"`` they are refused, one line.
+  the model's settings', read at the paper's 9 s rollouts, at 0.74 of the model's time on JAX's
+  CPU (``benchmarks/results/gpu.md``; 4, 4 and 1e-5, the cheapest at 1.5 s, fails it at 9 s). MJX
+  only: set with ``backend="cpu"`` they are refused, one line.
 * ``mjx_max_contacts``, ``mjx_max_geom_pairs``: MJX's contact slots, its MJCF numerics
   ``max_contact_points`` (the slots of each contact dimension: the deepest candidates are kept) and
   ``max_geom_pairs`` (the geom pairs each collision function tests, the nearest first; planes and
@@ -61,7 +62,7 @@ from typing import Annotated, Any, Literal
 from ..options import Range
 
 # MJX's solver settings when the options leave them unset (benchmarks/results/gpu.md, "The solver")
-MJX_SOLVER: dict[str, float] = {"iterations": 4, "ls_iterations": 4, "tolerance": 1e-5}
+MJX_SOLVER: dict[str, float] = {"iterations": 6, "ls_iterations": 6, "tolerance": 1e-6}
 # the options that set MJX alone, refused on the CPU backend, and what each sets
 MJX_ONLY: dict[str, str] = {"mjx_iterations": "MJX's solver", "mjx_ls_iterations": "MJX's solver",
                             "mjx_tolerance": "MJX's solver", "mjx_max_contacts": "MJX's contact slots",
