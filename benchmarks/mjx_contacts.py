@@ -79,8 +79,7 @@ def _gaits(oracle: AcrobanOracle, n: int, seed: int) -> tuple[np.ndarray, list[s
 def _learned(dirs: list[str], dim: int) -> np.ndarray:
     """The parameters of every run's ``best.json`` under the campaign directories ``dirs``."""
     rows = [json.loads(p.read_text())["params"] for d in dirs for p in sorted(Path(d).glob("runs/*/best.json"))]
-    x = np.array(rows, dtype=float).reshape(-1, dim)
-    return x
+    return np.array(rows, dtype=float).reshape(-1, dim)
 
 
 def _states(oracle: AcrobanOracle, x: np.ndarray, every: int) -> tuple[list[np.ndarray], list[bool]]:

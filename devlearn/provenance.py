@@ -46,13 +46,10 @@ def cpu_model() -> str | None:
 
     Records are exact under one devlearn and one MuJoCo on one CPU model: another model's vector
     paths round differently in the last digits, and a chaotic rollout grows them."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip() or None
-    except OSError:
-        pass
-    return platform.processor() or None
+    info = Path("/proc/cpuinfo")
+    lines = info.read_text(errors="replace").splitlines() if info.is_file() else []
+    names = [line.split(":", 1)[1].strip() for line in lines if line.lower().startswith("model name")]
+    return (names[0] if names else None) or platform.processor() or None
 
 
 def provenance() -> dict[str, Any]:
